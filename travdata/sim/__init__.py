@@ -1,0 +1,3 @@
+"""MuJoCo simulation: quadruped, locomotion controller and critic, scenes, RGB-D camera, demonstrators."""
+
+__all__: list[str] = []
