@@ -1,0 +1,80 @@
+"""Records and the reader protocol shared by every log backend (ROS1 bag, rosbag2, plain MCAP)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """What a log holds on one topic."""
+
+    name: str
+    msgtype: str
+    """ROS2 spelling, e.g. 'sensor_msgs/msg/Image'."""
+    count: int
+    first_ns: int | None = None
+    """Log time of the first message, None when the backend's index does not say."""
+    last_ns: int | None = None
+
+    @property
+    def rate_hz(self) -> float | None:
+        """Mean message rate from count and span, None when unknown."""
+        if self.first_ns is None or self.last_ns is None or self.count < 2 or self.last_ns <= self.first_ns:
+            return None
+        return (self.count - 1) / ((self.last_ns - self.first_ns) * 1e-9)
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    """One message in log-time order; `decode()` deserialises it on demand (cheap to skip)."""
+
+    topic: str
+    msgtype: str
+    log_time_ns: int
+    source: Path
+    """The file the message came from, for error messages."""
+    size_bytes: int
+    _deserialize: Callable[[], Any]
+
+    def decode(self) -> Any:
+        """The deserialised ROS message object (attribute access, ROS field names)."""
+        return self._deserialize()
+
+
+class LogReader(Protocol):
+    """A log made of one or more files, read as one stream in log-time order."""
+
+    paths: tuple[Path, ...]
+    format_name: str
+    """Human-readable backend, e.g. 'ROS1 bag', 'rosbag2 (sqlite3)', 'MCAP (ros1msg)'."""
+
+    def topics(self, with_times: bool = False) -> dict[str, TopicInfo]:
+        """Topic name -> TopicInfo for every topic; `with_times` fills first/last times (may cost a pass)."""
+        ...
+
+    def messages(self, topics: Iterable[str]) -> Iterator[LogMessage]:
+        """Messages on `topics` in log-time order across all files."""
+        ...
+
+    def close(self) -> None:
+        """Release file handles."""
+        ...
+
+    def __enter__(self) -> LogReader: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+def ros2_type_name(msgtype: str) -> str:
+    """Normalise 'pkg/Type' and 'pkg/msg/Type' to the ROS2 spelling 'pkg/msg/Type'."""
+    parts = msgtype.strip("/").split("/")
+    if len(parts) == 2:
+        return f"{parts[0]}/msg/{parts[1]}"
+    return "/".join(parts)
+
+
+__all__ = ["LogMessage", "LogReader", "TopicInfo", "ros2_type_name"]

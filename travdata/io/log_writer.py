@@ -1,0 +1,157 @@
+"""Writing ROS logs in every format travdata reads, through rosbags and mcap; used for samples and tests.
+
+The simulator records through this too, so simulated runs are byte-for-byte the kind of log a robot writes.
+Files appear at their final path only once complete (written under a temporary name, then renamed).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+from travdata.errors import ConfigError
+from travdata.io.typestores import default_typestore
+
+LOG_FORMATS = ("mcap", "mcap-ros1", "rosbag2", "rosbag2-mcap", "ros1")
+"""mcap: plain ROS2 MCAP (mcap-ros2-support); mcap-ros1: plain MCAP with ros1msg schemas; rosbag2: folder with
+sqlite3 storage; rosbag2-mcap: folder with mcap storage; ros1: .bag (optionally compressed)."""
+
+
+class LogWriter:
+    """Writes rosbags message objects to one log; `typestore` builds messages of the right ROS version."""
+
+    def __init__(self, path: Path, fmt: str, compression: str | None = None) -> None:
+        if fmt not in LOG_FORMATS:
+            raise ConfigError(f"unknown log format {fmt!r}; choose one of {', '.join(LOG_FORMATS)}")
+        self.path = Path(path)
+        self.fmt = fmt
+        self.ros1 = fmt in ("ros1", "mcap-ros1")
+        self.typestore = default_typestore(self.ros1)
+        self._tmp = self.path.with_name(f".{self.path.name}.partial")
+        _remove(self._tmp)
+        self._connections: dict[str, Any] = {}
+        self._seq = 0
+        if fmt == "ros1":
+            from rosbags.rosbag1 import Writer as Ros1Writer
+
+            self._writer = Ros1Writer(self._tmp)
+            if compression:
+                self._writer.set_compression(Ros1Writer.CompressionFormat[compression.upper()])
+            self._writer.open()
+        elif fmt in ("rosbag2", "rosbag2-mcap"):
+            from rosbags.rosbag2 import StoragePlugin
+            from rosbags.rosbag2 import Writer as Ros2Writer
+
+            plugin = StoragePlugin.MCAP if fmt == "rosbag2-mcap" else StoragePlugin.SQLITE3
+            self._writer = Ros2Writer(self._tmp, version=9, storage_plugin=plugin)
+            self._writer.open()
+        else:
+            from mcap.writer import CompressionType
+            from mcap.writer import Writer as McapWriter
+
+            self._stream = self._tmp.open("wb")
+            self._writer = McapWriter(self._stream, compression=CompressionType.ZSTD)
+            self._writer.start(profile="ros1" if self.ros1 else "ros2", library="travdata")
+            self._schemas: dict[str, int] = {}
+
+    def header(self, stamp_ns: int, frame_id: str) -> Any:
+        """A std_msgs/Header for this log's ROS version."""
+        types = self.typestore.types
+        stamp = types["builtin_interfaces/msg/Time"](sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+        if self.ros1:
+            self._seq += 1
+            return types["std_msgs/msg/Header"](seq=self._seq, stamp=stamp, frame_id=frame_id)
+        return types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
+
+    def msg(self, msgtype: str, **fields: Any) -> Any:
+        """Build a message object of `msgtype` ('pkg/msg/Type') from its fields."""
+        return self.typestore.types[msgtype](**fields)
+
+    def write(self, topic: str, msgtype: str, log_time_ns: int, message: Any) -> None:
+        """Append one message; topics are registered on first use."""
+        if self.fmt in ("ros1", "rosbag2", "rosbag2-mcap"):
+            conn = self._connections.get(topic)
+            if conn is None:
+                conn = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+                self._connections[topic] = conn
+            data = (
+                self.typestore.serialize_ros1(message, msgtype)
+                if self.ros1
+                else self.typestore.serialize_cdr(message, msgtype)
+            )
+            self._writer.write(conn, log_time_ns, data)
+            return
+        channel = self._connections.get(topic)
+        if channel is None:
+            schema_id = self._schemas.get(msgtype)
+            if schema_id is None:
+                text, _digest = self.typestore.generate_msgdef(msgtype, ros_version=1 if self.ros1 else 2)
+                name = msgtype.replace("/msg/", "/") if self.ros1 else msgtype
+                schema_id = self._writer.register_schema(
+                    name=name, encoding="ros1msg" if self.ros1 else "ros2msg", data=text.encode()
+                )
+                self._schemas[msgtype] = schema_id
+            channel = self._writer.register_channel(
+                topic=topic, message_encoding="ros1" if self.ros1 else "cdr", schema_id=schema_id
+            )
+            self._connections[topic] = channel
+        data = (
+            self.typestore.serialize_ros1(message, msgtype)
+            if self.ros1
+            else self.typestore.serialize_cdr(message, msgtype)
+        )
+        self._writer.add_message(channel_id=channel, log_time=log_time_ns, publish_time=log_time_ns, data=data)
+
+    def close(self) -> Path:
+        """Finish the file and move it to its final path; returns that path."""
+        if self.fmt in ("ros1", "rosbag2", "rosbag2-mcap"):
+            self._writer.close()
+        else:
+            self._writer.finish()
+            self._stream.close()
+        _remove(self.path)
+        os.replace(self._tmp, self.path)
+        if self.fmt in ("rosbag2", "rosbag2-mcap"):
+            _rename_storage_files(self.path, self._tmp.name)
+        return self.path
+
+    def abort(self) -> None:
+        """Drop the partial file after a failure."""
+        try:
+            if self.fmt not in ("ros1", "rosbag2", "rosbag2-mcap"):
+                self._stream.close()
+        finally:
+            _remove(self._tmp)
+
+    def __enter__(self) -> LogWriter:
+        return self
+
+    def __exit__(self, exc_type: object, *rest: object) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def _rename_storage_files(folder: Path, old_stem: str) -> None:
+    """rosbag2 names its storage files after the folder; fix them and metadata.yaml after the rename."""
+    metadata = folder / "metadata.yaml"
+    text = metadata.read_text()
+    for f in folder.iterdir():
+        if f.name.startswith(old_stem):
+            new_name = folder.name + f.name[len(old_stem):]
+            f.rename(folder / new_name)
+            text = text.replace(f.name, new_name)
+    metadata.write_text(text)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir():
+        shutil.rmtree(path)
+    elif path.exists():
+        path.unlink()
+
+
+__all__ = ["LOG_FORMATS", "LogWriter"]

@@ -1,0 +1,168 @@
+"""Log backend on the mcap library: plain .mcap files with ros1msg or ros2msg schemas."""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any, BinaryIO
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+
+from travdata.errors import CorruptLogError, TravdataError
+from travdata.io.log_types import LogMessage, TopicInfo, ros2_type_name
+from travdata.io.timefmt import format_time_ns
+
+
+def mcap_schema_encodings(path: Path) -> set[str]:
+    """Schema encodings ('ros1msg', 'ros2msg', ...) used by the channels of one MCAP file."""
+    try:
+        with path.open("rb") as stream:
+            summary = make_reader(stream).get_summary()
+    except (McapError, OSError, ValueError, EOFError) as exc:
+        raise CorruptLogError(f"{path}: not a readable MCAP file: {exc or type(exc).__name__}") from exc
+    if summary is None:
+        raise CorruptLogError(f"{path}: MCAP file has no summary section (truncated or still being written?)")
+    return {summary.schemas[c.schema_id].encoding for c in summary.channels.values() if c.schema_id in summary.schemas}
+
+
+class McapLogReader:
+    """One log from one or more plain MCAP files (ros1 or cdr messages), merged in log-time order."""
+
+    def __init__(self, paths: Iterable[Path], format_name: str) -> None:
+        self.paths = tuple(Path(p) for p in paths)
+        self.format_name = format_name
+        self._streams: list[BinaryIO] = []
+        self._summaries = []
+        for path in self.paths:
+            try:
+                stream = path.open("rb")
+                self._streams.append(stream)
+                summary = make_reader(stream).get_summary()
+            except (McapError, OSError, ValueError, EOFError) as exc:
+                self.close()
+                raise CorruptLogError(f"{path}: not a readable MCAP file: {exc or type(exc).__name__}") from exc
+            if summary is None:
+                self.close()
+                raise CorruptLogError(f"{path}: MCAP file has no summary section (truncated?)")
+            self._summaries.append(summary)
+
+    def topics(self, with_times: bool = False) -> dict[str, TopicInfo]:
+        """Topic name -> TopicInfo from the files' summary sections (counts, first and last times when indexed)."""
+        counts: dict[str, int] = {}
+        types: dict[str, str] = {}
+        first: dict[str, int] = {}
+        last: dict[str, int] = {}
+        for summary in self._summaries:
+            stats_counts = summary.statistics.channel_message_counts if summary.statistics else {}
+            per_channel_first: dict[int, int] = {}
+            per_channel_last: dict[int, int] = {}
+            for index in summary.chunk_indexes:
+                for channel_id in index.message_index_offsets:
+                    per_channel_first[channel_id] = min(per_channel_first.get(channel_id, 2**63), index.message_start_time)
+                    per_channel_last[channel_id] = max(per_channel_last.get(channel_id, 0), index.message_end_time)
+            for channel_id, channel in summary.channels.items():
+                schema = summary.schemas.get(channel.schema_id)
+                types[channel.topic] = ros2_type_name(schema.name) if schema else "unknown"
+                counts[channel.topic] = counts.get(channel.topic, 0) + stats_counts.get(channel_id, 0)
+                if channel_id in per_channel_first:
+                    f = per_channel_first[channel_id]
+                    first[channel.topic] = min(first.get(channel.topic, f), f)
+                    l_ = per_channel_last[channel_id]
+                    last[channel.topic] = max(last.get(channel.topic, l_), l_)
+        if with_times:
+            first, last = self._exact_first_last(set(types))
+        return {n: TopicInfo(n, types[n], counts[n], first.get(n), last.get(n)) for n in sorted(types)}
+
+    def _exact_first_last(self, topics: set[str]) -> tuple[dict[str, int], dict[str, int]]:
+        first: dict[str, int] = {}
+        last: dict[str, int] = {}
+        for msg in self.messages(topics, decode=False):
+            first.setdefault(msg.topic, msg.log_time_ns)
+            last[msg.topic] = msg.log_time_ns
+        return first, last
+
+    def messages(self, topics: Iterable[str], decode: bool = True) -> Iterator[LogMessage]:
+        """Messages on `topics` in log-time order across files."""
+        wanted = list(topics)
+        iterators = [self._file_messages(i, wanted, decode) for i in range(len(self.paths))]
+        yield from heapq.merge(*iterators, key=lambda m: m.log_time_ns)
+
+    def _file_messages(self, index: int, topics: list[str], decode: bool) -> Iterator[LogMessage]:
+        path, stream = self.paths[index], self._streams[index]
+        stream.seek(0)
+        reader = make_reader(stream)
+        ros2 = Ros2DecoderFactory()
+        ros1 = Ros1DecoderFactory()
+        decoders: dict[int, Any] = {}
+        last_ok_ns: int | None = None
+        iterator = reader.iter_messages(topics=topics, log_time_order=True)
+        while True:
+            try:
+                schema, channel, message = next(iterator)
+            except StopIteration:
+                return
+            except TravdataError:
+                raise
+            except Exception as exc:  # mcap raises several types on damaged records; keep the cause
+                where = f"after {format_time_ns(last_ok_ns)}" if last_ok_ns else "at the start"
+                raise CorruptLogError(f"{path}: damaged MCAP data {where}: {exc or type(exc).__name__}") from exc
+            last_ok_ns = message.log_time
+            decoder = decoders.get(channel.id)
+            if decoder is None and decode:
+                decoder = ros2.decoder_for(channel.message_encoding, schema) or ros1.decoder_for(
+                    channel.message_encoding, schema
+                )
+                if decoder is None:
+                    raise CorruptLogError(
+                        f"{path}: topic {channel.topic}: no decoder for message encoding "
+                        f"{channel.message_encoding!r} with schema encoding "
+                        f"{schema.encoding if schema else None!r}; travdata reads ros1 and cdr (ROS2) messages"
+                    )
+                decoders[channel.id] = decoder
+            yield LogMessage(
+                topic=channel.topic,
+                msgtype=ros2_type_name(schema.name) if schema else "unknown",
+                log_time_ns=message.log_time,
+                source=path,
+                size_bytes=len(message.data),
+                _deserialize=_McapDeserializer(decoder, message.data, path, channel.topic, message.log_time,
+                                               schema.name if schema else "unknown"),
+            )
+
+    def close(self) -> None:
+        """Close all files."""
+        for stream in self._streams:
+            stream.close()
+        self._streams.clear()
+
+    def __enter__(self) -> McapLogReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class _McapDeserializer:
+    __slots__ = ("_data", "_decoder", "_msgtype", "_path", "_t_ns", "_topic")
+
+    def __init__(self, decoder, data: bytes, path: Path, topic: str, t_ns: int, msgtype: str) -> None:  # noqa: ANN001
+        self._decoder, self._data, self._path = decoder, data, path
+        self._topic, self._t_ns, self._msgtype = topic, t_ns, msgtype
+
+    def __call__(self) -> object:
+        if self._decoder is None:
+            raise CorruptLogError(f"{self._path}: topic {self._topic}: message was read without a decoder")
+        try:
+            return self._decoder(self._data)
+        except Exception as exc:  # mcap_ros1/2 raise struct and index errors on short buffers; keep the cause
+            raise CorruptLogError(
+                f"{self._path}: topic {self._topic} at {format_time_ns(self._t_ns)}: "
+                f"cannot deserialise {self._msgtype}: {exc or type(exc).__name__}"
+            ) from exc
+
+
+__all__ = ["McapLogReader", "mcap_schema_encodings"]
