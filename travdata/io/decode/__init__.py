@@ -1,3 +1,93 @@
-"""Decoders from ROS message objects to numpy arrays and plain records."""
+"""Decoders from deserialised ROS message objects to numpy arrays and small frozen records.
 
-__all__: list[str] = []
+Pure functions: they take a message object from rosbags (ROS1 or ROS2 typestore), mcap-ros2-support or
+mcap-ros1-support and return arrays in SI units or records; they know nothing of files or topics. Pick
+a decoder with `decoder_for(role, msgtype)`. Decoders raise `DecodeError` (a `CorruptLogError`) for
+content that is inconsistent or corrupt; the reader adds file, topic and time to the message.
+"""
+
+from travdata.io.decode.compressed_depth import (
+    decode_compressed_depth_m,
+    encode_compressed_depth,
+    is_compressed_depth,
+    parse_format,
+    quantization_params,
+)
+from travdata.io.decode.errors import DecodeError
+from travdata.io.decode.images import decode_color, decode_depth_m
+from travdata.io.decode.motion import (
+    decode_odometry,
+    decode_point_goal,
+    decode_pose_goal,
+    decode_twist,
+    decode_twist_stamped,
+    yaw_from_quaternion,
+)
+from travdata.io.decode.raw_image import COLOR_ENCODINGS, DEPTH_ENCODINGS, RAW_ENCODINGS
+from travdata.io.decode.records import (
+    GoalSample,
+    GroundTruthSample,
+    ImuSample,
+    JointStateSample,
+    LocomotionStateSample,
+    OdometrySample,
+    TwistSample,
+)
+from travdata.io.decode.registry import (
+    DECODERS,
+    ROLES,
+    Decoder,
+    decoder_for,
+    msgtype_of,
+    normalize_msgtype,
+    supported_types,
+)
+from travdata.io.decode.rvl import decode_rvl, encode_rvl
+from travdata.io.decode.sensors import (
+    decode_ground_truth,
+    decode_imu,
+    decode_joint_state,
+    decode_locomotion_state,
+)
+from travdata.io.decode.stamps import stamp_ns
+
+__all__ = [
+    "COLOR_ENCODINGS",
+    "DECODERS",
+    "DEPTH_ENCODINGS",
+    "RAW_ENCODINGS",
+    "ROLES",
+    "DecodeError",
+    "Decoder",
+    "GoalSample",
+    "GroundTruthSample",
+    "ImuSample",
+    "JointStateSample",
+    "LocomotionStateSample",
+    "OdometrySample",
+    "TwistSample",
+    "decode_color",
+    "decode_compressed_depth_m",
+    "decode_depth_m",
+    "decode_ground_truth",
+    "decode_imu",
+    "decode_joint_state",
+    "decode_locomotion_state",
+    "decode_odometry",
+    "decode_point_goal",
+    "decode_pose_goal",
+    "decode_rvl",
+    "decode_twist",
+    "decode_twist_stamped",
+    "decoder_for",
+    "encode_compressed_depth",
+    "encode_rvl",
+    "is_compressed_depth",
+    "msgtype_of",
+    "normalize_msgtype",
+    "parse_format",
+    "quantization_params",
+    "stamp_ns",
+    "supported_types",
+    "yaw_from_quaternion",
+]
