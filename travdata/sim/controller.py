@@ -57,8 +57,9 @@ class TrotConfig:
     """Swing landing offset per m/s of velocity error (s)."""
     yaw_raibert_gain: float = 0.05
     """Swing landing rotation per rad/s of yaw-rate error (s)."""
-    attitude_gain: float = 1.0
-    """1 levels the trunk fully by counter-rotating the foot targets by the measured roll and pitch."""
+    attitude_gain: float = 0.0
+    """1 levels the trunk fully by counter-rotating the foot targets by the measured roll and pitch; 0 (the
+    default, measured to track turns better) leaves levelling to the stiff stance servos."""
     gravity_feedforward: bool = True
     """Add the stance legs' share of the robot weight as joint torque feed-forward."""
     damping_feedforward: bool = True
@@ -232,24 +233,33 @@ class TrotController:
         stance = leg_phase < cfg.duty
         s = np.where(stance, leg_phase / cfg.duty, (leg_phase - cfg.duty) / (1.0 - cfg.duty))
         nx, ny = self._neutral[:, 0], self._neutral[:, 1]
-        # Stride vector of each foot over one stance: body translation plus rotation about the trunk centre.
-        stride = np.stack([cmd[0] - cmd[2] * ny, cmd[1] + cmd[2] * nx], axis=1) * t_stance
+        neutral = self._neutral[:, :2]
+        # A world-fixed foot seen from a trunk moving at (vx, vy, w) travels an arc about the turn centre.
+        w = float(cmd[2]) if abs(cmd[2]) > 1e-3 else 1e-3
+        centre = np.array([-cmd[1] / w, cmd[0] / w])
+        tau = np.where(stance, (s - 0.5) * t_stance, 0.0)
+        xy_stance = centre + _rotate(neutral - centre, -w * tau)
+        lift_off = centre + _rotate(neutral - centre, -w * 0.5 * t_stance)
+        touch_down = centre + _rotate(neutral - centre, w * 0.5 * t_stance)
         err = v_body[:2] - cmd_ref[:2]
         yaw_err = w_body[2] - cmd_ref[2]
         land = (
-            0.5 * stride
-            + cfg.raibert_gain * err
-            + cfg.yaw_raibert_gain * yaw_err * np.stack([-ny, nx], axis=1)
+            touch_down + cfg.raibert_gain * err + cfg.yaw_raibert_gain * yaw_err * np.stack([-ny, nx], axis=1)
         )
         smooth = s * s * (3.0 - 2.0 * s)
-        xy_stance = (0.5 - s)[:, None] * stride
-        xy_swing = -0.5 * stride + smooth[:, None] * (land + 0.5 * stride)
+        xy_swing = lift_off + smooth[:, None] * (land - lift_off)
         xy = np.where(stance[:, None], xy_stance, xy_swing)
         z = np.where(stance, 0.0, cfg.lift_m * np.sin(np.pi * s))
-        feet_level = np.column_stack([self._neutral[:, :2] + xy, z - cfg.height_m])
+        feet_level = np.column_stack([xy, z - cfg.height_m])
         feet_body = feet_level @ roll_pitch  # row-vector form of roll_pitch.T @ p
         q = leg_ik(feet_body - self._hips)
         return q.reshape(-1), stance
+
+
+def _rotate(xy: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
+    """Rotate 2-D points (N, 2) by `angle` (scalar or (N,)) rad about the origin."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]], axis=1)
 
 
 def _ranges() -> list[tuple[float, float]]:
