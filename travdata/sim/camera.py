@@ -1,0 +1,173 @@
+"""The robot's egocentric RGB-D camera, rendered headless on a CPU: ray casting (default) or OpenGL.
+
+Two backends give the same kind of frame (RGB uint8 and z-depth in metres, 0 where nothing is within range):
+
+- ``ray`` casts one ray per pixel with ``mj_multiRay`` and colours each hit by its geom's colour with simple
+  diffuse shading. No GL context is needed, it is deterministic, and at 64x48 it renders several hundred
+  frames per second on one core.
+- ``gl`` uses ``mujoco.Renderer`` (EGL or OSMesa; set ``MUJOCO_GL`` before MuJoCo is first imported,
+  this module defaults it to ``osmesa``). The model needs ``shadowsize="0"`` and an offscreen buffer at
+  least as large as the image (`travdata.sim.world` sets both).
+
+Depth is the distance along the optical axis (as a RealSense reports it), not along the ray.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from travdata.errors import ConfigError
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+BACKENDS = ("ray", "gl")
+
+SKY_RGB = (0.62, 0.78, 0.95)
+"""Colour of pixels whose ray hits nothing (ray backend)."""
+_LIGHT_DIR = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """Image size, range and backend of the head camera."""
+
+    width: int = 64
+    height: int = 48
+    max_depth_m: float = 10.0
+    """Hits farther than this read as 0 (invalid), as on a real depth sensor."""
+    backend: str = "ray"
+    """``ray`` (GL-free, fast) or ``gl`` (mujoco.Renderer)."""
+    camera: str = "head_camera"
+    """Name of the MJCF camera to render from (its fovy sets the field of view)."""
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"camera backend {self.backend!r} unknown; choose one of {BACKENDS}")
+        if self.width < 1 or self.height < 1:
+            raise ConfigError(f"camera size {self.width}x{self.height} must be positive")
+        if self.max_depth_m <= 0:
+            raise ConfigError(f"camera max_depth_m {self.max_depth_m} must be positive")
+
+
+DEFAULT_CAMERA = CameraConfig()
+"""64x48, ray backend, 10 m range, the robot's head camera."""
+
+
+@dataclass(frozen=True)
+class RGBDFrame:
+    """One camera frame: `rgb` uint8 (H, W, 3) and `depth_m` float32 (H, W), 0 where invalid."""
+
+    rgb: np.ndarray
+    depth_m: np.ndarray
+
+    def depth_mm(self) -> np.ndarray:
+        """Depth as uint16 millimetres (the 16UC1 encoding of ROS depth images), 0 where invalid."""
+        return np.clip(np.rint(self.depth_m * 1000.0), 0, 65535).astype(np.uint16)
+
+
+class RGBDCamera:
+    """Renders `RGBDFrame`s from a named camera of a MuJoCo model.
+
+    `exclude_body` names a body whose geoms the rays ignore (the body carrying the camera), ray backend only.
+    Call `render(data)` after the physics has stepped (camera poses come from ``data.cam_xpos``/``cam_xmat``).
+    """
+
+    def __init__(self, model: object, config: CameraConfig = DEFAULT_CAMERA, exclude_body: str | None = None):
+        import mujoco
+
+        self.model = model
+        self.config = config
+        self._cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, config.camera)
+        if self._cam < 0:
+            raise ConfigError(
+                f"model has no camera named {config.camera!r}; add one or set CameraConfig.camera"
+            )
+        self._exclude = -1
+        if exclude_body is not None:
+            self._exclude = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, exclude_body)
+        w, h = config.width, config.height
+        fovy = np.deg2rad(float(model.cam_fovy[self._cam]))
+        f = (h / 2.0) / np.tan(fovy / 2.0)
+        u = (np.arange(w) + 0.5 - w / 2.0) / f
+        v = (np.arange(h) + 0.5 - h / 2.0) / f
+        uu, vv = np.meshgrid(u, v)
+        dirs = np.stack([uu, -vv, -np.ones_like(uu)], axis=-1).reshape(-1, 3)
+        norm = np.linalg.norm(dirs, axis=1, keepdims=True)
+        self._dirs_cam = dirs / norm
+        self._cos = (1.0 / norm[:, 0]).astype(np.float64)
+        n = w * h
+        self._geomid = np.zeros(n, dtype=np.int32)
+        self._dist = np.zeros(n, dtype=np.float64)
+        self._normal = np.zeros(n * 3, dtype=np.float64)
+        self._geom_rgb = self._geom_colours(model)
+        self._renderer = None
+        if config.backend == "gl":
+            self._renderer = mujoco.Renderer(model, h, w)
+
+    @staticmethod
+    def _geom_colours(model: object) -> np.ndarray:
+        rgb = np.asarray(model.geom_rgba)[:, :3].astype(np.float64).copy()
+        matid = np.asarray(model.geom_matid)
+        has_mat = matid >= 0
+        rgb[has_mat] = np.asarray(model.mat_rgba)[matid[has_mat], :3]
+        return np.vstack([rgb, SKY_RGB])  # last row: no hit
+
+    def render(self, data: object) -> RGBDFrame:
+        """The current view as an RGBDFrame."""
+        if self._renderer is not None:
+            return self._render_gl(data)
+        return self._render_ray(data)
+
+    def _render_ray(self, data: object) -> RGBDFrame:
+        import mujoco
+
+        cfg = self.config
+        pos = np.asarray(data.cam_xpos[self._cam], dtype=np.float64)
+        mat = np.asarray(data.cam_xmat[self._cam], dtype=np.float64).reshape(3, 3)
+        vec = np.ascontiguousarray(self._dirs_cam @ mat.T).reshape(-1)
+        mujoco.mj_multiRay(
+            self.model,
+            data,
+            pos,
+            vec,
+            None,
+            True,
+            self._exclude,
+            self._geomid,
+            self._dist,
+            self._normal,
+            len(self._geomid),
+            cfg.max_depth_m / float(self._cos.min()),
+        )
+        hit = self._geomid >= 0
+        depth = np.where(hit, self._dist * self._cos, 0.0)
+        depth[depth > cfg.max_depth_m] = 0.0
+        normals = self._normal.reshape(-1, 3)
+        shade = np.where(hit, 0.55 + 0.45 * np.clip(normals @ _LIGHT_DIR, 0.0, 1.0), 1.0)
+        colour = self._geom_rgb[np.where(hit, self._geomid, -1)] * shade[:, None]
+        rgb = np.clip(colour * 255.0 + 0.5, 0, 255).astype(np.uint8).reshape(cfg.height, cfg.width, 3)
+        return RGBDFrame(rgb=rgb, depth_m=depth.astype(np.float32).reshape(cfg.height, cfg.width))
+
+    def _render_gl(self, data: object) -> RGBDFrame:
+        r = self._renderer
+        assert r is not None
+        r.disable_depth_rendering()
+        r.update_scene(data, camera=self._cam)
+        rgb = r.render().copy()
+        r.enable_depth_rendering()
+        r.update_scene(data, camera=self._cam)
+        depth = r.render().astype(np.float32)
+        depth[(depth > self.config.max_depth_m) | ~np.isfinite(depth)] = 0.0
+        return RGBDFrame(rgb=rgb, depth_m=depth)
+
+    def close(self) -> None:
+        """Free the GL context (gl backend); the ray backend holds nothing."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+__all__ = ["BACKENDS", "DEFAULT_CAMERA", "SKY_RGB", "CameraConfig", "RGBDCamera", "RGBDFrame"]

@@ -1,0 +1,526 @@
+"""Navigation scene specs (grass, low-friction pools, obstacles, goals), their seeded generator and MJCF.
+
+A scene is a frozen `SceneSpec`: plain numbers, JSON-ready (`to_dict` / `from_dict`, checked against
+`schemas/scene.schema.json`), generated deterministically from a preset name and a seed by `generate_scene`.
+The presets follow the paper: a training scene and three test scenes (sparse obstacles, dense obstacles,
+unseen obstacles with walls and standing human-like figures). `scene_mjcf_parts` turns a spec into MJCF
+fragments that `travdata.sim.world` splices into the robot's model; nothing here imports MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from travdata.errors import ConfigError
+
+SCENE_NAMES = ("train", "sparse", "dense", "unseen")
+"""Preset names accepted by `generate_scene`."""
+
+OBSTACLE_KINDS = ("cone", "tree", "box", "wall", "human")
+"""cone, tree (cylinder trunk) and box appear in every scene; wall and human only in the unseen scene."""
+
+POOL_SHAPES = ("rect", "disk")
+
+GOAL_SEEDS = (101, 202, 303, 404, 505)
+"""The fixed goal-seed list: evaluation runs use goal sequence `goal_index` of this list."""
+
+GOAL_RADIUS_M = 0.5
+"""A goal counts as reached when the base is within this horizontal distance of it."""
+
+GRASS_FRICTION = 1.0
+GRASS_RGBA = (0.26, 0.55, 0.20, 1.0)
+POOL_RGBA = (0.58, 0.58, 0.60, 1.0)
+POOL_FRICTION_RANGE = (0.1, 0.2)
+POOL_TOP_M = 0.004
+"""Pools are thin slabs whose top sits this far above the grass, so feet on a pool touch only the pool."""
+POOL_PRIORITY = 2
+"""Contact priority of pools (grass has 1, the robot's feet 0): MuJoCo then uses the pool's friction."""
+
+OBSTACLE_RGBA = {
+    "cone": (0.95, 0.45, 0.05, 1.0),
+    "tree": (0.40, 0.26, 0.13, 1.0),
+    "box": (0.75, 0.62, 0.40, 1.0),
+    "wall": (0.70, 0.30, 0.25, 1.0),
+    "human": (0.20, 0.30, 0.70, 1.0),
+}
+SKIN_RGBA = (0.90, 0.72, 0.58, 1.0)
+
+
+@dataclass(frozen=True)
+class Pool:
+    """A low-friction patch: `rect` (half sizes (hx, hy), turned by `yaw`) or `disk` (size = (r,))."""
+
+    shape: str
+    x: float
+    y: float
+    yaw: float
+    size: tuple[float, ...]
+    friction: float
+
+    def __post_init__(self) -> None:
+        want = {"rect": 2, "disk": 1}.get(self.shape)
+        if want is None or len(self.size) != want:
+            raise ConfigError(
+                f"pool shape {self.shape!r} with size {self.size}: expected rect (hx, hy) or disk (r,)"
+            )
+
+    def contains(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """Boolean mask of which points `xy` (N, 2) lie inside the pool grown by `margin_m`."""
+        return _inside(self.shape, self.x, self.y, self.yaw, self.size, np.asarray(xy, dtype=float), margin_m)
+
+    @property
+    def radius_m(self) -> float:
+        """Radius of the smallest circle around the centre that holds the pool."""
+        return float(math.hypot(*self.size)) if self.shape == "rect" else float(self.size[0])
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle standing on the ground.
+
+    `size` per kind: cone (base radius, height), tree (radius, height), box (hx, hy, height),
+    wall (half length, half thickness, height), human (height,). `yaw` turns boxes, walls and humans.
+    """
+
+    kind: str
+    x: float
+    y: float
+    yaw: float
+    size: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        want = {"cone": 2, "tree": 2, "box": 3, "wall": 3, "human": 1}.get(self.kind)
+        if want is None or len(self.size) != want:
+            raise ConfigError(
+                f"obstacle kind {self.kind!r} with size {self.size}: expected one of {OBSTACLE_KINDS} "
+                "with cone/tree (r, h), box/wall (hx, hy, h), human (h,)"
+            )
+
+    @property
+    def footprint(self) -> tuple[str, tuple[float, ...]]:
+        """Ground footprint as (shape, size) in the pool convention: ('disk', (r,)) or ('rect', (hx, hy))."""
+        if self.kind in ("cone", "tree"):
+            return "disk", (self.size[0],)
+        if self.kind == "human":
+            return "disk", (0.28 * self.size[0] / 1.75,)
+        return "rect", (self.size[0], self.size[1])
+
+    @property
+    def radius_m(self) -> float:
+        """Radius of the smallest circle around the centre that holds the footprint."""
+        shape, size = self.footprint
+        return float(math.hypot(*size)) if shape == "rect" else float(size[0])
+
+    @property
+    def height_m(self) -> float:
+        return float(self.size[-1])
+
+    def contains(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """Boolean mask of which points `xy` (N, 2) lie inside the footprint grown by `margin_m`."""
+        shape, size = self.footprint
+        return _inside(shape, self.x, self.y, self.yaw, size, np.asarray(xy, dtype=float), margin_m)
+
+
+def _inside(
+    shape: str, x: float, y: float, yaw: float, size: tuple[float, ...], xy: np.ndarray, margin: float
+) -> np.ndarray:
+    d = np.atleast_2d(xy) - (x, y)
+    if shape == "disk":
+        return np.hypot(d[:, 0], d[:, 1]) <= size[0] + margin
+    c, s = math.cos(yaw), math.sin(yaw)
+    lx = c * d[:, 0] + s * d[:, 1]
+    ly = -s * d[:, 0] + c * d[:, 1]
+    ex = np.maximum(np.abs(lx) - size[0], 0.0)
+    ey = np.maximum(np.abs(ly) - size[1], 0.0)
+    return np.hypot(ex, ey) <= margin
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A complete scene: square arena of half side `arena_half_m` around the origin, start pose, layout."""
+
+    name: str
+    seed: int
+    goal_seed: int
+    arena_half_m: float
+    start: tuple[float, float, float]
+    """(x, y, yaw) of the robot's spawn pose, metres and radians."""
+    goals: tuple[tuple[float, float], ...]
+    """Goals in the order the robot must reach them; the next becomes active on arrival."""
+    pools: tuple[Pool, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+    grass_friction: float = GRASS_FRICTION
+    goal_radius_m: float = GOAL_RADIUS_M
+
+    def __post_init__(self) -> None:
+        if not self.goals:
+            raise ConfigError(f"scene {self.name!r} has no goals; give at least one (x, y)")
+
+    def friction_at(self, xy: np.ndarray) -> np.ndarray:
+        """Ground friction at points `xy` (N, 2): the last pool containing a point, else grass."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        mu = np.full(len(xy), self.grass_friction)
+        for pool in self.pools:
+            mu[pool.contains(xy)] = pool.friction
+        return mu
+
+    def on_pool(self, xy: np.ndarray) -> np.ndarray:
+        """Boolean mask: which points `xy` (N, 2) lie on pool ground."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        mask = np.zeros(len(xy), dtype=bool)
+        for pool in self.pools:
+            mask |= pool.contains(xy)
+        return mask
+
+    def in_obstacle(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """Boolean mask: which points lie inside an obstacle footprint grown by `margin_m`."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        mask = np.zeros(len(xy), dtype=bool)
+        for obstacle in self.obstacles:
+            mask |= obstacle.contains(xy, margin_m)
+        return mask
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form matching schemas/scene.schema.json."""
+        return {
+            "name": self.name,
+            "seed": self.seed,
+            "goal_seed": self.goal_seed,
+            "arena_half_m": self.arena_half_m,
+            "grass_friction": self.grass_friction,
+            "goal_radius_m": self.goal_radius_m,
+            "start": list(self.start),
+            "goals": [list(g) for g in self.goals],
+            "pools": [
+                {
+                    "shape": p.shape,
+                    "x": p.x,
+                    "y": p.y,
+                    "yaw": p.yaw,
+                    "size": list(p.size),
+                    "friction": p.friction,
+                }
+                for p in self.pools
+            ],
+            "obstacles": [
+                {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "size": list(o.size)}
+                for o in self.obstacles
+            ],
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], where: str = "scene spec") -> SceneSpec:
+        """Inverse of to_dict; validates against the scene schema first (ConfigError naming `where`)."""
+        from travdata.schemas import validate
+
+        validate(dict(data), "scene", where)
+        return cls(
+            name=str(data["name"]),
+            seed=int(data["seed"]),
+            goal_seed=int(data["goal_seed"]),
+            arena_half_m=float(data["arena_half_m"]),
+            grass_friction=float(data.get("grass_friction", GRASS_FRICTION)),
+            goal_radius_m=float(data.get("goal_radius_m", GOAL_RADIUS_M)),
+            start=tuple(float(v) for v in data["start"]),  # type: ignore[arg-type]
+            goals=tuple((float(g[0]), float(g[1])) for g in data["goals"]),
+            pools=tuple(
+                Pool(
+                    str(p["shape"]),
+                    float(p["x"]),
+                    float(p["y"]),
+                    float(p["yaw"]),
+                    tuple(float(v) for v in p["size"]),
+                    float(p["friction"]),
+                )
+                for p in data.get("pools", ())
+            ),
+            obstacles=tuple(
+                Obstacle(
+                    str(o["kind"]),
+                    float(o["x"]),
+                    float(o["y"]),
+                    float(o["yaw"]),
+                    tuple(float(v) for v in o["size"]),
+                )
+                for o in data.get("obstacles", ())
+            ),
+        )
+
+
+@dataclass(frozen=True)
+class ScenePreset:
+    """How many of each thing a preset scene holds; `kinds` are the obstacle kinds drawn from uniformly."""
+
+    default_seed: int
+    arena_half_m: float
+    n_pools: int
+    n_obstacles: int
+    kinds: tuple[str, ...] = ("cone", "tree", "box")
+    n_walls: int = 0
+    n_humans: int = 0
+    n_goals: int = 5
+    pool_radius_m: tuple[float, float] = (0.8, 2.2)
+
+
+PRESETS: dict[str, ScenePreset] = {
+    "train": ScenePreset(default_seed=0, arena_half_m=12.0, n_pools=8, n_obstacles=28),
+    "sparse": ScenePreset(default_seed=1, arena_half_m=10.0, n_pools=6, n_obstacles=10),
+    "dense": ScenePreset(default_seed=2, arena_half_m=10.0, n_pools=6, n_obstacles=40),
+    "unseen": ScenePreset(
+        default_seed=3, arena_half_m=10.0, n_pools=6, n_obstacles=10, n_walls=6, n_humans=8
+    ),
+}
+"""The paper's four scenes; seeds are defaults, any seed gives a different but equally built scene."""
+
+_START_CLEAR_M = 1.5
+_OBSTACLE_GAP_M = 0.6
+_GOAL_OBSTACLE_CLEAR_M = 0.9
+_GOAL_POOL_CLEAR_M = 0.6
+_GOAL_MIN_STEP_M = 4.0
+_GOAL_MARGIN_M = 1.5
+
+
+def generate_scene(name: str, seed: int | None = None, goal_index: int = 0) -> SceneSpec:
+    """Build preset scene `name` from `seed` (default: the preset's) with goals from GOAL_SEEDS[goal_index].
+
+    The layout depends only on (name, seed) and the goals only on (layout, goal seed), so the same arguments
+    always give the same scene and benchmark runs can share goal sequences across methods.
+    """
+    if name not in PRESETS:
+        raise ConfigError(f"unknown scene {name!r}; choose one of {SCENE_NAMES}")
+    if not 0 <= goal_index < len(GOAL_SEEDS):
+        raise ConfigError(f"goal_index {goal_index} out of range; GOAL_SEEDS has {len(GOAL_SEEDS)} entries")
+    preset = PRESETS[name]
+    seed = preset.default_seed if seed is None else int(seed)
+    rng = np.random.default_rng([SCENE_NAMES.index(name), seed])
+    half = preset.arena_half_m
+    start = (0.0, 0.0, 0.0)
+
+    pools: list[Pool] = []
+    for _ in range(preset.n_pools):
+        for _try in range(200):
+            x, y = rng.uniform(-half + 1.0, half - 1.0, size=2)
+            friction = float(rng.uniform(*POOL_FRICTION_RANGE))
+            if rng.random() < 0.5:
+                pool = Pool(
+                    "disk", float(x), float(y), 0.0, (float(rng.uniform(*preset.pool_radius_m)),), friction
+                )
+            else:
+                hx, hy = rng.uniform(preset.pool_radius_m[0], preset.pool_radius_m[1], size=2)
+                pool = Pool(
+                    "rect",
+                    float(x),
+                    float(y),
+                    float(rng.uniform(-np.pi, np.pi)),
+                    (float(hx), float(hy)),
+                    friction,
+                )
+            if not pool.contains(np.array([start[:2]]), _START_CLEAR_M)[0]:
+                pools.append(pool)
+                break
+
+    kinds = [str(k) for k in rng.choice(preset.kinds, size=preset.n_obstacles)]
+    kinds += ["wall"] * preset.n_walls + ["human"] * preset.n_humans
+    obstacles: list[Obstacle] = []
+    for kind in kinds:
+        for _try in range(500):
+            obstacle = _random_obstacle(kind, rng, half)
+            centre = np.array([[obstacle.x, obstacle.y]])
+            if math.hypot(obstacle.x - start[0], obstacle.y - start[1]) < _START_CLEAR_M + obstacle.radius_m:
+                continue
+            if any(p.contains(centre, obstacle.radius_m)[0] for p in pools):
+                continue
+            if any(
+                math.hypot(obstacle.x - o.x, obstacle.y - o.y)
+                < obstacle.radius_m + o.radius_m + _OBSTACLE_GAP_M
+                for o in obstacles
+            ):
+                continue
+            obstacles.append(obstacle)
+            break
+
+    layout = SceneSpec(
+        name, seed, GOAL_SEEDS[goal_index], half, start, ((0.0, 0.0),), tuple(pools), tuple(obstacles)
+    )
+    goal_rng = np.random.default_rng([GOAL_SEEDS[goal_index], SCENE_NAMES.index(name)])
+    goals = _sample_goals(layout, preset.n_goals, goal_rng)
+    return SceneSpec(name, seed, GOAL_SEEDS[goal_index], half, start, goals, tuple(pools), tuple(obstacles))
+
+
+def _random_obstacle(kind: str, rng: np.random.Generator, half: float) -> Obstacle:
+    x, y = (float(v) for v in rng.uniform(-half + 0.5, half - 0.5, size=2))
+    yaw = float(rng.uniform(-np.pi, np.pi))
+    if kind == "cone":
+        size: tuple[float, ...] = (float(rng.uniform(0.15, 0.25)), float(rng.uniform(0.4, 0.7)))
+    elif kind == "tree":
+        size = (float(rng.uniform(0.10, 0.25)), float(rng.uniform(1.5, 3.0)))
+    elif kind == "box":
+        size = (float(rng.uniform(0.2, 0.5)), float(rng.uniform(0.2, 0.5)), float(rng.uniform(0.3, 0.8)))
+    elif kind == "wall":
+        size = (float(rng.uniform(1.0, 2.0)), 0.08, float(rng.uniform(0.8, 1.2)))
+    else:
+        size = (float(rng.uniform(1.6, 1.85)),)
+    return Obstacle(kind, x, y, yaw, size)
+
+
+def _sample_goals(
+    layout: SceneSpec, n_goals: int, rng: np.random.Generator
+) -> tuple[tuple[float, float], ...]:
+    lim = layout.arena_half_m - _GOAL_MARGIN_M
+    goals: list[tuple[float, float]] = []
+    prev = layout.start[:2]
+    for _ in range(n_goals):
+        for _try in range(2000):
+            xy = rng.uniform(-lim, lim, size=2)
+            if math.hypot(xy[0] - prev[0], xy[1] - prev[1]) < _GOAL_MIN_STEP_M:
+                continue
+            if layout.in_obstacle(xy[None], _GOAL_OBSTACLE_CLEAR_M)[0]:
+                continue
+            if any(p.contains(xy[None], _GOAL_POOL_CLEAR_M)[0] for p in layout.pools):
+                continue
+            goals.append((float(xy[0]), float(xy[1])))
+            prev = goals[-1]
+            break
+        else:
+            raise ConfigError(f"scene {layout.name!r} seed {layout.seed}: no free spot for goal {len(goals)}")
+    return tuple(goals)
+
+
+# ----------------------------------------------------------------------------------------------- MJCF
+
+
+@dataclass(frozen=True)
+class SceneMjcf:
+    """MJCF fragments of a scene: `asset` goes inside ``<asset>``, `worldbody` inside ``<worldbody>``."""
+
+    asset: str
+    worldbody: str
+
+
+def _f(values: tuple[float, ...] | list[float]) -> str:
+    return " ".join(f"{v:.6g}" for v in values)
+
+
+def _yaw_quat(yaw: float) -> str:
+    return _f((math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)))
+
+
+def _cone_mesh(n: int = 16) -> str:
+    ring = [(math.cos(2 * math.pi * k / n), math.sin(2 * math.pi * k / n), 0.0) for k in range(n)]
+    verts = [*ring, (0.0, 0.0, 1.0)]
+    return _f([c for v in verts for c in v])
+
+
+def scene_mjcf_parts(spec: SceneSpec) -> SceneMjcf:
+    """MJCF for the ground (geom "ground"), pools ("pool_<i>") and obstacles ("obs_<i>_<part>").
+
+    Pools are slabs with priority POOL_PRIORITY so their friction wins over the feet's; obstacles are static
+    world geoms that collide with the robot (default contype/conaffinity 1).
+    """
+    ground_half = spec.arena_half_m + 3.0
+    lines = [
+        f'<geom name="ground" type="plane" size="{ground_half:.6g} {ground_half:.6g} 0.1" '
+        f'rgba="{_f(GRASS_RGBA)}" '
+        f'friction="{spec.grass_friction:.6g} 0.02 0.01" priority="1" condim="3"/>'
+    ]
+    slab = 0.01
+    for i, pool in enumerate(spec.pools):
+        common = (
+            f'name="pool_{i}" rgba="{_f(POOL_RGBA)}" friction="{pool.friction:.6g} 0.005 0.0001" '
+            f'priority="{POOL_PRIORITY}" condim="3"'
+        )
+        z = POOL_TOP_M - slab
+        if pool.shape == "disk":
+            lines.append(
+                f'<geom {common} type="cylinder" size="{pool.size[0]:.6g} {slab}" pos="{pool.x:.6g} '
+                f'{pool.y:.6g} {z:.6g}"/>'
+            )
+        else:
+            lines.append(
+                f'<geom {common} type="box" size="{pool.size[0]:.6g} {pool.size[1]:.6g} {slab}" '
+                f'pos="{pool.x:.6g} {pool.y:.6g} {z:.6g}" quat="{_yaw_quat(pool.yaw)}"/>'
+            )
+    for i, obs in enumerate(spec.obstacles):
+        lines.append(_obstacle_xml(i, obs))
+    verts = _cone_mesh()
+    asset = "".join(
+        f'<mesh name="scene_cone_{i}" scale="{o.size[0]:.6g} {o.size[0]:.6g} {o.size[1]:.6g}" '
+        f'vertex="{verts}"/>'
+        for i, o in enumerate(spec.obstacles)
+        if o.kind == "cone"
+    )
+    return SceneMjcf(asset=asset, worldbody="\n    ".join(lines))
+
+
+def _obstacle_xml(i: int, o: Obstacle) -> str:
+    rgba = _f(OBSTACLE_RGBA[o.kind])
+    name = f"obs_{i}"
+    if o.kind == "cone":
+        r, h = o.size
+        return (
+            f'<geom name="{name}_cone" type="mesh" mesh="scene_cone_{i}" pos="{o.x:.6g} {o.y:.6g} 0" '
+            f'rgba="{rgba}"/>'
+        )
+    if o.kind == "tree":
+        r, h = o.size
+        return (
+            f'<geom name="{name}_trunk" type="cylinder" size="{r:.6g} {h / 2:.6g}" '
+            f'pos="{o.x:.6g} {o.y:.6g} {h / 2:.6g}" rgba="{rgba}"/>'
+        )
+    if o.kind in ("box", "wall"):
+        hx, hy, h = o.size
+        return (
+            f'<geom name="{name}_{o.kind}" type="box" size="{hx:.6g} {hy:.6g} {h / 2:.6g}" '
+            f'pos="{o.x:.6g} {o.y:.6g} {h / 2:.6g}" quat="{_yaw_quat(o.yaw)}" rgba="{rgba}"/>'
+        )
+    return _human_xml(name, o)
+
+
+def _human_xml(name: str, o: Obstacle) -> str:
+    s = o.size[0] / 1.75
+    q = _yaw_quat(o.yaw)
+    body = _f(OBSTACLE_RGBA["human"])
+    skin = _f(SKIN_RGBA)
+    legs = 0.85 * s
+    parts = [
+        f'<geom name="{name}_legl" type="capsule" size="{0.07 * s:.4g}" fromto="0 0.1 {0.07 * s:.4g} 0 0.1 '
+        f'{legs:.4g}" rgba="{body}"/>',
+        f'<geom name="{name}_legr" type="capsule" size="{0.07 * s:.4g}" fromto="0 -0.1 {0.07 * s:.4g} 0 -0.1 '
+        f'{legs:.4g}" rgba="{body}"/>',
+        f'<geom name="{name}_torso" type="box" size="{0.12 * s:.4g} {0.2 * s:.4g} {0.28 * s:.4g}" '
+        f'pos="0 0 {legs + 0.26 * s:.4g}" rgba="{body}"/>',
+        f'<geom name="{name}_arml" type="capsule" size="{0.05 * s:.4g}" '
+        f'fromto="0 {0.26 * s:.4g} {legs + 0.5 * s:.4g} '
+        f'0 {0.27 * s:.4g} {legs:.4g}" rgba="{skin}"/>',
+        f'<geom name="{name}_armr" type="capsule" size="{0.05 * s:.4g}" fromto="0 {-0.26 * s:.4g} '
+        f'{legs + 0.5 * s:.4g} 0 {-0.27 * s:.4g} {legs:.4g}" rgba="{skin}"/>',
+        f'<geom name="{name}_head" type="sphere" size="{0.11 * s:.4g}" pos="0 0 {1.75 * s - 0.11 * s:.4g}" '
+        f'rgba="{skin}"/>',
+    ]
+    return f'<body name="{name}" pos="{o.x:.6g} {o.y:.6g} 0" quat="{q}">' + "".join(parts) + "</body>"
+
+
+__all__ = [
+    "GOAL_RADIUS_M",
+    "GOAL_SEEDS",
+    "GRASS_FRICTION",
+    "GRASS_RGBA",
+    "OBSTACLE_KINDS",
+    "POOL_FRICTION_RANGE",
+    "POOL_PRIORITY",
+    "POOL_RGBA",
+    "PRESETS",
+    "SCENE_NAMES",
+    "Obstacle",
+    "Pool",
+    "SceneMjcf",
+    "ScenePreset",
+    "SceneSpec",
+    "generate_scene",
+    "scene_mjcf_parts",
+]
