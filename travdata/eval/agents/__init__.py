@@ -1,3 +1,41 @@
-"""Learners sharing one core: RLPD, vanilla SAC, SAC + BC and BC."""
+"""Learners sharing one core: RLPD, vanilla SAC, SAC + BC and BC, with their buffers and networks."""
 
-__all__: list[str] = []
+from travdata.eval.agents.bc import BCLearner
+from travdata.eval.agents.buffers import Batch, MixedSampler, ReplayBuffer
+from travdata.eval.agents.config import BCConfig, SACConfig, rlpd, sac, sac_bc
+from travdata.eval.agents.errors import CheckpointError
+from travdata.eval.agents.loop import LoopConfig, evaluate, run_online
+from travdata.eval.agents.offline import (
+    PlannerActionBounds,
+    PlannerColumns,
+    build_transitions,
+    offline_buffer,
+    read_planner_columns,
+)
+from travdata.eval.agents.protocol import Learner, load_learner, make_learner
+from travdata.eval.agents.sac import SACLearner
+
+__all__ = [
+    "BCConfig",
+    "BCLearner",
+    "Batch",
+    "CheckpointError",
+    "Learner",
+    "LoopConfig",
+    "MixedSampler",
+    "PlannerActionBounds",
+    "PlannerColumns",
+    "ReplayBuffer",
+    "SACConfig",
+    "SACLearner",
+    "build_transitions",
+    "evaluate",
+    "load_learner",
+    "make_learner",
+    "offline_buffer",
+    "read_planner_columns",
+    "rlpd",
+    "run_online",
+    "sac",
+    "sac_bc",
+]

@@ -1,0 +1,94 @@
+"""Behaviour cloning: the SAC actor's mode regressed onto demonstrated actions (offline pairs only)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from travdata.eval.agents.buffers import Batch
+from travdata.eval.agents.checkpoint import (
+    load_checkpoint,
+    load_module,
+    load_optimizer,
+    optimizer_tensors,
+    save_checkpoint,
+)
+from travdata.eval.agents.config import BCConfig, config_from_dict, config_to_dict
+from travdata.eval.agents.errors import CheckpointError
+from travdata.eval.agents.networks import TanhGaussianActor
+
+
+class BCLearner:
+    """Minimises mean squared error between tanh(mean) of the actor and the batch's actions.
+
+    Uses only (obs, action) of each row; rewards and next observations are ignored. Sharing the actor class
+    with SAC means a BC policy is evaluated by the same `act` path as every other learner.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, config: BCConfig, device: str = "cpu") -> None:
+        self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
+        self.generator = torch.Generator(device=device).manual_seed(config.seed)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(config.seed)
+            self.actor = TanhGaussianActor(obs_dim, action_dim, config.hidden_dims).to(device)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
+        self.steps = 0
+
+    @property
+    def batch_rows(self) -> int:
+        """Rows `update` expects."""
+        return self.config.batch_size
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One Adam step on the batch's (obs, action) pairs; returns {'losses/bc': mse}."""
+        loss = (self.actor.mode(batch.obs) - batch.action).pow(2).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.actor_opt.step()
+        self.steps += 1
+        return {"losses/bc": float(loss.detach())}
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        """The cloned action in [-1, 1] for obs (obs_dim,) or (N, obs_dim); BC always acts by its mode."""
+        x = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
+        single = x.dim() == 1
+        out = self.actor.mode(x[None] if single else x).cpu().numpy()
+        return out[0] if single else out
+
+    def save(self, path: Path) -> None:
+        """Write a checkpoint directory (safetensors + JSON)."""
+        tensors = {f"actor.{k}": v for k, v in self.actor.state_dict().items()}
+        opt_tensors, groups = optimizer_tensors(self.actor_opt, "actor_opt")
+        tensors |= opt_tensors
+        tensors["generator"] = self.generator.get_state()
+        state = {
+            "learner": "BCLearner",
+            "config": config_to_dict(self.config),
+            "obs_dim": self.obs_dim,
+            "action_dim": self.action_dim,
+            "steps": self.steps,
+            "optimizers": {"actor_opt": groups},
+        }
+        save_checkpoint(path, tensors, state)
+
+    @classmethod
+    def load(cls, path: Path, device: str = "cpu") -> BCLearner:
+        """Rebuild a learner from `save`'s directory."""
+        tensors, state = load_checkpoint(path)
+        if state.get("learner") != "BCLearner":
+            raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a BCLearner")
+        config = config_from_dict(state["config"], str(path))
+        if not isinstance(config, BCConfig):
+            raise CheckpointError(f"{path}: config kind {type(config).__name__} is not BCConfig")
+        learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device)
+        load_module(learner.actor, tensors, "actor", Path(path))
+        load_optimizer(learner.actor_opt, tensors, "actor_opt", state["optimizers"]["actor_opt"])
+        learner.generator.set_state(tensors["generator"])
+        learner.steps = int(state["steps"])
+        return learner
+
+
+__all__ = ["BCLearner"]

@@ -1,0 +1,93 @@
+"""Learner checkpoints as a directory: tensors in `model.safetensors`, everything else in `state.json`.
+
+Neither file can run code when loaded (no pickle), so a checkpoint from elsewhere is safe to open. Optimiser
+moments and the learner's random generator are saved too, so a resumed run continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from travdata.eval.agents.errors import CheckpointError
+
+TENSORS_FILE = "model.safetensors"
+"""Name of the tensor file inside a checkpoint directory."""
+STATE_FILE = "state.json"
+"""Name of the JSON file (config, counters, optimiser hyper-parameters) inside a checkpoint directory."""
+FORMAT = "travdata.learner/1"
+"""Format tag written into state.json and checked on load."""
+
+
+def optimizer_tensors(opt: torch.optim.Optimizer, prefix: str) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """Split an optimiser's state dict into tensors (keyed `prefix.<param>.<name>`) and JSON-ready groups."""
+    sd = opt.state_dict()
+    tensors = {}
+    for pid, state in sd["state"].items():
+        for name, value in state.items():
+            tensors[f"{prefix}.{pid}.{name}"] = torch.as_tensor(value).clone()
+    return tensors, {"param_groups": sd["param_groups"], "state_ids": sorted(sd["state"])}
+
+
+def load_optimizer(
+    opt: torch.optim.Optimizer, tensors: dict[str, torch.Tensor], prefix: str, groups: dict[str, Any]
+) -> None:
+    """Inverse of `optimizer_tensors`: restore moments and step counts into `opt`."""
+    state: dict[int, dict[str, torch.Tensor]] = {}
+    for key, value in tensors.items():
+        if key.startswith(prefix + "."):
+            pid, name = key[len(prefix) + 1 :].split(".", 1)
+            state.setdefault(int(pid), {})[name] = value
+    if sorted(state) != groups["state_ids"]:
+        raise CheckpointError(f"optimiser '{prefix}': saved state ids {groups['state_ids']} != found {sorted(state)}")
+    opt.load_state_dict({"state": state, "param_groups": groups["param_groups"]})
+
+
+def save_checkpoint(path: Path, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:
+    """Write `tensors` and the JSON-ready `state` into directory `path` (created if missing)."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    save_file({k: v.detach().contiguous().cpu() for k, v in tensors.items()}, str(path / TENSORS_FILE))
+    (path / STATE_FILE).write_text(json.dumps({"format": FORMAT, **state}, indent=1))
+
+
+def load_checkpoint(path: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """Read a checkpoint directory written by `save_checkpoint`; CheckpointError says what is wrong."""
+    path = Path(path)
+    try:
+        state = json.loads((path / STATE_FILE).read_text())
+        tensors = load_file(str(path / TENSORS_FILE))
+    except (OSError, json.JSONDecodeError, SafetensorError) as err:
+        raise CheckpointError(
+            f"{path}: cannot read a learner checkpoint ({err}); expected {TENSORS_FILE} and {STATE_FILE} "
+            "written by Learner.save"
+        ) from err
+    if not isinstance(state, dict) or state.get("format") != FORMAT:
+        raise CheckpointError(f"{path / STATE_FILE}: format tag is not '{FORMAT}'; not a travdata learner")
+    return tensors, state
+
+
+def load_module(module: torch.nn.Module, tensors: dict[str, torch.Tensor], prefix: str, where: Path) -> None:
+    """Load the `prefix.`-keyed tensors into `module`, failing on missing, extra or misshapen entries."""
+    sub = {k[len(prefix) + 1 :]: v for k, v in tensors.items() if k.startswith(prefix + ".")}
+    try:
+        module.load_state_dict(sub, strict=True)
+    except RuntimeError as err:
+        raise CheckpointError(f"{where}: '{prefix}' weights do not fit the configured network: {err}") from err
+
+
+__all__ = [
+    "FORMAT",
+    "STATE_FILE",
+    "TENSORS_FILE",
+    "load_checkpoint",
+    "load_module",
+    "load_optimizer",
+    "optimizer_tensors",
+    "save_checkpoint",
+]

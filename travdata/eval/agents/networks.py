@@ -1,0 +1,177 @@
+"""Networks the learners share: batched ensemble critics, a tanh-Gaussian actor and a learned temperature.
+
+The critic ensemble keeps one weight tensor per layer with a leading ensemble dimension, so ten critics cost
+one batched matrix multiply per layer instead of ten small ones, and a subset of members (RLPD's two target
+critics) can be evaluated by indexing the weights rather than running every member.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+LOG_STD_MIN = -10.0
+"""Lower clamp of the actor's log standard deviation (keeps log-probabilities finite)."""
+LOG_STD_MAX = 2.0
+"""Upper clamp of the actor's log standard deviation."""
+
+
+class EnsembleLinear(nn.Module):
+    """`n` independent affine maps stored as one (n, in, out) weight; input (n, B, in) or shared (B, in)."""
+
+    def __init__(self, in_features: int, out_features: int, n: int) -> None:
+        super().__init__()
+        self.in_features, self.out_features, self.n = in_features, out_features, n
+        self.weight = nn.Parameter(torch.empty(n, in_features, out_features))
+        self.bias = nn.Parameter(torch.empty(n, 1, out_features))
+        bound = 1.0 / math.sqrt(in_features)
+        # torch.nn.Linear's default law (kaiming-uniform with a=sqrt(5) is U(-1/sqrt(in), 1/sqrt(in))),
+        # drawn independently for every member.
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: torch.Tensor, members: torch.Tensor | None = None) -> torch.Tensor:
+        """Apply the members (all, or those in `members`, an int64 index vector) -> (k, B, out)."""
+        weight, bias = self.weight, self.bias
+        if members is not None:
+            weight, bias = weight.index_select(0, members), bias.index_select(0, members)
+        if x.dim() == 2:
+            return torch.matmul(x, weight) + bias
+        return torch.baddbmm(bias, x, weight)
+
+
+class EnsembleLayerNorm(nn.Module):
+    """LayerNorm over the feature axis with a separate gain and offset per ensemble member."""
+
+    def __init__(self, features: int, n: int, eps: float = 1e-5) -> None:
+        super().__init__()
+        self.eps = eps
+        self.weight = nn.Parameter(torch.ones(n, 1, features))
+        self.bias = nn.Parameter(torch.zeros(n, 1, features))
+
+    def forward(self, x: torch.Tensor, members: torch.Tensor | None = None) -> torch.Tensor:
+        """Normalise x (k, B, features) and apply the members' affine parameters."""
+        weight, bias = self.weight, self.bias
+        if members is not None:
+            weight, bias = weight.index_select(0, members), bias.index_select(0, members)
+        return F.layer_norm(x, x.shape[-1:], eps=self.eps) * weight + bias
+
+
+def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None) -> torch.Tensor:
+    """Inverted dropout whose mask comes from `generator`, so runs and resumed runs repeat exactly."""
+    if p <= 0.0:
+        return x
+    keep = torch.rand(x.shape, generator=generator, dtype=x.dtype, device=x.device) >= p
+    return x * keep / (1.0 - p)
+
+
+class EnsembleCritic(nn.Module):
+    """`n` Q-functions Q_i(o, a) as one batched MLP; DroQ-style dropout and LayerNorm are options.
+
+    Layer order per hidden layer follows DroQ/RLPD: linear -> dropout -> LayerNorm -> ReLU.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        hidden_dims: tuple[int, ...],
+        n: int,
+        layer_norm: bool = False,
+        dropout: float = 0.0,
+    ) -> None:
+        super().__init__()
+        self.n, self.dropout = n, dropout
+        dims = (obs_dim + action_dim, *hidden_dims)
+        self.layers = nn.ModuleList(EnsembleLinear(i, o, n) for i, o in zip(dims[:-1], dims[1:], strict=True))
+        self.norms = nn.ModuleList(EnsembleLayerNorm(o, n) for o in hidden_dims) if layer_norm else None
+        self.head = EnsembleLinear(dims[-1], 1, n)
+
+    def forward(
+        self,
+        obs: torch.Tensor,
+        action: torch.Tensor,
+        members: torch.Tensor | None = None,
+        generator: torch.Generator | None = None,
+        train: bool = True,
+    ) -> torch.Tensor:
+        """Q-values (k, B) for obs (B, obs_dim) and action (B, action_dim); k = n or len(members).
+
+        Dropout is active when `train` is true and the config asks for it (DroQ applies it in every
+        critic evaluation during training, targets included).
+        """
+        x = torch.cat([obs, action], dim=-1)
+        for i, layer in enumerate(self.layers):
+            x = layer(x, members)
+            if train:
+                x = seeded_dropout(x, self.dropout, generator)
+            if self.norms is not None:
+                x = self.norms[i](x, members)
+            x = F.relu(x)
+        return self.head(x, members).squeeze(-1)
+
+
+def mlp(in_dim: int, hidden_dims: tuple[int, ...], out_dim: int) -> nn.Sequential:
+    """A plain ReLU MLP (the actor's trunk)."""
+    dims = (in_dim, *hidden_dims)
+    layers: list[nn.Module] = []
+    for i, o in zip(dims[:-1], dims[1:], strict=True):
+        layers += [nn.Linear(i, o), nn.ReLU()]
+    layers.append(nn.Linear(dims[-1], out_dim))
+    return nn.Sequential(*layers)
+
+
+class TanhGaussianActor(nn.Module):
+    """pi(a | o): a Gaussian squashed by tanh, so actions lie in (-1, 1) per dimension."""
+
+    def __init__(self, obs_dim: int, action_dim: int, hidden_dims: tuple[int, ...]) -> None:
+        super().__init__()
+        self.net = mlp(obs_dim, hidden_dims, 2 * action_dim)
+
+    def _mean_log_std(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean, log_std = self.net(obs).chunk(2, dim=-1)
+        return mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def mode(self, obs: torch.Tensor) -> torch.Tensor:
+        """The deterministic action tanh(mean), shape (B, action_dim)."""
+        return torch.tanh(self._mean_log_std(obs)[0])
+
+    def sample(
+        self, obs: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised sample (B, action_dim) and its log-probability (B,) under the squashed law."""
+        mean, log_std = self._mean_log_std(obs)
+        std = log_std.exp()
+        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
+        pre = mean + std * eps
+        action = torch.tanh(pre)
+        gauss_logp = (-0.5 * eps.pow(2) - log_std - 0.5 * math.log(2.0 * math.pi)).sum(-1)
+        # log(1 - tanh(x)^2) written stably as 2 * (log 2 - x - softplus(-2x)).
+        squash = (2.0 * (math.log(2.0) - pre - F.softplus(-2.0 * pre))).sum(-1)
+        return action, gauss_logp - squash
+
+
+class Temperature(nn.Module):
+    """SAC's entropy weight alpha = exp(log_alpha), learned towards a target entropy."""
+
+    def __init__(self, initial: float) -> None:
+        super().__init__()
+        self.log_alpha = nn.Parameter(torch.tensor(math.log(initial), dtype=torch.float32))
+
+    def forward(self) -> torch.Tensor:
+        """The current alpha (a scalar tensor)."""
+        return self.log_alpha.exp()
+
+
+__all__ = [
+    "EnsembleCritic",
+    "EnsembleLayerNorm",
+    "EnsembleLinear",
+    "TanhGaussianActor",
+    "Temperature",
+    "mlp",
+    "seeded_dropout",
+]

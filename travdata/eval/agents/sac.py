@@ -1,0 +1,176 @@
+"""The SAC-family learner: RLPD, vanilla SAC and SAC + BC are one update rule with config switches.
+
+Per `update(batch)`: `utd_ratio` critic steps (each on its own minibatch; TD target = min over a random
+subset of `num_min_qs` target critics, only those evaluated), a Polyak update of the targets after each,
+then one actor step and one temperature step on the last minibatch. The actor maximises the ensemble mean
+Q (RLPD); with `bc_weight > 0` its loss is rescaled by bc_weight / mean|Q| and an MSE to the offline actions
+is added (TD3+BC's normalisation).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from travdata.eval.agents.buffers import Batch
+from travdata.eval.agents.checkpoint import (
+    load_checkpoint,
+    load_module,
+    load_optimizer,
+    optimizer_tensors,
+    save_checkpoint,
+)
+from travdata.eval.agents.config import SACConfig, config_from_dict, config_to_dict
+from travdata.eval.agents.errors import CheckpointError
+from travdata.eval.agents.networks import EnsembleCritic, TanhGaussianActor, Temperature
+
+
+class SACLearner:
+    """RLPD / SAC / SAC + BC on flat observations (B, obs_dim) and actions in [-1, 1]^action_dim."""
+
+    def __init__(self, obs_dim: int, action_dim: int, config: SACConfig, device: str = "cpu") -> None:
+        self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
+        self.generator = torch.Generator(device=device).manual_seed(config.seed)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(config.seed)
+            self.actor = TanhGaussianActor(obs_dim, action_dim, config.hidden_dims).to(device)
+            self.critic = EnsembleCritic(
+                obs_dim,
+                action_dim,
+                config.hidden_dims,
+                config.num_qs,
+                layer_norm=config.critic_layer_norm,
+                dropout=config.critic_dropout,
+            ).to(device)
+        self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
+        self.temperature = Temperature(config.init_temperature).to(device)
+        self.target_entropy = -config.target_entropy_scale * action_dim
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        self.temperature_opt = torch.optim.Adam(self.temperature.parameters(), lr=config.temperature_lr)
+        self.steps = 0
+
+    @property
+    def batch_rows(self) -> int:
+        """Rows `update` expects: utd_ratio minibatches of batch_size."""
+        return self.config.batch_size * self.config.utd_ratio
+
+    def _target_members(self) -> torch.Tensor | None:
+        n, k = self.config.num_qs, self.config.num_min_qs
+        if k == n:
+            return None
+        return torch.randperm(n, generator=self.generator, device=self.device)[:k]
+
+    def _critic_step(self, mb: Batch) -> dict[str, torch.Tensor]:
+        cfg = self.config
+        with torch.no_grad():
+            alpha = self.temperature()
+            next_action, next_logp = self.actor.sample(mb.next_obs, self.generator)
+            next_q = self.target_critic(
+                mb.next_obs, next_action, self._target_members(), self.generator
+            ).min(dim=0).values
+            if cfg.backup_entropy:
+                next_q = next_q - alpha * next_logp
+            target = mb.reward + cfg.gamma * (1.0 - mb.done) * next_q
+        q = self.critic(mb.obs, mb.action, None, self.generator)
+        loss = (q - target).pow(2).mean()
+        self.critic_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.critic_opt.step()
+        with torch.no_grad():
+            for p, tp in zip(self.critic.parameters(), self.target_critic.parameters(), strict=True):
+                tp.lerp_(p, cfg.tau)
+        return {"losses/critic": loss.detach(), "train/q_mean": q.detach().mean()}
+
+    def _actor_step(self, mb: Batch) -> dict[str, torch.Tensor]:
+        cfg = self.config
+        self.critic.requires_grad_(False)
+        try:
+            action, logp = self.actor.sample(mb.obs, self.generator)
+            q = self.critic(mb.obs, action, None, self.generator).mean(dim=0)
+            alpha = self.temperature().detach()
+            loss = (alpha * logp - q).mean()
+            metrics = {"losses/actor": loss.detach(), "train/entropy": -logp.detach().mean()}
+            if cfg.bc_weight > 0.0:
+                scale = cfg.bc_weight / q.abs().mean().detach().clamp(min=1e-6)
+                err = (self.actor.mode(mb.obs) - mb.action).pow(2).mean(dim=-1)
+                bc = (err * mb.offline).sum() / mb.offline.sum().clamp(min=1.0)
+                loss = scale * loss + bc
+                metrics["losses/bc"] = bc.detach()
+            self.actor_opt.zero_grad(set_to_none=True)
+            loss.backward()
+            self.actor_opt.step()
+        finally:
+            self.critic.requires_grad_(True)
+        temp_loss = (self.temperature() * (-logp.detach() - self.target_entropy)).mean()
+        self.temperature_opt.zero_grad(set_to_none=True)
+        temp_loss.backward()
+        self.temperature_opt.step()
+        metrics["losses/temperature"] = temp_loss.detach()
+        metrics["train/alpha"] = self.temperature().detach()
+        return metrics
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One learner step on `batch_rows` rows (utd_ratio minibatches); returns float metrics."""
+        b, utd = self.config.batch_size, self.config.utd_ratio
+        if len(batch) != b * utd:
+            raise ValueError(f"SACLearner.update needs {b * utd} rows (batch_size x utd_ratio), got {len(batch)}")
+        for i in range(utd):
+            metrics = self._critic_step(batch.slice(i * b, (i + 1) * b))
+        metrics |= self._actor_step(batch.slice((utd - 1) * b, utd * b))
+        self.steps += 1
+        return {k: float(v) for k, v in metrics.items()}
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """Actions in [-1, 1] for obs (obs_dim,) or (N, obs_dim); sampled unless `deterministic`."""
+        x = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
+        single = x.dim() == 1
+        x = x[None] if single else x
+        a = self.actor.mode(x) if deterministic else self.actor.sample(x, self.generator)[0]
+        out = a.cpu().numpy()
+        return out[0] if single else out
+
+    def save(self, path: Path) -> None:
+        """Write a checkpoint directory (safetensors + JSON) from which `load` resumes exactly."""
+        tensors: dict[str, torch.Tensor] = {}
+        for name in ("actor", "critic", "target_critic", "temperature"):
+            tensors |= {f"{name}.{k}": v for k, v in getattr(self, name).state_dict().items()}
+        groups = {}
+        for name in ("actor_opt", "critic_opt", "temperature_opt"):
+            t, groups[name] = optimizer_tensors(getattr(self, name), name)
+            tensors |= t
+        tensors["generator"] = self.generator.get_state()
+        state = {
+            "learner": "SACLearner",
+            "config": config_to_dict(self.config),
+            "obs_dim": self.obs_dim,
+            "action_dim": self.action_dim,
+            "steps": self.steps,
+            "optimizers": groups,
+        }
+        save_checkpoint(path, tensors, state)
+
+    @classmethod
+    def load(cls, path: Path, device: str = "cpu") -> SACLearner:
+        """Rebuild a learner from `save`'s directory, optimiser and generator state included."""
+        tensors, state = load_checkpoint(path)
+        if state.get("learner") != "SACLearner":
+            raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a SACLearner")
+        config = config_from_dict(state["config"], str(path))
+        if not isinstance(config, SACConfig):
+            raise CheckpointError(f"{path}: config kind {type(config).__name__} is not SACConfig")
+        learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device)
+        for name in ("actor", "critic", "target_critic", "temperature"):
+            load_module(getattr(learner, name), tensors, name, Path(path))
+        for name in ("actor_opt", "critic_opt", "temperature_opt"):
+            load_optimizer(getattr(learner, name), tensors, name, state["optimizers"][name])
+        learner.generator.set_state(tensors["generator"])
+        learner.steps = int(state["steps"])
+        return learner
+
+
+__all__ = ["SACLearner"]
