@@ -2,9 +2,152 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Annotated
+
 import typer
 
 app = typer.Typer(
     help="Simulate the Go1-sized quadruped in MuJoCo: record ROS logs, view scenes, fit the locomotion critic.",
     no_args_is_help=True,
 )
+
+
+# --- LOCO: locomotion controller tracking report and critic fitting ---------------------------------------
+
+
+@app.command("track")
+def track(
+    friction: Annotated[
+        list[float] | None,
+        typer.Option(
+            "--friction", help="Ground friction(s) to test; repeat the option. Default: 1.0 and 0.15."
+        ),
+    ] = None,
+    seconds: float = typer.Option(
+        4.0, "--seconds", help="Seconds each command is held (the first 1 s is ignored)."
+    ),
+    per_command: bool = typer.Option(False, "--per-command", help="Also print one row per command."),
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Write the full report to this JSON file.")
+    ] = None,
+) -> None:
+    """Measure the trot controller's velocity tracking over the command range on flat and slippery ground."""
+    import json
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from travdata.sim.tracking import DEFAULT_COMMANDS, tracking_report
+
+    report = tracking_report(DEFAULT_COMMANDS, friction or [1.0, 0.15], seconds=seconds)
+    table = Table(title=f"trot tracking, {len(DEFAULT_COMMANDS)} commands x {seconds:g} s each")
+    for col in (
+        "friction",
+        "lin RMSE m/s",
+        "worst m/s",
+        "yaw RMSE rad/s",
+        "shake rad/s",
+        "slip m/s",
+        "falls",
+    ):
+        table.add_column(col, justify="right")
+    for mu, (summary, _) in report.items():
+        table.add_row(
+            f"{mu:g}",
+            f"{summary.lin_rmse_m_s:.3f}",
+            f"{summary.worst_lin_rmse_m_s:.3f}",
+            f"{summary.yaw_rmse_rad_s:.3f}",
+            f"{summary.shake_rad_s:.3f}",
+            f"{summary.slip_m_s:.3f}",
+            str(summary.falls),
+        )
+    console = Console()
+    console.print(table)
+    if per_command:
+        rows = Table(title="per command")
+        for col in ("friction", "vx", "vy", "yaw", "lin RMSE", "yaw RMSE", "shake", "fell"):
+            rows.add_column(col, justify="right")
+        for mu, (_, results) in report.items():
+            for r in results:
+                rows.add_row(
+                    f"{mu:g}",
+                    *(f"{c:+.2f}" for c in r.command),
+                    f"{r.lin_rmse_m_s:.3f}",
+                    f"{r.yaw_rmse_rad_s:.3f}",
+                    f"{r.shake_rad_s:.3f}",
+                    "yes" if r.fell else "no",
+                )
+        console.print(rows)
+    if json_out is not None:
+        payload = {
+            str(mu): {"summary": s.to_dict(), "results": [r.to_dict() for r in rs]}
+            for mu, (s, rs) in report.items()
+        }
+        json_out.write_text(json.dumps(payload, indent=2) + "\n")
+
+
+@app.command("fit-critic")
+def fit_critic_cmd(
+    out: Annotated[Path, typer.Option("--out", help="Where to write the critic (.safetensors).")] = Path(
+        "critic.safetensors"
+    ),
+    episodes: int = typer.Option(100, "--episodes", help="Rollout episodes (random commands and frictions)."),
+    episode_s: float = typer.Option(10.0, "--episode-seconds", help="Simulated seconds per episode."),
+    epochs: int = typer.Option(30, "--epochs", help="Regression epochs per TD(lambda) round."),
+    seed: int = typer.Option(0, "--seed", help="Seeds rollouts, initialisation and the validation split."),
+) -> None:
+    """Fit the trot controller's critic V^c by TD(lambda) policy evaluation and save it with its recipe.
+
+    The defaults reproduce the shipped travdata/sim/assets/critic.safetensors:
+    `travdata sim fit-critic --out travdata/sim/assets/critic.safetensors`.
+    """
+    import dataclasses
+    import os
+    import subprocess
+    import time
+
+    import torch
+
+    from travdata import __version__
+    from travdata.sim.critic import CriticFitConfig, fit_critic, save_critic
+
+    torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))
+    base = CriticFitConfig()
+    config = dataclasses.replace(
+        base,
+        rollout=dataclasses.replace(base.rollout, n_episodes=episodes, episode_s=episode_s, seed=seed),
+        epochs=epochs,
+        seed=seed,
+    )
+    start = time.perf_counter()
+    model, report = fit_critic(config)
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=False,
+            cwd=Path(__file__).parent,
+        ).stdout.strip()
+    except OSError:
+        commit = ""
+    recipe = {
+        "command": (
+            f"travdata sim fit-critic --episodes {episodes} --episode-seconds {episode_s:g} "
+            f"--epochs {epochs} --seed {seed}"
+        ),
+        "fit_config": config.to_dict(),
+        "fit_report": report.to_dict(),
+        "travdata_version": __version__,
+        "git_commit": commit,
+        "fit_seconds": round(time.perf_counter() - start, 1),
+    }
+    save_critic(out, model, recipe)
+    typer.echo(
+        f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB) and {out.with_suffix('.json')}: "
+        f"held-out RMSE {report.val_rmse:.3f} (return std {report.target_std:.3f}), explained variance "
+        f"{report.val_explained_variance:.3f}, mean V nominal "
+        f"{report.val_mean_value_nominal:.3f} vs slippery "
+        f"{report.val_mean_value_slippery:.3f}"
+    )
