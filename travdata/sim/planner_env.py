@@ -1,0 +1,312 @@
+"""The 5 Hz navigation-planner environment (Gymnasium): command changes in, RGB-D history and state out.
+
+Follows the paper's planner POMDP. The action is the change of the velocity command, clamped to
+`max_delta` and then to the controller's command bounds (so the action actually applied may be smaller; it
+is returned in `info["action"]` and becomes the next `prev_action`). One step runs `control_per_step`
+controller periods of 20 ms (10 at 5 Hz) with physics, then renders the head camera once.
+
+Observation (a Dict): ``depth`` (m, H, W) metres or its embedding, ``rgb`` (n, H, W, 3) uint8 or its
+embedding, ``velocity`` measured body (vx, vy, yaw rate), ``prev_action`` (3,), ``goal`` the vector to
+the active goal in the body frame (2,). Encoders are pluggable through the `FrameEncoder` protocol.
+
+Reward terms (``info["reward_terms"]``), with x the base position at the start of the step, v_xy the mean
+world-frame velocity over the step, v_x the mean body-frame forward velocity:
+``goal = v_xy . (x_goal - x) + 10 * arrived``, ``fov = v_x``, ``collision = -collided``,
+``terrain = -T`` from an optional `TerrainCost` hook (the traversability estimator); the reward is
+their sum weighted by `RewardWeights` (defaults: the paper's Stage-4 weights plus 1.0 on collisions).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+
+from travdata.errors import ConfigError
+from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
+from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
+from travdata.sim.scene import SceneSpec, generate_scene
+from travdata.sim.world import StepTruth, World
+
+PLANNER_HZ = 5.0
+ARRIVAL_BONUS = 10.0
+
+
+@runtime_checkable
+class FrameEncoder(Protocol):
+    """Maps a stack of frames to an embedding, e.g. a frozen CNN (``phi_depth`` / ``phi_rgb`` of the paper).
+
+    `output_shape` is given the stack's shape (k, H, W) or (k, H, W, 3) and returns the embedding's shape;
+    `__call__` takes the stack (float32 metres for depth, uint8 for colour) and returns a float32 array.
+    """
+
+    def output_shape(self, input_shape: tuple[int, ...]) -> tuple[int, ...]: ...
+
+    def __call__(self, frames: np.ndarray) -> np.ndarray: ...
+
+
+TerrainCost = Callable[[World], float]
+"""Hook returning the traversability cost T of the step just taken (it may read `world.controller`,
+`world.data`, `world.truth`); r_terrain = -T."""
+
+
+def pool_oracle_cost(world: World) -> float:
+    """A privileged stand-in for the estimator: T = 1 on pool ground, 0 on grass (for tests and baselines)."""
+    truth = world.truth
+    return 1.0 if truth is not None and truth.on_pool else 0.0
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (paper: 0.2 goal, 0.02 FoV, 0.5 terrain; collision weight unstated)."""
+
+    goal: float = 0.2
+    fov: float = 0.02
+    collision: float = 1.0
+    terrain: float = 0.5
+
+
+@dataclass(frozen=True)
+class PlannerEnvConfig:
+    """Everything that defines a planner environment instance."""
+
+    scene: str = "train"
+    seed: int | None = None
+    """Scene layout seed (None: the preset's default)."""
+    goal_index: int = 0
+    """Which entry of GOAL_SEEDS gives the goal sequence (reset(options={"goal_index": k}) overrides)."""
+    camera: CameraConfig = DEFAULT_CAMERA
+    n_depth: int = 4
+    """Depth frames in the observation (the paper's m + 1)."""
+    n_rgb: int = 1
+    """Colour frames in the observation (n + 1); 0 drops colour."""
+    max_delta: tuple[float, float, float] = (0.2, 0.15, 0.4)
+    """Largest command change per planner step (vx m/s, vy m/s, yaw rate rad/s)."""
+    control_per_step: int = 10
+    """Controller periods (20 ms) per planner step: 10 gives 5 Hz."""
+    episode_s: float = 120.0
+    """Truncation after this much simulated time."""
+    weights: RewardWeights = field(default_factory=RewardWeights)
+
+    def __post_init__(self) -> None:
+        if self.n_depth < 1 or self.n_rgb < 0:
+            raise ConfigError(f"n_depth must be >= 1 and n_rgb >= 0, got {self.n_depth}, {self.n_rgb}")
+        if self.control_per_step < 1:
+            raise ConfigError(f"control_per_step must be >= 1, got {self.control_per_step}")
+        if any(d <= 0 for d in self.max_delta):
+            raise ConfigError(f"max_delta entries must be positive, got {self.max_delta}")
+
+
+def goal_in_body(world: World) -> np.ndarray:
+    """Vector from the base to the active goal, rotated into the body (yaw) frame, metres."""
+    d = world.goal_xy - world.base_xy()
+    yaw = world.base_yaw()
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+
+
+class ObservationBuilder:
+    """Keeps the frame histories and assembles observations; shared by the env and the recorder."""
+
+    def __init__(
+        self,
+        config: PlannerEnvConfig,
+        depth_encoder: FrameEncoder | None = None,
+        rgb_encoder: FrameEncoder | None = None,
+    ) -> None:
+        self.config = config
+        self.depth_encoder = depth_encoder
+        self.rgb_encoder = rgb_encoder
+        h, w = config.camera.height, config.camera.width
+        self._depth: deque[np.ndarray] = deque(maxlen=config.n_depth)
+        self._rgb: deque[np.ndarray] = deque(maxlen=max(config.n_rgb, 1))
+        depth_shape = (config.n_depth, h, w)
+        rgb_shape = (config.n_rgb, h, w, 3)
+        spaces: dict[str, gym.Space] = {}
+        if depth_encoder is None:
+            spaces["depth"] = gym.spaces.Box(0.0, config.camera.max_depth_m, depth_shape, np.float32)
+        else:
+            spaces["depth"] = gym.spaces.Box(
+                -np.inf, np.inf, depth_encoder.output_shape(depth_shape), np.float32
+            )
+        if config.n_rgb:
+            if rgb_encoder is None:
+                spaces["rgb"] = gym.spaces.Box(0, 255, rgb_shape, np.uint8)
+            else:
+                spaces["rgb"] = gym.spaces.Box(
+                    -np.inf, np.inf, rgb_encoder.output_shape(rgb_shape), np.float32
+                )
+        spaces["velocity"] = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
+        spaces["prev_action"] = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
+        spaces["goal"] = gym.spaces.Box(-np.inf, np.inf, (2,), np.float32)
+        self.space = gym.spaces.Dict(spaces)
+
+    def reset(self, frame: RGBDFrame) -> None:
+        """Fill the histories with `frame` (the robot has seen nothing else yet)."""
+        self._depth.clear()
+        self._rgb.clear()
+        for _ in range(self._depth.maxlen or 1):
+            self._depth.append(frame.depth_m)
+        for _ in range(self._rgb.maxlen or 1):
+            self._rgb.append(frame.rgb)
+
+    def push(self, frame: RGBDFrame) -> None:
+        self._depth.append(frame.depth_m)
+        self._rgb.append(frame.rgb)
+
+    def build(self, world: World, prev_action: np.ndarray) -> dict[str, np.ndarray]:
+        """The observation dict for the current state (newest frame last in each stack)."""
+        depth = np.stack(self._depth)
+        obs: dict[str, np.ndarray] = {
+            "depth": depth
+            if self.depth_encoder is None
+            else np.asarray(self.depth_encoder(depth), np.float32)
+        }
+        if self.config.n_rgb:
+            rgb = np.stack(self._rgb)
+            obs["rgb"] = rgb if self.rgb_encoder is None else np.asarray(self.rgb_encoder(rgb), np.float32)
+        obs["velocity"] = world.body_velocity().astype(np.float32)
+        obs["prev_action"] = np.asarray(prev_action, np.float32)
+        obs["goal"] = goal_in_body(world).astype(np.float32)
+        return obs
+
+
+def reward_terms(info: Mapping[str, Any], terrain_cost: float = 0.0) -> dict[str, float]:
+    """The four reward terms from a step's `info` (see the module docstring); also used by tests."""
+    v_xy = np.asarray(info["v_xy"], dtype=float)
+    to_goal = np.asarray(info["to_goal"], dtype=float)
+    return {
+        "goal": float(v_xy @ to_goal) + ARRIVAL_BONUS * float(bool(info["arrived_any"])),
+        "fov": float(info["v_x"]),
+        "collision": -float(bool(info["collided_any"])),
+        "terrain": -float(terrain_cost),
+    }
+
+
+class PlannerEnv(gym.Env):
+    """The planner environment on one scene; `terrain_cost` plugs in r_terrain (None: 0)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": PLANNER_HZ}
+
+    def __init__(
+        self,
+        config: PlannerEnvConfig = PlannerEnvConfig(),
+        *,
+        depth_encoder: FrameEncoder | None = None,
+        rgb_encoder: FrameEncoder | None = None,
+        terrain_cost: TerrainCost | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self.config = config
+        self.scene: SceneSpec = generate_scene(config.scene, config.seed, config.goal_index)
+        self.world = World(self.scene, camera=config.camera)
+        self.terrain_cost = terrain_cost
+        self.render_mode = render_mode
+        self.obs_builder = ObservationBuilder(config, depth_encoder, rgb_encoder)
+        self.observation_space = self.obs_builder.space
+        delta = np.asarray(config.max_delta, dtype=np.float32)
+        self.action_space = gym.spaces.Box(-delta, delta, (3,), np.float32)
+        self.command = np.zeros(3)
+        self.prev_action = np.zeros(3)
+        self._max_steps = round(config.episode_s / (config.control_per_step * self.world.control_dt_s))
+        self._steps = 0
+        self._frame: RGBDFrame | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Restart at the scene's start pose; ``options={"goal_index": k}`` switches the goal sequence."""
+        super().reset(seed=seed)
+        if options and "goal_index" in options:
+            self.scene = generate_scene(self.config.scene, self.config.seed, int(options["goal_index"]))
+            self.world.scene = self.scene
+            self.world.goals = np.asarray(self.scene.goals, dtype=float)
+        truth = self.world.reset()
+        self.command = np.zeros(3)
+        self.prev_action = np.zeros(3)
+        self._steps = 0
+        self._frame = self.world.render()
+        self.obs_builder.reset(self._frame)
+        info = {**truth.to_info(), "command": self.command.copy(), "goal_xy": self.world.goal_xy}
+        return self.obs_builder.build(self.world, self.prev_action), info
+
+    def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        cfg = self.config
+        delta = np.clip(
+            np.asarray(action, dtype=float), -np.asarray(cfg.max_delta), np.asarray(cfg.max_delta)
+        )
+        command = np.clip(self.command + delta, COMMAND_LOW, COMMAND_HIGH)
+        applied = command - self.command
+        world = self.world
+        x0 = world.base_xy()
+        goal0 = world.goal_xy
+        t0 = world.time_s
+        collided = arrived = False
+        vx_sum = 0.0
+        truth: StepTruth | None = None
+        for _ in range(cfg.control_per_step):
+            truth = world.step(command)
+            collided |= truth.collided
+            arrived |= truth.arrived
+            vx_sum += float(world.body_velocity()[0])
+            if truth.fallen or world.done:
+                break
+        assert truth is not None
+        n = max(1, round((world.time_s - t0) / world.control_dt_s))
+        dt = world.time_s - t0
+        info: dict[str, Any] = {
+            **truth.to_info(),
+            "x": x0,
+            "goal_xy": goal0,
+            "to_goal": goal0 - x0,
+            "v_xy": (world.base_xy() - x0) / dt,
+            "v_x": vx_sum / n,
+            "collided_any": collided,
+            "arrived_any": arrived,
+            "command": command.copy(),
+            "action": applied.copy(),
+            "dt_s": dt,
+        }
+        cost = float(self.terrain_cost(world)) if self.terrain_cost is not None else 0.0
+        terms = reward_terms(info, cost)
+        w = cfg.weights
+        reward = w.goal * terms["goal"] + w.fov * terms["fov"] + w.collision * terms["collision"]
+        reward += w.terrain * terms["terrain"]
+        info["reward_terms"] = terms
+        info["terrain_cost"] = cost
+        self.command = command
+        self.prev_action = applied
+        self._steps += 1
+        self._frame = world.render()
+        self.obs_builder.push(self._frame)
+        obs = self.obs_builder.build(world, self.prev_action)
+        terminated = bool(world.done or truth.fallen)
+        truncated = bool(not terminated and self._steps >= self._max_steps)
+        return obs, float(reward), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """The last head-camera colour frame (rgb_array mode)."""
+        return None if self._frame is None else self._frame.rgb.copy()
+
+    def close(self) -> None:
+        if self.world.camera is not None:
+            self.world.camera.close()
+
+
+__all__ = [
+    "ARRIVAL_BONUS",
+    "PLANNER_HZ",
+    "FrameEncoder",
+    "ObservationBuilder",
+    "PlannerEnv",
+    "PlannerEnvConfig",
+    "RewardWeights",
+    "TerrainCost",
+    "goal_in_body",
+    "pool_oracle_cost",
+    "reward_terms",
+]

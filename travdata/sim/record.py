@@ -1,0 +1,365 @@
+"""Record a simulated run as a ROS log with the topics, types and rates of the recording contract.
+
+A demonstrator drives the robot at 5 Hz through a scene; the log holds what a real Go1 would publish
+(camera 15 Hz, odometry / joints 50 Hz, IMU 200 Hz, commands 5 Hz, goal 1 Hz and on every switch) plus the
+controller's state and ground truth, so `travdata convert logs` ingests it like a real run. Header stamps
+are simulation time plus `STAMP_OFFSET_NS`; each message's log time is its stamp plus 1 ms. Samples are
+taken at physics ticks (2 ms), so 200 Hz IMU stamps alternate 4 ms / 6 ms gaps and camera stamps are the
+first tick at or after each 1/15 s; stamps are always the true simulation time of the sample.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from travdata.errors import ConfigError
+from travdata.io.log_writer import LogWriter
+from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
+from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
+from travdata.sim.demonstrators import Demonstrator, PolicyDemonstrator, make_demonstrator
+from travdata.sim.planner_env import ObservationBuilder, PlannerEnvConfig
+from travdata.sim.scene import SceneSpec, generate_scene
+from travdata.sim.world import World
+
+STAMP_OFFSET_NS = 1_700_000_000 * 1_000_000_000
+"""Simulation time 0 is this ROS time."""
+LOG_DELAY_NS = 1_000_000
+"""Log (receive) time = header stamp + 1 ms."""
+RECORD_FORMATS = ("mcap", "rosbag2", "ros1")
+"""mcap: one plain ROS2 .mcap file; rosbag2: a sqlite3 rosbag2 folder; ros1: a .bag file."""
+
+TOPICS: dict[str, tuple[str, float]] = {
+    "/camera/color/image_raw": ("sensor_msgs/msg/Image", 15.0),
+    "/camera/depth/image_rect_raw": ("sensor_msgs/msg/Image", 15.0),
+    "/odom": ("nav_msgs/msg/Odometry", 50.0),
+    "/cmd_vel": ("geometry_msgs/msg/Twist", 5.0),
+    "/imu/data": ("sensor_msgs/msg/Imu", 200.0),
+    "/joint_states": ("sensor_msgs/msg/JointState", 50.0),
+    "/goal_pose": ("geometry_msgs/msg/PoseStamped", 1.0),
+    "/locomotion/state": (LOCOMOTION_STATE_TYPE, 50.0),
+    "/ground_truth": (GROUND_TRUTH_TYPE, 50.0),
+}
+"""Topic -> (message type, nominal rate in Hz). /goal_pose also fires on every goal switch."""
+
+CAMERA_HZ = 15.0
+IMU_HZ = 200.0
+GOAL_HZ = 1.0
+PLANNER_HZ = 5.0
+FRAME_ODOM, FRAME_BASE, FRAME_CAMERA = "odom", "base", "camera"
+
+
+@dataclass(frozen=True)
+class RecordSummary:
+    """What a recording produced."""
+
+    path: Path
+    fmt: str
+    scene: str
+    demonstrator: str
+    seconds: float
+    """Simulated seconds recorded (less than asked if all goals were reached or the robot fell)."""
+    messages: dict[str, int] = field(default_factory=dict)
+    goals_reached: int = 0
+    collision_count: int = 0
+    pool_time_s: float = 0.0
+    path_length_m: float = 0.0
+    fallen: bool = False
+    trajectory_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    """Base (x, y) at 50 Hz, for `travdata sim view`."""
+
+
+def _check_path(out: Path, fmt: str) -> None:
+    if fmt not in RECORD_FORMATS:
+        raise ConfigError(f"unknown recording format {fmt!r}; choose one of {RECORD_FORMATS}")
+    if fmt == "ros1" and out.suffix != ".bag":
+        raise ConfigError(f"{out}: a ros1 recording must end in .bag (readers pick the format from it)")
+    if fmt == "mcap" and out.suffix != ".mcap":
+        raise ConfigError(f"{out}: an mcap recording must end in .mcap")
+    if fmt == "rosbag2" and out.suffix in (".bag", ".mcap"):
+        raise ConfigError(f"{out}: a rosbag2 recording is a folder; drop the {out.suffix} suffix")
+
+
+class _Recorder:
+    """Turns simulator state into contract messages on one LogWriter."""
+
+    def __init__(self, writer: LogWriter, world: World) -> None:
+        import mujoco
+
+        from travdata.sim import robot as R
+
+        self.w = writer
+        self.world = world
+        m = world.model
+        self.counts: Counter[str] = Counter()
+        self._act = R.actuator_indices(m)
+        self._qidx = R.joint_qpos_indices(m)
+        self._didx = R.joint_dof_indices(m)
+        self._names = list(R.JOINT_NAMES)
+
+        def adr(name: str) -> slice:
+            i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            if i < 0:
+                raise ConfigError(f"robot model lacks sensor {name!r} needed for /imu/data")
+            a = int(m.sensor_adr[i])
+            return slice(a, a + int(m.sensor_dim[i]))
+
+        self._gyro, self._acc, self._quat = adr("imu_gyro"), adr("imu_acc"), adr("imu_quat")
+        self._zero9 = np.zeros(9)
+        self._zero36 = np.zeros(36)
+
+    def stamp_ns(self) -> int:
+        return STAMP_OFFSET_NS + round(self.world.time_s * 1e9)
+
+    def _put(self, topic: str, stamp_ns: int, message: Any) -> None:
+        self.w.write(topic, TOPICS[topic][0], stamp_ns + LOG_DELAY_NS, message)
+        self.counts[topic] += 1
+
+    def _vec3(self, v: np.ndarray) -> Any:
+        return self.w.msg("geometry_msgs/msg/Vector3", x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+    def _quat_ros(self, wxyz: np.ndarray) -> Any:
+        w, x, y, z = (float(c) for c in wxyz)
+        return self.w.msg("geometry_msgs/msg/Quaternion", x=x, y=y, z=z, w=w)
+
+    def images(self, frame: RGBDFrame) -> None:
+        stamp = self.stamp_ns()
+        h, wd = frame.rgb.shape[:2]
+        header = self.w.header(stamp, FRAME_CAMERA)
+        rgb = self.w.msg(
+            "sensor_msgs/msg/Image",
+            header=header,
+            height=h,
+            width=wd,
+            encoding="rgb8",
+            is_bigendian=0,
+            step=wd * 3,
+            data=np.ascontiguousarray(frame.rgb).reshape(-1),
+        )
+        self._put("/camera/color/image_raw", stamp, rgb)
+        depth = frame.depth_mm().astype("<u2")
+        dmsg = self.w.msg(
+            "sensor_msgs/msg/Image",
+            header=self.w.header(stamp, FRAME_CAMERA),
+            height=h,
+            width=wd,
+            encoding="16UC1",
+            is_bigendian=0,
+            step=wd * 2,
+            data=np.frombuffer(depth.tobytes(), np.uint8),
+        )
+        self._put("/camera/depth/image_rect_raw", stamp, dmsg)
+
+    def imu(self) -> None:
+        d = self.world.data
+        stamp = self.stamp_ns()
+        msg = self.w.msg(
+            "sensor_msgs/msg/Imu",
+            header=self.w.header(stamp, FRAME_BASE),
+            orientation=self._quat_ros(d.sensordata[self._quat]),
+            orientation_covariance=self._zero9,
+            angular_velocity=self._vec3(d.sensordata[self._gyro]),
+            angular_velocity_covariance=self._zero9,
+            linear_acceleration=self._vec3(d.sensordata[self._acc]),
+            linear_acceleration_covariance=self._zero9,
+        )
+        self._put("/imu/data", stamp, msg)
+
+    def control_topics(self) -> None:
+        """/odom, /joint_states, /locomotion/state and /ground_truth for the current tick (50 Hz)."""
+        world, d, w = self.world, self.world.data, self.w
+        stamp = self.stamp_ns()
+        pos = d.qpos[0:3]
+        lin, ang = world.base_twist_body()
+        pose = w.msg(
+            "geometry_msgs/msg/PoseWithCovariance",
+            pose=w.msg(
+                "geometry_msgs/msg/Pose",
+                position=w.msg("geometry_msgs/msg/Point", x=float(pos[0]), y=float(pos[1]), z=float(pos[2])),
+                orientation=self._quat_ros(world.base_quat()),
+            ),
+            covariance=self._zero36,
+        )
+        twist = w.msg(
+            "geometry_msgs/msg/TwistWithCovariance",
+            twist=w.msg("geometry_msgs/msg/Twist", linear=self._vec3(lin), angular=self._vec3(ang)),
+            covariance=self._zero36,
+        )
+        odom = w.msg(
+            "nav_msgs/msg/Odometry",
+            header=w.header(stamp, FRAME_ODOM),
+            child_frame_id=FRAME_BASE,
+            pose=pose,
+            twist=twist,
+        )
+        self._put("/odom", stamp, odom)
+        joints = w.msg(
+            "sensor_msgs/msg/JointState",
+            header=w.header(stamp, FRAME_BASE),
+            name=self._names,
+            position=np.asarray(d.qpos[self._qidx], dtype=np.float64),
+            velocity=np.asarray(d.qvel[self._didx], dtype=np.float64),
+            effort=np.asarray(d.actuator_force[self._act], dtype=np.float64),
+        )
+        self._put("/joint_states", stamp, joints)
+        ctrl = world.controller
+        loco = w.msg(
+            LOCOMOTION_STATE_TYPE,
+            header=w.header(stamp, FRAME_BASE),
+            joint_targets=np.asarray(ctrl.joint_targets, dtype=np.float32),
+            gait_phase=float(ctrl.gait_phase),
+            command=np.asarray(ctrl.command, dtype=np.float32),
+        )
+        self._put("/locomotion/state", stamp, loco)
+        truth = world.truth
+        assert truth is not None
+        gt = w.msg(
+            GROUND_TRUTH_TYPE,
+            header=w.header(stamp, FRAME_ODOM),
+            friction=float(truth.friction),
+            on_pool=bool(truth.on_pool),
+            collision=bool(truth.collided),
+            goals_reached=int(truth.goals_reached),
+        )
+        self._put("/ground_truth", stamp, gt)
+
+    def cmd_vel(self, command: np.ndarray) -> None:
+        w = self.w
+        twist = w.msg(
+            "geometry_msgs/msg/Twist",
+            linear=self._vec3((command[0], command[1], 0.0)),
+            angular=self._vec3((0.0, 0.0, command[2])),
+        )
+        self._put("/cmd_vel", self.stamp_ns(), twist)
+
+    def goal(self) -> None:
+        w = self.w
+        stamp = self.stamp_ns()
+        g = self.world.goal_xy
+        pose = w.msg(
+            "geometry_msgs/msg/Pose",
+            position=w.msg("geometry_msgs/msg/Point", x=float(g[0]), y=float(g[1]), z=0.0),
+            orientation=w.msg("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0),
+        )
+        self._put(
+            "/goal_pose",
+            stamp,
+            w.msg("geometry_msgs/msg/PoseStamped", header=w.header(stamp, FRAME_ODOM), pose=pose),
+        )
+
+
+def record(
+    out: Path,
+    *,
+    scene: str | SceneSpec = "train",
+    demonstrator: str | Demonstrator = "human",
+    seconds: float = 30.0,
+    fmt: str = "mcap",
+    seed: int = 0,
+    camera: CameraConfig = DEFAULT_CAMERA,
+    planner_config: PlannerEnvConfig | None = None,
+) -> RecordSummary:
+    """Drive `demonstrator` through `scene` for `seconds` of simulated time and write the log to `out`.
+
+    `seed` seeds the demonstrator's noise (the scene has its own seed). Stops early when every goal is
+    reached or the robot falls. Writes `<out>.scene.json` next to the log (scene spec and run settings).
+    `planner_config` sets the observation for a `PolicyDemonstrator` (default: PlannerEnvConfig with
+    this camera).
+    """
+    out = Path(out)
+    _check_path(out, fmt)
+    spec = generate_scene(scene) if isinstance(scene, str) else scene
+    demo = make_demonstrator(demonstrator) if isinstance(demonstrator, str) else demonstrator
+    demo_name = demonstrator if isinstance(demonstrator, str) else type(demonstrator).__name__
+    if seconds <= 0:
+        raise ConfigError(f"--seconds must be positive, got {seconds}")
+    world = World(spec, camera=camera)
+    world.reset()
+    demo.reset(world, seed)
+    builder = None
+    if isinstance(demo, PolicyDemonstrator):
+        builder = ObservationBuilder(planner_config or PlannerEnvConfig(scene=spec.name, camera=camera))
+        builder.reset(world.render())
+    prev_action = np.zeros(3)
+    prev_command = np.zeros(3)
+    trajectory: list[tuple[float, float]] = []
+    dt_cam, dt_imu, dt_goal = 1.0 / CAMERA_HZ, 1.0 / IMU_HZ, 1.0 / GOAL_HZ
+    n_control = round(1.0 / (PLANNER_HZ * world.control_dt_s))
+    eps = 1e-9
+    with LogWriter(out, fmt) as writer:
+        rec = _Recorder(writer, world)
+        next_cam, next_imu, next_goal = 0.0, 0.0, 0.0
+
+        def tick() -> None:
+            nonlocal next_cam, next_imu
+            t = world.time_s
+            if t >= next_imu - eps:
+                rec.imu()
+                next_imu += dt_imu
+            if t >= next_cam - eps:
+                rec.images(world.render())
+                next_cam += dt_cam
+
+        rec.control_topics()
+        rec.goal()
+        next_goal = dt_goal
+        stop = False
+        for _ in range(round(seconds * PLANNER_HZ)):
+            obs = builder.build(world, prev_action) if builder is not None else None
+            command = np.asarray(demo.command(world, obs), dtype=float)
+            rec.cmd_vel(command)
+            prev_action, prev_command = command - prev_command, command
+            for _c in range(n_control):
+                truth = world.step(command, on_physics_step=tick)
+                rec.control_topics()
+                trajectory.append(truth.xy)
+                if truth.arrived or world.time_s >= next_goal - eps:
+                    if not world.done:
+                        rec.goal()
+                    if world.time_s >= next_goal - eps:
+                        next_goal += dt_goal
+                if truth.fallen or world.done:
+                    stop = True
+                    break
+            if builder is not None:
+                builder.push(world.render())
+            if stop:
+                break
+    truth = world.truth
+    assert truth is not None
+    sidecar = out.with_name(out.name + ".scene.json")
+    sidecar.write_text(
+        json.dumps(
+            {
+                "scene": spec.to_dict(),
+                "demonstrator": demo_name,
+                "seed": seed,
+                "format": fmt,
+                "seconds": world.time_s,
+                "camera": {"width": camera.width, "height": camera.height, "backend": camera.backend},
+            },
+            indent=1,
+        )
+    )
+    return RecordSummary(
+        path=out,
+        fmt=fmt,
+        scene=spec.name,
+        demonstrator=demo_name,
+        seconds=world.time_s,
+        messages=dict(rec.counts),
+        goals_reached=truth.goals_reached,
+        collision_count=truth.collision_count,
+        pool_time_s=truth.pool_time_s,
+        path_length_m=truth.path_length_m,
+        fallen=truth.fallen,
+        trajectory_xy=np.asarray(trajectory, dtype=float).reshape(-1, 2),
+    )
+
+
+__all__ = ["LOG_DELAY_NS", "RECORD_FORMATS", "STAMP_OFFSET_NS", "TOPICS", "RecordSummary", "record"]
