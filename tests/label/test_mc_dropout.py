@@ -1,0 +1,95 @@
+"""MC-dropout inference: the three modes agree with each other and with the n -> infinity limit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from travdata.errors import EstimatorError
+from travdata.label.mc_dropout import mc_dropout, plain_forward
+from travdata.label.network import mlp_init
+
+
+def _inputs(n: int, d: int, seed: int = 1) -> np.ndarray:
+    return np.random.default_rng(seed).normal(size=(n, d)).astype(np.float32)
+
+
+@pytest.mark.parametrize("p", [0.1, 0.3, 0.6])
+def test_sampled_mean_and_std_converge_to_closed_form(p):
+    net = mlp_init((10, 32, 16, 1), dropout_p=p, seed=3)
+    x = _inputs(6, 10)
+    n = 20000
+    exact = mc_dropout(net, x, "closed_form")
+    sampled = mc_dropout(net, x, "trunk_once", passes=n, seed=5)
+    # standard errors: of the mean sigma/sqrt(n); of the std about sigma*sqrt((kurtosis-1)/(4n)), bounded here by
+    # 1.5 sigma/sqrt(n) for these Bernoulli sums; 5 standard errors keep the test from flaking
+    se = exact.std / np.sqrt(n)
+    np.testing.assert_array_less(np.abs(sampled.mean - exact.mean), 5 * se + 1e-6)
+    np.testing.assert_array_less(np.abs(sampled.std - exact.std), 5 * 1.5 * se + 1e-6)
+
+
+@pytest.mark.parametrize("p", [0.1, 0.5])
+def test_trunk_once_equals_naive_with_the_same_seed(p):
+    net = mlp_init((10, 24, 12, 1), dropout_p=p, seed=2)
+    x = _inputs(40, 10)
+    naive = mc_dropout(net, x, "naive", passes=20, seed=11, batch_size=16)
+    once = mc_dropout(net, x, "trunk_once", passes=20, seed=11, batch_size=16)
+    np.testing.assert_allclose(once.mean, naive.mean, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(once.std, naive.std, rtol=1e-4, atol=1e-5)
+
+
+def test_trunk_once_and_naive_agree_in_distribution_with_different_seeds():
+    net = mlp_init((10, 24, 12, 1), dropout_p=0.3, seed=2)
+    x = _inputs(3, 10)
+    n = 8000
+    naive = mc_dropout(net, x, "naive", passes=n, seed=1)
+    once = mc_dropout(net, x, "trunk_once", passes=n, seed=2)
+    se = np.sqrt(2.0) * once.std / np.sqrt(n)
+    np.testing.assert_array_less(np.abs(once.mean - naive.mean), 5 * se)
+    np.testing.assert_array_less(np.abs(once.std - naive.std), 5 * 1.5 * se)
+    assert not np.allclose(once.mean, naive.mean, rtol=0, atol=1e-9), (
+        "different seeds must draw different masks"
+    )
+
+
+def test_closed_form_mean_is_the_plain_forward_pass():
+    net = mlp_init((10, 24, 1), dropout_p=0.25, seed=4)
+    x = _inputs(50, 10)
+    np.testing.assert_allclose(
+        mc_dropout(net, x, "closed_form").mean, plain_forward(net, x), rtol=1e-5, atol=1e-6
+    )
+
+
+def test_closed_form_variance_formula_against_enumerated_masks():
+    # a 3-unit last hidden layer has 8 masks: enumerate them and compare the exact moments
+    net = mlp_init((4, 3, 1), dropout_p=0.4, seed=7)
+    x = _inputs(2, 4)
+    with torch.no_grad():
+        h = net.features(torch.from_numpy(x)).double().numpy()
+    w = net.head.weight.detach().double().numpy()[0]
+    b = float(net.head.bias.detach()[0])
+    p = 0.4
+    means, variances = np.zeros(2), np.zeros(2)
+    for bits in range(8):
+        m = np.array([(bits >> i) & 1 for i in range(3)], float)
+        prob = np.prod(np.where(m == 1, 1 - p, p))
+        y = (h * m / (1 - p)) @ w + b
+        means += prob * y
+        variances += prob * y**2
+    variances -= means**2
+    got = mc_dropout(net, x, "closed_form")
+    np.testing.assert_allclose(got.mean, means, rtol=1e-5)
+    np.testing.assert_allclose(got.std, np.sqrt(variances), rtol=1e-5)
+
+
+def test_wrong_input_width_names_expected_and_found_shapes():
+    net = mlp_init((47, 8, 1), dropout_p=0.1)
+    with pytest.raises(EstimatorError, match=r"\(N, 47\).*\(5, 45\)"):
+        mc_dropout(net, np.zeros((5, 45), np.float32))
+
+
+def test_one_pass_is_refused():
+    net = mlp_init((4, 8, 1), dropout_p=0.1)
+    with pytest.raises(EstimatorError, match="at least 2 passes"):
+        mc_dropout(net, np.zeros((5, 4), np.float32), "naive", passes=1)

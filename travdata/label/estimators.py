@@ -1,0 +1,193 @@
+"""Selectable traversability estimators over dataset columns: the paper's, and its two baselines.
+
+* ``value`` (the paper): T = w1 T_value + (1 - w1) T_track with MC-dropout V_terrain and V_flat;
+* ``tracking``: T = T_track alone (the paper's "T from Tracking"); value, sigma and weight are written as 0;
+* ``sysid``: T from a friction estimate identified from the proprioceptive history (the paper's "T from
+  SysID"); `traversability.value` holds T_sysid, weight is 1, sigma 0.
+
+Every estimator first checks the dataset's features against what it needs and reports every problem at once,
+with expected and found shapes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from travdata.errors import FeatureSpecError
+from travdata.io.critic_obs import CriticInputSpec
+from travdata.label.compose import TrackSpec, Traversability, compose
+from travdata.label.estimator_file import EstimatorFile
+
+_RAW_WIDTH = {"projected_gravity": 4, "sin_cos": 1}
+"""Values per frame a transform reads (identity reads `size`)."""
+
+
+class Estimator(Protocol):
+    """Anything that turns per-frame dataset columns into traversability outputs."""
+
+    method: str
+
+    def requirements(self) -> dict[str, int]:
+        """Features needed and the number of values per frame each must have."""
+        ...
+
+    def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
+        """Outputs for N frames from columns (N, ...) with episode ids (N,) at `fps` frames per second."""
+        ...
+
+
+def check_features(
+    requirements: Mapping[str, int], available: Mapping[str, tuple[int, ...]], where: str
+) -> None:
+    """Raise FeatureSpecError listing every missing feature and every shape mismatch at once.
+
+    `available` maps feature names to their per-frame shapes (as in a LeRobot dataset's meta.features).
+    """
+    problems = []
+    for name, width in requirements.items():
+        if name not in available:
+            problems.append(f"missing feature {name!r} (expected {width} values per frame)")
+            continue
+        found = int(np.prod(available[name])) if available[name] else 1
+        if found != width:
+            problems.append(
+                f"feature {name!r}: expected {width} values per frame, found shape {tuple(available[name])}"
+            )
+    if problems:
+        raise FeatureSpecError(
+            f"{where} does not fit the estimator:\n  - "
+            + "\n  - ".join(problems)
+            + "\n(convert the logs with the topics that provide them, or use an estimator whose critic input "
+            "spec matches this dataset, e.g. --estimator with method 'tracking')"
+        )
+
+
+def spec_requirements(spec: CriticInputSpec) -> dict[str, int]:
+    """Raw values per frame each feature of a critic input spec must have."""
+    out: dict[str, int] = {}
+    for entry in spec.entries:
+        out[entry.feature] = _RAW_WIDTH.get(entry.transform, entry.size)
+    return out
+
+
+def _track_requirements(track: TrackSpec) -> dict[str, int]:
+    need = max(track.components) + 1
+    return {track.command: max(need, 3), track.measured: max(need, 3)}
+
+
+@dataclass(frozen=True)
+class TrackingEstimator:
+    """T = T_track."""
+
+    track: TrackSpec
+    method: str = "tracking"
+
+    def requirements(self) -> dict[str, int]:
+        """Command and measured velocity features."""
+        return _track_requirements(self.track)
+
+    def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
+        """T_track for every frame; the value terms are zero."""
+        t_track = self.track.compute(columns)
+        zeros = np.zeros_like(t_track)
+        return Traversability(cost=t_track, value=zeros, sigma=zeros, track=t_track, weight=zeros)
+
+
+@dataclass(frozen=True)
+class ValueEstimator:
+    """The paper's estimator from an EstimatorFile with method 'value'."""
+
+    file: EstimatorFile
+    inference: str
+    passes: int
+    seed: int
+    method: str = "value"
+
+    def requirements(self) -> dict[str, int]:
+        """Critic input features, the command and T_track's features."""
+        req = spec_requirements(self.file.critic_input)
+        req[self.file.command_feature] = 3
+        for name, width in _track_requirements(self.file.track).items():
+            req.setdefault(name, width)
+        return req
+
+    def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
+        """MC-dropout V_terrain, V_flat and T_track composed into T."""
+        from travdata.label.mc_dropout import mc_dropout, plain_forward
+
+        obs = self.file.critic_input.build(columns)
+        command = np.asarray(columns[self.file.command_feature], np.float32).reshape(len(obs), -1)
+        terrain = mc_dropout(self.file.v_terrain, obs, self.inference, self.passes, self.seed)
+        v_flat = plain_forward(self.file.v_flat, command)
+        return compose(v_flat, terrain.mean, terrain.std, self.file.track.compute(columns), self.file.gains)
+
+
+@dataclass(frozen=True)
+class SysIdEstimator:
+    """T from friction identified over a proprioceptive history."""
+
+    file: EstimatorFile
+    method: str = "sysid"
+
+    def requirements(self) -> dict[str, int]:
+        """Critic input features and the command / measured velocities."""
+        req = spec_requirements(self.file.critic_input)
+        for name, width in _track_requirements(self.file.track).items():
+            req.setdefault(name, width)
+        return req
+
+    def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
+        """Friction estimate -> T_sysid; the friction estimate is kept in `extra['friction']`."""
+        signal = sysid_signal(self.file.critic_input, self.file.track, columns)
+        mu_hat = self.file.sysid.friction(signal, episode, fps)
+        t_sysid = self.file.sysid.cost(mu_hat)
+        t_track = self.file.track.compute(columns)
+        zeros = np.zeros_like(t_sysid)
+        return Traversability(
+            cost=t_sysid,
+            value=t_sysid,
+            sigma=zeros,
+            track=t_track,
+            weight=np.ones_like(t_sysid),
+            extra={"friction": mu_hat},
+        )
+
+
+def sysid_signal(spec: CriticInputSpec, track: TrackSpec, columns: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Per-frame SysID signal (N, D + 3): the critic input and the velocity error command - measured."""
+    obs = spec.build(columns).astype(np.float64)
+    cmd = np.asarray(columns[track.command], np.float64).reshape(len(obs), -1)[:, :3]
+    meas = np.asarray(columns[track.measured], np.float64).reshape(len(obs), -1)[:, :3]
+    return np.hstack([obs, cmd - meas])
+
+
+def make_estimator(
+    file: EstimatorFile, inference: str | None = None, passes: int | None = None, seed: int | None = None
+) -> Estimator:
+    """The estimator an EstimatorFile describes; inference/passes/seed override the file's settings."""
+    if file.method == "tracking":
+        return TrackingEstimator(file.track)
+    if file.method == "sysid":
+        return SysIdEstimator(file)
+    return ValueEstimator(
+        file,
+        inference or file.inference,
+        passes if passes is not None else file.passes,
+        seed if seed is not None else file.seed,
+    )
+
+
+__all__ = [
+    "Estimator",
+    "SysIdEstimator",
+    "TrackingEstimator",
+    "ValueEstimator",
+    "check_features",
+    "make_estimator",
+    "spec_requirements",
+    "sysid_signal",
+]
