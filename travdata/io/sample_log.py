@@ -197,7 +197,7 @@ def _write_event(w: LogWriter, spec: SampleLogSpec, name: str, t: float, i: int)
         w.write("/goal_pose", "geometry_msgs/msg/PoseStamped", log_ns, msg)
 
 
-def _twist(ts: dict, vx: float, vy: float, wz: float):  # noqa: ANN202
+def _twist(ts: dict, vx: float, vy: float, wz: float):
     v3 = ts["geometry_msgs/msg/Vector3"]
     return ts["geometry_msgs/msg/Twist"](linear=v3(x=vx, y=vy, z=0.0), angular=v3(x=0.0, y=0.0, z=wz))
 
@@ -207,14 +207,21 @@ def _write_camera(w: LogWriter, spec: SampleLogSpec, k: int, stamp_ns: int, log_
     rgb = color_image(k, spec.height, spec.width)
     depth_mm = depth_image_mm(k, spec.height, spec.width)
     if spec.compressed_images:
-        from travdata.io.image_codecs import encode_compressed_depth_png, encode_jpeg
+        import io
 
+        from PIL import Image
+
+        from travdata.io.decode import encode_compressed_depth
+
+        jpeg = io.BytesIO()
+        Image.fromarray(rgb).save(jpeg, format="JPEG", quality=95)
         cimg = ts["sensor_msgs/msg/CompressedImage"](header=w.header(stamp_ns, "camera"), format="jpeg",
-                                                     data=np.frombuffer(encode_jpeg(rgb), np.uint8))
+                                                     data=np.frombuffer(jpeg.getvalue(), np.uint8))
         w.write("/camera/color/image_raw/compressed", "sensor_msgs/msg/CompressedImage", log_ns, cimg)
+        depth_format, depth_data = encode_compressed_depth(depth_mm, "png")
         dimg = ts["sensor_msgs/msg/CompressedImage"](
-            header=w.header(stamp_ns, "camera"), format="16UC1; compressedDepth png",
-            data=np.frombuffer(encode_compressed_depth_png(depth_mm), np.uint8),
+            header=w.header(stamp_ns, "camera"), format=depth_format,
+            data=np.frombuffer(depth_data, np.uint8),
         )
         w.write("/camera/depth/image_rect_raw/compressedDepth", "sensor_msgs/msg/CompressedImage", log_ns, dimg)
         return

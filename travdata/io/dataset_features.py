@@ -1,0 +1,73 @@
+"""LeRobot feature declarations for a converted log, from the roles a log provides."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from travdata.io import features as F
+from travdata.io.convert_plan import RolePlan
+
+DEPTH_FORMATS = ("video", "float32")
+"""video: LeRobot's depth video (12-bit, lossless HEVC over a linear range, metres); float32: exact array."""
+
+
+@dataclass(frozen=True)
+class DepthStorage:
+    """How depth is stored in the dataset."""
+
+    fmt: str = "video"
+    max_m: float = 8.19
+    """Depth video range is [0, max_m] in 4095 linear steps (2 mm at 8.19 m); 0 m marks invalid pixels."""
+
+    @property
+    def step_m(self) -> float:
+        """One quantisation step of the depth video, metres."""
+        return self.max_m / 4095.0
+
+
+def _vec(names: list[str]) -> dict:
+    return {"dtype": "float32", "shape": (len(names),), "names": names}
+
+
+def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[str, dict]:
+    """Feature dict for LeRobotDataset.create, covering every role present in `plans`."""
+    feats: dict[str, dict] = {}
+    if "color" in plans:
+        h, w = plans["color"].image_shape[:2]
+        feats[F.RGB] = {"dtype": "video", "shape": (h, w, 3), "names": ["height", "width", "channels"]}
+    if "depth" in plans:
+        h, w = plans["depth"].image_shape[:2]
+        if depth.fmt == "video":
+            feats[F.DEPTH] = {"dtype": "video", "shape": (h, w, 1), "names": ["height", "width", "channels"],
+                              "info": {"is_depth_map": True}}
+        else:
+            feats[F.DEPTH] = {"dtype": "float32", "shape": (h, w, 1), "names": ["height", "width", "channels"]}
+    if "odometry" in plans:
+        feats[F.VELOCITY] = _vec(["vx", "vy", "yaw_rate"])
+        feats[F.POSE] = _vec(["x", "y", "yaw"])
+    if "goal" in plans:
+        feats[F.GOAL] = _vec(["x", "y"])
+    if "command" in plans:
+        feats[F.ACTION] = _vec(["vx", "vy", "yaw_rate"])
+    if "imu" in plans:
+        feats[F.IMU_ORIENTATION] = _vec(["x", "y", "z", "w"])
+        feats[F.IMU_ANGULAR_VELOCITY] = _vec(["wx", "wy", "wz"])
+        feats[F.IMU_LINEAR_ACCELERATION] = _vec(["ax", "ay", "az"])
+    if "joints" in plans:
+        names = list(plans["joints"].joint_names)
+        feats[F.JOINT_POSITION] = _vec(names)
+        feats[F.JOINT_VELOCITY] = _vec(names)
+    if "locomotion_state" in plans:
+        n = plans["locomotion_state"].stream.values[F.LOCO_JOINT_TARGETS].shape[1]
+        names = list(plans["joints"].joint_names) if "joints" in plans and len(plans["joints"].joint_names) == n \
+            else [f"joint_{i}" for i in range(n)]
+        feats[F.LOCO_JOINT_TARGETS] = _vec(names)
+        feats[F.LOCO_GAIT_PHASE] = _vec(["phase"])
+    if "ground_truth" in plans:
+        feats[F.GT_FRICTION] = _vec(["mu"])
+        feats[F.GT_ON_POOL] = _vec(["on_pool"])
+        feats[F.GT_COLLISION] = _vec(["collision"])
+    return feats
+
+
+__all__ = ["DEPTH_FORMATS", "DepthStorage", "lerobot_features"]
