@@ -151,3 +151,69 @@ def fit_critic_cmd(
         f"{report.val_mean_value_nominal:.3f} vs slippery "
         f"{report.val_mean_value_slippery:.3f}"
     )
+
+
+# --- WORLD: recording ROS logs and viewing scenes ---------------------------------------------------------
+
+
+@app.command("record")
+def record_cmd(
+    out: Annotated[Path, typer.Option("--out", help="Log to write: .mcap file, rosbag2 folder or .bag file.")],
+    scene: str = typer.Option("train", "--scene", help="Scene preset: train, sparse, dense or unseen."),
+    demonstrator: str = typer.Option("human", "--demonstrator", help="Who drives: human (teleop stand-in) or greedy."),
+    seconds: float = typer.Option(30.0, "--seconds", help="Simulated seconds (ends early once all goals are met)."),
+    fmt: str = typer.Option("mcap", "--format", help="mcap (ROS2, default), rosbag2 (sqlite3 folder) or ros1 (.bag)."),
+    scene_seed: int | None = typer.Option(None, "--scene-seed", help="Layout seed (default: the preset's)."),
+    goal_index: int = typer.Option(0, "--goal-index", help="Which entry of the fixed goal-seed list to use."),
+    seed: int = typer.Option(0, "--seed", help="Seeds the demonstrator's noise."),
+    width: int = typer.Option(64, "--width", help="Camera image width in pixels."),
+    height: int = typer.Option(48, "--height", help="Camera image height in pixels."),
+    backend: str = typer.Option("ray", "--camera-backend", help="ray (GL-free, fast) or gl (MuJoCo Renderer)."),
+) -> None:
+    """Drive a demonstrator through a scene and write the go1-preset topics as a ROS log."""
+    from travdata.sim.camera import CameraConfig
+    from travdata.sim.record import record
+    from travdata.sim.scene import generate_scene
+
+    spec = generate_scene(scene, scene_seed, goal_index)
+    summary = record(
+        out, scene=spec, demonstrator=demonstrator, seconds=seconds, fmt=fmt, seed=seed,
+        camera=CameraConfig(width=width, height=height, backend=backend),
+    )
+    total = sum(summary.messages.values())
+    typer.echo(
+        f"wrote {summary.path} ({fmt}): {summary.seconds:.1f} s simulated, {total} messages on "
+        f"{len(summary.messages)} topics; goals reached {summary.goals_reached}/{len(spec.goals)}, "
+        f"collisions {summary.collision_count}, pool time {summary.pool_time_s:.1f} s, "
+        f"path {summary.path_length_m:.1f} m{', robot fell' if summary.fallen else ''}"
+    )
+
+
+@app.command("view")
+def view_cmd(
+    out: Annotated[Path, typer.Option("--out", help="PNG to write.")] = Path("scene.png"),
+    scene: str = typer.Option("train", "--scene", help="Scene preset (ignored with --log, which names its scene)."),
+    scene_seed: int | None = typer.Option(None, "--scene-seed", help="Layout seed (default: the preset's)."),
+    goal_index: int = typer.Option(0, "--goal-index", help="Which entry of the fixed goal-seed list to use."),
+    log: Annotated[
+        Path | None, typer.Option("--log", help="A recorded log: draw its /odom trajectory in its own scene.")
+    ] = None,
+) -> None:
+    """Write a top-down PNG of a scene with pools, obstacles, goals and optionally a recorded trajectory."""
+    import json
+
+    from travdata.errors import ConfigError
+    from travdata.sim.scene import SceneSpec, generate_scene
+    from travdata.sim.view import render_topdown, trajectory_from_log
+
+    trajectory = None
+    if log is not None:
+        sidecar = log.with_name(log.name + ".scene.json")
+        if not sidecar.exists():
+            raise ConfigError(f"{sidecar} not found: --log needs the scene file `travdata sim record` writes beside it")
+        spec = SceneSpec.from_dict(json.loads(sidecar.read_text())["scene"], where=str(sidecar))
+        trajectory = trajectory_from_log(log)
+    else:
+        spec = generate_scene(scene, scene_seed, goal_index)
+    render_topdown(spec, out, trajectory)
+    typer.echo(f"wrote {out}")
