@@ -57,13 +57,11 @@ def parse_format(format_string: str) -> CompressedDepthFormat:
         codec = "png"
     else:
         raise DecodeError(
-            f"unsupported compressedDepth format {format_string!r}; expected "
-            "'<16UC1|32FC1>; compressedDepth <png|rvl>'"
+            f"unsupported compressedDepth format {format_string!r}; expected '<16UC1|32FC1>; compressedDepth <png|rvl>'"
         )
     if encoding not in ("16UC1", "mono16", "32FC1"):
         raise DecodeError(
-            f"compressedDepth format {format_string!r} names encoding {encoding!r}; "
-            "supported: 16UC1, mono16, 32FC1"
+            f"compressedDepth format {format_string!r} names encoding {encoding!r}; supported: 16UC1, mono16, 32FC1"
         )
     return CompressedDepthFormat(encoding, codec)
 

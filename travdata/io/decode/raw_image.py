@@ -52,9 +52,7 @@ def pixel_format(encoding: str) -> PixelFormat:
     try:
         return RAW_ENCODINGS[encoding]
     except KeyError:
-        raise DecodeError(
-            f"unknown image encoding {encoding!r}; supported: {', '.join(RAW_ENCODINGS)}"
-        ) from None
+        raise DecodeError(f"unknown image encoding {encoding!r}; supported: {', '.join(RAW_ENCODINGS)}") from None
 
 
 def image_pixels(msg: Any) -> np.ndarray:
@@ -88,6 +86,9 @@ def image_pixels(msg: Any) -> np.ndarray:
         values = rows
     else:
         byte_order = ">" if int(msg.is_bigendian) else "<"
+        if rows.ctypes.data % itemsize or rows.strides[0] % itemsize:
+            # Deserialisers hand out views at any byte offset; unaligned views are several times slower.
+            rows = rows.copy()
         values = rows.view(np.dtype(byte_order + fmt.dtype))
     return values.reshape(height, width, fmt.channels)
 

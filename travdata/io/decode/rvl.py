@@ -32,22 +32,25 @@ def _nibbles(payload: np.ndarray) -> np.ndarray:
 
 def _values(nibbles: np.ndarray) -> np.ndarray:
     """Join variable-length nibble groups into the int64 numbers they encode (complete ones only)."""
-    ends = np.flatnonzero((nibbles & 0x8) == 0)
+    is_end = (nibbles & 0x8) == 0
+    ends = np.flatnonzero(is_end)
     if ends.size == 0:
         return np.zeros(0, np.int64)
-    nibbles = nibbles[: ends[-1] + 1]
-    starts = np.empty_like(ends)
-    starts[0] = 0
-    starts[1:] = ends[:-1] + 1
-    lengths = ends - starts + 1
-    if lengths.max() > _MAX_NIBBLES:
+    count = int(ends[-1]) + 1
+    index = np.arange(count, dtype=np.int64)
+    is_start = np.empty(count, bool)
+    is_start[0] = True
+    is_start[1:] = is_end[: count - 1]
+    position = index - np.maximum.accumulate(np.where(is_start, index, 0))  # nibble's place in its number
+    longest = int(position.max()) + 1
+    if longest > _MAX_NIBBLES:
         raise DecodeError(
-            f"corrupt RVL payload: a variable-length number spans {lengths.max()} nibbles "
+            f"corrupt RVL payload: a variable-length number spans {longest} nibbles "
             f"(at most {_MAX_NIBBLES} fit a 16-bit depth image)"
         )
-    position = np.arange(nibbles.size, dtype=np.int64) - np.repeat(starts, lengths)
-    weighted = (nibbles & 0x7).astype(np.int64) << (3 * position)
-    return np.add.reduceat(weighted, starts)
+    weighted = (nibbles[:count] & 0x7).astype(np.int64) << (3 * position)
+    totals = np.cumsum(weighted)[ends]  # < 2**63: at most 2**33 per nibble
+    return np.diff(totals, prepend=0)
 
 
 def decode_rvl(payload: np.ndarray, num_pixels: int) -> np.ndarray:
@@ -58,39 +61,35 @@ def decode_rvl(payload: np.ndarray, num_pixels: int) -> np.ndarray:
     """
     values = _values(_nibbles(payload))
     listed = values.tolist()
-    zeros: list[int] = []
-    nonzeros: list[int] = []
-    first_delta: list[int] = []
+    heads: list[int] = []  # index in `values` of each run's zero count
     index = decoded = 0
-    while decoded < num_pixels:
-        if index + 1 >= len(listed):
-            raise DecodeError(
-                f"truncated RVL payload: {len(payload)} bytes end after {decoded} of {num_pixels} pixels"
-            )
-        run_zeros, run_nonzeros = listed[index], listed[index + 1]
-        index += 2
-        decoded += run_zeros + run_nonzeros
-        if decoded > num_pixels:
-            raise DecodeError(f"corrupt RVL payload: runs cover {decoded} pixels, the image has {num_pixels}")
-        zeros.append(run_zeros)
-        nonzeros.append(run_nonzeros)
-        first_delta.append(index)
-        index += run_nonzeros
+    try:
+        while decoded < num_pixels:
+            heads.append(index)
+            run_nonzeros = listed[index + 1]
+            decoded += listed[index] + run_nonzeros
+            index += 2 + run_nonzeros
+    except IndexError:
+        raise DecodeError(
+            f"truncated RVL payload: {len(payload)} bytes end before the {num_pixels} pixels do"
+        ) from None
+    if decoded > num_pixels:
+        raise DecodeError(f"corrupt RVL payload: runs cover {decoded} pixels, the image has {num_pixels}")
     if index > len(listed):
         raise DecodeError(
             f"truncated RVL payload: {len(payload)} bytes hold {len(listed)} numbers, the runs need {index}"
         )
     out = np.zeros(num_pixels, np.uint16)
-    run_nonzeros_arr = np.asarray(nonzeros, np.int64)
-    total = int(run_nonzeros_arr.sum()) if run_nonzeros_arr.size else 0
+    head = np.asarray(heads, np.int64)
+    run_zeros, run_nonzeros = values[head], values[head + 1]
+    total = int(run_nonzeros.sum())
     if total == 0:
         return out
-    run_zeros_arr = np.asarray(zeros, np.int64)
-    before = np.cumsum(run_nonzeros_arr) - run_nonzeros_arr  # non-zero pixels in earlier runs
+    before = np.cumsum(run_nonzeros) - run_nonzeros  # non-zero pixels in earlier runs
     ramp = np.arange(total, dtype=np.int64)
-    value_index = np.repeat(np.asarray(first_delta, np.int64) - before, run_nonzeros_arr) + ramp
-    run_start = np.cumsum(run_zeros_arr + run_nonzeros_arr) - run_nonzeros_arr  # first non-zero pixel
-    pixel_index = np.repeat(run_start - before, run_nonzeros_arr) + ramp
+    value_index = np.repeat(head + 2 - before, run_nonzeros) + ramp
+    first_pixel = np.cumsum(run_zeros + run_nonzeros) - run_nonzeros  # each run's first non-zero pixel
+    pixel_index = np.repeat(first_pixel - before, run_nonzeros) + ramp
     zigzag = values[value_index]
     delta = (zigzag >> 1) ^ -(zigzag & 1)
     out[pixel_index] = (np.cumsum(delta) & 0xFFFF).astype(np.uint16)

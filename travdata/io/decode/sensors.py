@@ -45,9 +45,7 @@ def decode_imu(msg: Any) -> ImuSample:
     return ImuSample(
         stamp_ns=stamp_ns(msg.header),
         orientation_xyzw=_provided(_frozen([q.x, q.y, q.z, q.w], "orientation"), msg.orientation_covariance),
-        angular_velocity=_provided(
-            _frozen([w.x, w.y, w.z], "angular_velocity"), msg.angular_velocity_covariance
-        ),
+        angular_velocity=_provided(_frozen([w.x, w.y, w.z], "angular_velocity"), msg.angular_velocity_covariance),
         linear_acceleration=_provided(
             _frozen([a.x, a.y, a.z], "linear_acceleration"), msg.linear_acceleration_covariance
         ),
