@@ -80,9 +80,7 @@ def test_decoded_image_does_not_share_message_memory() -> None:
     ],
     ids=["short", "long", "step-too-short", "empty"],
 )
-def test_raw_size_mismatch_raises(
-    encoding: str, width: int, height: int, step: int, size: int, match: str
-) -> None:
+def test_raw_size_mismatch_raises(encoding: str, width: int, height: int, step: int, size: int, match: str) -> None:
     decode = decode_depth_m if encoding != "rgb8" else decode_color
     with pytest.raises(DecodeError, match=match):
         decode(image(encoding, width, height, step, np.zeros(size, np.uint8)))
@@ -100,9 +98,7 @@ def test_unknown_encoding_raises_naming_supported() -> None:
 )
 def test_wrong_kind_of_encoding_raises(decode: Any, encoding: str, match: str) -> None:
     with pytest.raises(DecodeError, match=match):
-        decode(
-            image(encoding, 1, 1, 4 if encoding == "32FC1" else 3, np.zeros(4 if encoding == "32FC1" else 3))
-        )
+        decode(image(encoding, 1, 1, 4 if encoding == "32FC1" else 3, np.zeros(4 if encoding == "32FC1" else 3)))
 
 
 def test_decode_error_is_a_corrupt_log_error() -> None:
@@ -240,3 +236,11 @@ def test_corrupt_compressed_depth_png_raises() -> None:
     _, data = encode_compressed_depth(np.full((32, 32), 1234, np.uint16), codec="png")
     with pytest.raises(DecodeError, match="corrupt compressedDepth 16UC1 png payload"):
         decode_depth_m(compressed("16UC1; compressedDepth png", data[: len(data) - 30]))
+
+
+@pytest.mark.parametrize("codec", ["png", "rvl"])
+def test_16uc1_beyond_depth_max_is_nan(codec: str) -> None:
+    mm = np.array([[500, 9999, 10000, 10001, 30000]], np.uint16)
+    format_string, data = encode_compressed_depth(mm, codec=codec, depth_max_m=10.0)
+    decoded = decode_depth_m(compressed(format_string, data))
+    np.testing.assert_allclose(decoded, [[0.5, 9.999, 10.0, np.nan, np.nan]], rtol=1e-6)

@@ -130,11 +130,13 @@ def encode_rvl(pixels: np.ndarray) -> bytes:
     stream[header_at + 1] = run_nonzeros
     stream[~is_header] = zigzag
 
-    groups = (stream[:, None] >> (3 * np.arange(_MAX_NIBBLES, dtype=np.int64))[None, :]) & 0x7
-    count = np.maximum(1, _MAX_NIBBLES - np.argmax(groups[:, ::-1] != 0, axis=1))
-    count[~groups.any(axis=1)] = 1
-    more = np.arange(_MAX_NIBBLES)[None, :] < (count[:, None] - 1)
-    nibbles = (groups | (more * 0x8))[np.arange(_MAX_NIBBLES)[None, :] < count[:, None]]
+    count = np.ones(stream.size, np.int64)  # nibbles per number: 3 bits each, at least one
+    for group in range(1, _MAX_NIBBLES):
+        count += (stream >> (3 * group)) != 0
+    owner = np.repeat(np.arange(stream.size), count)
+    position = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count)
+    more = position < count[owner] - 1
+    nibbles = ((stream[owner] >> (3 * position)) & 0x7) | (more * 0x8)
     padded = np.zeros(-(-nibbles.size // 8) * 8, np.uint32)
     padded[: nibbles.size] = nibbles
     words = (padded.reshape(-1, 8) << _SHIFTS[None, :]).sum(axis=1, dtype=np.uint64).astype("<u4")
