@@ -78,9 +78,7 @@ def build(typestore: Any, msgtype: str, values: dict[str, Any]) -> Any:
 def _as_plain(obj: Any) -> Any:
     """A rosbags object as nested dicts (numpy uint8 arrays as bytes, other arrays as lists)."""
     if hasattr(obj, "__dataclass_fields__"):
-        return {
-            name: _as_plain(getattr(obj, name)) for name in obj.__dataclass_fields__ if name != "__msgtype__"
-        }
+        return {name: _as_plain(getattr(obj, name)) for name in obj.__dataclass_fields__ if name != "__msgtype__"}
     if isinstance(obj, np.ndarray):
         return obj.tobytes() if obj.dtype == np.uint8 else obj.tolist()
     return obj
@@ -99,9 +97,7 @@ def _fill_genpy(target: Any, values: dict[str, Any]) -> None:
 
 def _read_back(buffer: io.BytesIO, factory: Any) -> Any:
     buffer.seek(0)
-    decoded = [
-        msg for _, _, _, msg in make_reader(buffer, decoder_factories=[factory]).iter_decoded_messages()
-    ]
+    decoded = [msg for _, _, _, msg in make_reader(buffer, decoder_factories=[factory]).iter_decoded_messages()]
     assert len(decoded) == 1
     return decoded[0]
 
@@ -216,10 +212,7 @@ def test_mono16_image_decodes_as_depth_in_millimetres(flavour: str) -> None:
 def test_raw_image_honours_step_padding(flavour: str, pad: int, encoding: str) -> None:
     pixels, decode, expected = RAW_CASES[encoding]
     msg = through(flavour, "sensor_msgs/msg/Image", raw_image(encoding, pixels, pad=pad))
-    assert (
-        msg.step
-        == pixels.shape[1] * pixels.dtype.itemsize * (pixels.shape[2] if pixels.ndim == 3 else 1) + pad
-    )
+    assert msg.step == pixels.shape[1] * pixels.dtype.itemsize * (pixels.shape[2] if pixels.ndim == 3 else 1) + pad
     assert_image(decode(msg), expected)
 
 
@@ -273,9 +266,7 @@ def test_png_color_is_exact(flavour: str, image: np.ndarray, expected: np.ndarra
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_plain_16bit_png_depth_is_millimetres(flavour: str) -> None:
-    msg = through(
-        flavour, "sensor_msgs/msg/CompressedImage", compressed("16UC1; png", _file(DEPTH_MM, "PNG"))
-    )
+    msg = through(flavour, "sensor_msgs/msg/CompressedImage", compressed("16UC1; png", _file(DEPTH_MM, "PNG")))
     assert_image(decode_depth_m(msg), _mm_to_m(DEPTH_MM))
 
 
@@ -291,9 +282,7 @@ def test_compressed_depth_16uc1_round_trips(flavour: str, codec: str) -> None:
 @pytest.mark.parametrize("flavour", ["rosbags-ros1", "mcap-ros2"])
 @pytest.mark.parametrize("codec", ["png", "rvl"])
 def test_compressed_depth_32fc1_within_quantisation(flavour: str, codec: str) -> None:
-    format_string, data = encode_compressed_depth(
-        DEPTH_M, codec=codec, depth_max_m=10.0, depth_quantization=100.0
-    )
+    format_string, data = encode_compressed_depth(DEPTH_M, codec=codec, depth_max_m=10.0, depth_quantization=100.0)
     msg = through(flavour, "sensor_msgs/msg/CompressedImage", compressed(format_string, data))
     depth = decode_depth_m(msg)
     expected = _valid_m(DEPTH_M)
@@ -422,8 +411,6 @@ def test_ground_truth_round_trips(flavour: str) -> None:
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_stamp_of_header_and_of_time(flavour: str) -> None:
-    msg = through(
-        flavour, "std_msgs/msg/Header", {"stamp": {"sec": 4_000_000_000 // 2, "nanosec": 999_999_999}}
-    )
+    msg = through(flavour, "std_msgs/msg/Header", {"stamp": {"sec": 4_000_000_000 // 2, "nanosec": 999_999_999}})
     assert stamp_ns(msg) == 2_000_000_000_999_999_999
     assert stamp_ns(msg.stamp) == 2_000_000_000_999_999_999

@@ -49,15 +49,11 @@ def odometry(
 
 @pytest.mark.parametrize("yaw", [0.0, 0.5, -1.2, math.pi / 2, 3.0, -3.0])
 def test_yaw_of_pure_yaw_quaternion(yaw: float) -> None:
-    assert yaw_from_quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)) == pytest.approx(
-        yaw, abs=1e-12
-    )
+    assert yaw_from_quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)) == pytest.approx(yaw, abs=1e-12)
 
 
 def test_yaw_ignores_quaternion_scale() -> None:
-    assert yaw_from_quaternion(0.0, 0.0, 3 * math.sin(0.4), 3 * math.cos(0.4)) == pytest.approx(
-        0.8, abs=1e-12
-    )
+    assert yaw_from_quaternion(0.0, 0.0, 3 * math.sin(0.4), 3 * math.cos(0.4)) == pytest.approx(0.8, abs=1e-12)
 
 
 def test_yaw_of_rolled_and_pitched_quaternion() -> None:
@@ -84,9 +80,7 @@ def test_yaw_of_rolled_and_pitched_quaternion() -> None:
 
 
 def test_odometry_values() -> None:
-    sample = decode_odometry(
-        odometry(x=-4.0, y=6.5, q=(0, 0, math.sin(0.25), math.cos(0.25)), v=(0.3, -0.2, 0.9))
-    )
+    sample = decode_odometry(odometry(x=-4.0, y=6.5, q=(0, 0, math.sin(0.25), math.cos(0.25)), v=(0.3, -0.2, 0.9)))
     assert (sample.stamp_ns, sample.x, sample.y, sample.vx, sample.vy, sample.yaw_rate) == (
         3_000_000_005,
         -4.0,
