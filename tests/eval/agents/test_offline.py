@@ -98,7 +98,8 @@ def test_missing_frame_is_reported() -> None:
 def test_wrong_column_shape_lists_the_problem() -> None:
     cols = make_columns([3])
     with pytest.raises(FeatureSpecError, match="goal has shape"):
-        PlannerColumns(**{k: getattr(cols, k) for k in cols.__dataclass_fields__} | {"goal": np.zeros((3, 3))})
+        fields = {k: getattr(cols, k) for k in cols.__dataclass_fields__}
+        PlannerColumns(**fields | {"goal": np.zeros((3, 3))})
 
 
 def write_dataset(root: Path, cols: PlannerColumns) -> None:
@@ -144,9 +145,10 @@ def test_dataset_without_rewards_is_rejected(tmp_path: Path) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     features = {F.VELOCITY: {"dtype": "float32", "shape": (3,), "names": None}}
-    ds = LeRobotDataset.create("travdata/bare", fps=5, features=features, root=tmp_path / "bare", use_videos=False)
+    root = tmp_path / "bare"
+    ds = LeRobotDataset.create("travdata/bare", fps=5, features=features, root=root, use_videos=False)
     ds.add_frame({F.VELOCITY: np.zeros(3, np.float32), "task": "t"})
     ds.save_episode()
     ds.finalize()
-    with pytest.raises(FeatureSpecError, match="next.reward"):
+    with pytest.raises(FeatureSpecError, match=r"next\.reward"):
         read_planner_columns("travdata/bare", tmp_path / "bare")

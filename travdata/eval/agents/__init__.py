@@ -1,6 +1,6 @@
 """Learners sharing one core: RLPD, vanilla SAC, SAC + BC and BC, with their buffers and networks."""
 
-from travdata.eval.agents.bc import BCLearner
+from travdata.eval.agents.bc_learner import BCLearner
 from travdata.eval.agents.buffers import Batch, MixedSampler, ReplayBuffer
 from travdata.eval.agents.config import BCConfig, SACConfig, rlpd, sac, sac_bc
 from travdata.eval.agents.errors import CheckpointError
@@ -13,7 +13,7 @@ from travdata.eval.agents.offline import (
     read_planner_columns,
 )
 from travdata.eval.agents.protocol import Learner, load_learner, make_learner
-from travdata.eval.agents.sac import SACLearner
+from travdata.eval.agents.sac_learner import SACLearner
 
 __all__ = [
     "BCConfig",

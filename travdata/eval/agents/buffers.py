@@ -108,7 +108,7 @@ class ReplayBuffer:
         for name, value in values.items():
             want = self._data[name].shape[1:]
             if value.shape != (n, *want):
-                raise ValueError(f"ReplayBuffer.add_many: {name} has shape {value.shape}, expected {(n, *want)}")
+                raise ValueError(f"ReplayBuffer.add_many: {name} has shape {value.shape}, want {(n, *want)}")
         idx = (self._next + np.arange(n)) % self.capacity
         for name, value in values.items():
             self._data[name][idx] = value
@@ -191,7 +191,8 @@ class MixedSampler:
                 continue
             assert buf is not None  # guaranteed by the ratio checks in __init__
             if len(buf) == 0:
-                raise ValueError(f"cannot sample {n} rows from an empty {'offline' if flag else 'online'} buffer")
+                which = "offline" if flag else "online"
+                raise ValueError(f"cannot sample {n} rows from an empty {which} buffer")
             parts.append(buf.get(self.rng.integers(0, len(buf), size=n)))
             masks.append(np.full(n, flag, np.float32))
         arrays = {name: np.concatenate([p[name] for p in parts]) for name in FIELDS}

@@ -78,7 +78,7 @@ def load_module(module: torch.nn.Module, tensors: dict[str, torch.Tensor], prefi
     try:
         module.load_state_dict(sub, strict=True)
     except RuntimeError as err:
-        raise CheckpointError(f"{where}: '{prefix}' weights do not fit the configured network: {err}") from err
+        raise CheckpointError(f"{where}: '{prefix}' weights do not fit the network: {err}") from err
 
 
 __all__ = [

@@ -45,7 +45,7 @@ class SACConfig:
     backup_entropy: bool = True
     """Subtract alpha * log pi(a'|o') in the TD target (soft backup); False gives RLPD's no-entropy option."""
     utd_ratio: int = 1
-    """Critic updates per `update` call (one actor update each); the batch passed holds utd_ratio minibatches."""
+    """Critic updates per `update` call, then one actor update; the batch holds utd_ratio minibatches."""
     batch_size: int = 256
     """Minibatch size of one critic update."""
     offline_ratio: float = 0.5
@@ -135,7 +135,7 @@ def config_from_dict(data: dict[str, Any], where: str) -> SACConfig | BCConfig:
     kinds: dict[str, type[SACConfig] | type[BCConfig]] = {"SACConfig": SACConfig, "BCConfig": BCConfig}
     kind = data.get("kind") if isinstance(data, dict) else None
     if kind not in kinds or not isinstance(data.get("fields"), dict):
-        raise ConfigError(f"{where}: expected {{'kind': one of {sorted(kinds)}, 'fields': {{...}}}}, got {data!r}")
+        raise ConfigError(f"{where}: expected {{'kind': one of {sorted(kinds)}, 'fields': {{...}}}}")
     cls = kinds[kind]
     fields = dict(data["fields"])
     known = {f.name for f in dataclasses.fields(cls)}

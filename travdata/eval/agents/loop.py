@@ -39,9 +39,7 @@ def to_env_action(action: np.ndarray, space: gym.spaces.Box) -> np.ndarray:
     return low + (np.clip(action, -1.0, 1.0) + 1.0) * 0.5 * (high - low)
 
 
-def evaluate(
-    env: gym.Env, policy: Callable[[np.ndarray], np.ndarray], episodes: int, seed: int
-) -> dict[str, float]:
+def evaluate(env: gym.Env, policy: Callable[[np.ndarray], np.ndarray], episodes: int, seed: int) -> dict[str, float]:
     """Mean undiscounted return and length of `episodes` episodes of `policy` (obs -> action in [-1, 1])."""
     returns, lengths = [], []
     for ep in range(episodes):

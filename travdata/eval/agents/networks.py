@@ -7,6 +7,7 @@ critics) can be evaluated by indexing the weights rather than running every memb
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import torch
@@ -86,7 +87,7 @@ class EnsembleCritic(nn.Module):
         super().__init__()
         self.n, self.dropout = n, dropout
         dims = (obs_dim + action_dim, *hidden_dims)
-        self.layers = nn.ModuleList(EnsembleLinear(i, o, n) for i, o in zip(dims[:-1], dims[1:], strict=True))
+        self.layers = nn.ModuleList(EnsembleLinear(i, o, n) for i, o in itertools.pairwise(dims))
         self.norms = nn.ModuleList(EnsembleLayerNorm(o, n) for o in hidden_dims) if layer_norm else None
         self.head = EnsembleLinear(dims[-1], 1, n)
 
@@ -118,7 +119,7 @@ def mlp(in_dim: int, hidden_dims: tuple[int, ...], out_dim: int) -> nn.Sequentia
     """A plain ReLU MLP (the actor's trunk)."""
     dims = (in_dim, *hidden_dims)
     layers: list[nn.Module] = []
-    for i, o in zip(dims[:-1], dims[1:], strict=True):
+    for i, o in itertools.pairwise(dims):
         layers += [nn.Linear(i, o), nn.ReLU()]
     layers.append(nn.Linear(dims[-1], out_dim))
     return nn.Sequential(*layers)
@@ -139,9 +140,7 @@ class TanhGaussianActor(nn.Module):
         """The deterministic action tanh(mean), shape (B, action_dim)."""
         return torch.tanh(self._mean_log_std(obs)[0])
 
-    def sample(
-        self, obs: torch.Tensor, generator: torch.Generator | None = None
-    ) -> tuple[torch.Tensor, torch.Tensor]:
+    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterised sample (B, action_dim) and its log-probability (B,) under the squashed law."""
         mean, log_std = self._mean_log_std(obs)
         std = log_std.exp()

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from travdata.errors import FeatureSpecError
-from travdata.eval.agents.buffers import ReplayBuffer
+from travdata.eval.agents.buffers import FIELDS, ReplayBuffer
 from travdata.io import features as F
 
 REWARD = "next.reward"
@@ -40,7 +40,7 @@ class PlannerActionBounds:
 
     def __post_init__(self) -> None:
         if len(self.max_delta) != 3 or min(self.max_delta) <= 0.0:
-            raise FeatureSpecError(f"PlannerActionBounds.max_delta must be 3 positive numbers, got {self.max_delta}")
+            raise FeatureSpecError(f"max_delta must be 3 positive numbers, got {self.max_delta}")
 
     def to_unit(self, delta: np.ndarray) -> np.ndarray:
         """Clamp command changes (..., 3) to the bounds and scale them into [-1, 1]."""
@@ -116,10 +116,10 @@ def build_transitions(
     `embeddings` (N, E) rows align with `columns` rows and are prepended to every observation.
     """
     if embeddings is not None and embeddings.shape[0] != len(columns):
-        raise FeatureSpecError(f"embeddings have {embeddings.shape[0]} rows but the columns have {len(columns)}")
+        raise FeatureSpecError(f"embeddings have {embeddings.shape[0]} rows, the columns {len(columns)}")
     order = np.lexsort((columns.frame_index, columns.episode_index))
     ep = columns.episode_index[order]
-    out: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "reward", "next_obs", "next_action", "done")}
+    out: dict[str, list[np.ndarray]] = {k: [] for k in FIELDS}
     for run in _episode_runs(ep):
         rows = order[run]
         if len(rows) < 2:

@@ -69,9 +69,9 @@ class SACLearner:
         with torch.no_grad():
             alpha = self.temperature()
             next_action, next_logp = self.actor.sample(mb.next_obs, self.generator)
-            next_q = self.target_critic(
-                mb.next_obs, next_action, self._target_members(), self.generator
-            ).min(dim=0).values
+            next_q = (
+                self.target_critic(mb.next_obs, next_action, self._target_members(), self.generator).min(dim=0).values
+            )
             if cfg.backup_entropy:
                 next_q = next_q - alpha * next_logp
             target = mb.reward + cfg.gamma * (1.0 - mb.done) * next_q
@@ -117,7 +117,7 @@ class SACLearner:
         """One learner step on `batch_rows` rows (utd_ratio minibatches); returns float metrics."""
         b, utd = self.config.batch_size, self.config.utd_ratio
         if len(batch) != b * utd:
-            raise ValueError(f"SACLearner.update needs {b * utd} rows (batch_size x utd_ratio), got {len(batch)}")
+            raise ValueError(f"SACLearner.update needs {b * utd} rows (batch x utd), got {len(batch)}")
         for i in range(utd):
             metrics = self._critic_step(batch.slice(i * b, (i + 1) * b))
         metrics |= self._actor_step(batch.slice((utd - 1) * b, utd * b))

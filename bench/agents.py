@@ -1,0 +1,175 @@
+"""Gradient updates per second of each learner at the paper's sizes, against a straightforward implementation.
+
+Sizes: 256x256 networks, batch 256, planner observation of 72 values (two 32-d image embeddings + 8 state
+values), 3-d action. RLPD runs with 10 critics and UTD 20 (the paper profile); one "update" below is one
+critic gradient step (RLPD's learner call does 20 of them plus one actor step).
+
+The straightforward baseline keeps one nn.Module per critic, evaluates all 10 target critics and then picks
+the random 2 for the minimum, and loops over critics for the actor's ensemble mean: what a first port of
+RLPD to PyTorch usually looks like. Same optimiser, same batch, same arithmetic otherwise.
+
+    OMP_NUM_THREADS=1 .venv/bin/python bench/agents.py            # 1 thread (the CI machine shares 2 cores)
+    .venv/bin/python bench/agents.py --threads 2 --seconds 5
+    .venv/bin/python bench/agents.py --device cuda                # where a GPU exists
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import platform
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from torch import nn
+
+from travdata.eval.agents import BCConfig, MixedSampler, ReplayBuffer, SACConfig, make_learner, rlpd, sac, sac_bc
+from travdata.eval.agents.networks import TanhGaussianActor
+
+OBS_DIM, ACTION_DIM, HIDDEN, BATCH = 72, 3, (256, 256), 256
+
+
+class StraightforwardRLPD:
+    """RLPD written the obvious way: a ModuleList of critics, every target critic evaluated."""
+
+    def __init__(self, config: SACConfig, device: str) -> None:
+        self.config, self.device = config, device
+        torch.manual_seed(config.seed)
+        self.actor = TanhGaussianActor(OBS_DIM, ACTION_DIM, config.hidden_dims).to(device)
+        self.critics = nn.ModuleList(self._critic() for _ in range(config.num_qs)).to(device)
+        self.targets = copy.deepcopy(self.critics).requires_grad_(False)
+        self.log_alpha = torch.zeros((), device=device, requires_grad=True)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.temperature_lr)
+
+    def _critic(self) -> nn.Module:
+        layers: list[nn.Module] = []
+        dims = (OBS_DIM + ACTION_DIM, *self.config.hidden_dims)
+        for i, o in zip(dims[:-1], dims[1:], strict=True):
+            layers.append(nn.Linear(i, o))
+            if self.config.critic_layer_norm:
+                layers.append(nn.LayerNorm(o))
+            layers.append(nn.ReLU())
+        layers.append(nn.Linear(dims[-1], 1))
+        return nn.Sequential(*layers)
+
+    def update(self, batch) -> None:
+        cfg, b = self.config, self.config.batch_size
+        for i in range(cfg.utd_ratio):
+            mb = batch.slice(i * b, (i + 1) * b)
+            with torch.no_grad():
+                next_a, next_logp = self.actor.sample(mb.next_obs)
+                x = torch.cat([mb.next_obs, next_a], -1)
+                all_q = torch.stack([t(x).squeeze(-1) for t in self.targets])  # all 10 evaluated
+                pick = torch.randperm(cfg.num_qs, device=self.device)[: cfg.num_min_qs]
+                next_q = all_q[pick].min(0).values - self.log_alpha.exp() * next_logp
+                target = mb.reward + cfg.gamma * (1 - mb.done) * next_q
+            x = torch.cat([mb.obs, mb.action], -1)
+            loss = sum(((c(x).squeeze(-1) - target) ** 2).mean() for c in self.critics) / cfg.num_qs
+            self.critic_opt.zero_grad()
+            loss.backward()
+            self.critic_opt.step()
+            with torch.no_grad():
+                for p, tp in zip(self.critics.parameters(), self.targets.parameters(), strict=True):
+                    tp.mul_(1 - cfg.tau).add_(p, alpha=cfg.tau)
+        mb = batch.slice((cfg.utd_ratio - 1) * b, cfg.utd_ratio * b)
+        a, logp = self.actor.sample(mb.obs)
+        x = torch.cat([mb.obs, a], -1)
+        q = torch.stack([c(x).squeeze(-1) for c in self.critics]).mean(0)
+        actor_loss = (self.log_alpha.exp().detach() * logp - q).mean()
+        self.actor_opt.zero_grad()
+        actor_loss.backward()
+        self.actor_opt.step()
+        alpha_loss = (self.log_alpha.exp() * (-logp.detach() + 0.5 * ACTION_DIM)).mean()
+        self.alpha_opt.zero_grad()
+        alpha_loss.backward()
+        self.alpha_opt.step()
+
+
+def sampler_for(config, device: str) -> MixedSampler:
+    rng = np.random.default_rng(0)
+    n = 5000
+    bufs = []
+    for _ in range(2):
+        buf = ReplayBuffer(OBS_DIM, ACTION_DIM, n)
+        f = lambda *s: rng.normal(size=s).astype(np.float32)  # noqa: E731
+        buf.add_many(f(n, OBS_DIM), np.tanh(f(n, ACTION_DIM)), f(n), f(n, OBS_DIM), np.zeros(n, np.float32))
+        bufs.append(buf)
+    ratio = getattr(config, "offline_ratio", 1.0)
+    return MixedSampler(bufs[0], bufs[1] if ratio < 1 else None, ratio, seed=0, device=device)
+
+
+def time_updates(update: Callable, batches: list, steps_per_call: int, seconds: float, device: str) -> float:
+    """Critic (or BC) gradient steps per second, after two warm-up calls."""
+    sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
+    for batch in batches[:2]:
+        update(batch)
+    sync()
+    calls, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        update(batches[calls % len(batches)])
+        calls += 1
+    sync()
+    return calls * steps_per_call / (time.perf_counter() - start)
+
+
+def compiled(learner) -> object:
+    """The learner with its networks wrapped in torch.compile (same parameters, same state)."""
+    learner.critic.forward = torch.compile(learner.critic.forward, dynamic=False)
+    learner.target_critic.forward = torch.compile(learner.target_critic.forward, dynamic=False)
+    learner.actor.net = torch.compile(learner.actor.net, dynamic=False)
+    return learner
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--seconds", type=float, default=4.0, help="timing window per variant")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--utd", type=int, default=20, help="RLPD's UTD ratio (paper profile: 20)")
+    parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile variants")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    dev = args.device
+    print(
+        f"# torch {torch.__version__}, {platform.processor() or platform.machine()}, device {dev}, "
+        f"threads {args.threads}, sizes {HIDDEN} batch {BATCH} obs {OBS_DIM} act {ACTION_DIM}"
+    )
+    common = {"hidden_dims": HIDDEN, "batch_size": BATCH}
+    configs = {
+        "RLPD": rlpd(utd_ratio=args.utd, **common),
+        "RLPD+DroQ": rlpd(utd_ratio=args.utd, critic_dropout=0.01, **common),
+        "SAC": sac(**common),
+        "SAC+BC": sac_bc(**common),
+        "BC": BCConfig(**common),
+    }
+    rows: list[tuple[str, float, float | None, float | None]] = []
+    for name, cfg in configs.items():
+        sampler = sampler_for(cfg, dev)
+        rows_per_call = cfg.batch_size * getattr(cfg, "utd_ratio", 1)
+        batches = [sampler.sample_updates(cfg.batch_size, rows_per_call // cfg.batch_size) for _ in range(4)]
+        steps = getattr(cfg, "utd_ratio", 1)
+        ours = time_updates(make_learner(cfg, OBS_DIM, ACTION_DIM, dev).update, batches, steps, args.seconds, dev)
+        base = comp = None
+        if name in ("RLPD", "SAC"):
+            naive = StraightforwardRLPD(cfg, dev)
+            base = time_updates(naive.update, batches, steps, args.seconds, dev)
+        if not args.no_compile and isinstance(cfg, SACConfig) and cfg.critic_dropout == 0.0:
+            learner = compiled(make_learner(cfg, OBS_DIM, ACTION_DIM, dev))
+            comp = time_updates(learner.update, batches, steps, args.seconds, dev)
+        rows.append((name, ours, base, comp))
+        fmt = lambda v: "-" if v is None else f"{v:8.1f}"  # noqa: E731
+        ratio = "-" if base is None else f"{ours / base:5.2f}x"
+        cratio = "-" if comp is None else f"{comp / ours:5.2f}x"
+        print(
+            f"{name:10s} ours {fmt(ours)} upd/s | straightforward {fmt(base)} upd/s | ours/straightforward "
+            f"{ratio} | torch.compile {fmt(comp)} upd/s ({cratio} of eager)",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
