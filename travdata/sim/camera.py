@@ -30,6 +30,32 @@ SKY_RGB = (0.62, 0.78, 0.95)
 _LIGHT_DIR = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
 
 
+def _ensure_headless_gl() -> None:
+    """Switch MuJoCo to an offscreen GL context when it picked GLFW but there is no display.
+
+    MuJoCo chooses its GL backend when first imported; if that happened before MUJOCO_GL was set (any
+    module importing mujoco first), it chose GLFW, which cannot open a window on a headless machine. Then
+    use the backend MUJOCO_GL names (egl or osmesa, default osmesa) for the Renderers created from here on.
+    """
+    import importlib
+
+    from mujoco.rendering.classic import gl_context
+
+    current = getattr(gl_context, "GLContext", None)
+    if os.environ.get("DISPLAY") or (current is not None and "glfw" not in current.__module__):
+        return
+    choice = os.environ.get("MUJOCO_GL", "osmesa").lower()
+    name = "egl" if choice == "egl" else "osmesa"
+    try:
+        module = importlib.import_module(f"mujoco.{name}")
+    except ImportError as exc:
+        raise ConfigError(
+            f"camera backend 'gl' needs an offscreen OpenGL ({name}); install libosmesa6 (Debian) or EGL drivers, "
+            "or use the GL-free backend 'ray'"
+        ) from exc
+    gl_context.GLContext = module.GLContext
+
+
 @dataclass(frozen=True)
 class CameraConfig:
     """Image size, range and backend of the head camera."""
@@ -82,9 +108,7 @@ class RGBDCamera:
         self.config = config
         self._cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, config.camera)
         if self._cam < 0:
-            raise ConfigError(
-                f"model has no camera named {config.camera!r}; add one or set CameraConfig.camera"
-            )
+            raise ConfigError(f"model has no camera named {config.camera!r}; add one or set CameraConfig.camera")
         self._exclude = -1
         if exclude_body is not None:
             self._exclude = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, exclude_body)
@@ -105,6 +129,7 @@ class RGBDCamera:
         self._geom_rgb = self._geom_colours(model)
         self._renderer = None
         if config.backend == "gl":
+            _ensure_headless_gl()
             self._renderer = mujoco.Renderer(model, h, w)
 
     @staticmethod

@@ -36,7 +36,7 @@ GRASS_FRICTION = 1.0
 GRASS_RGBA = (0.26, 0.55, 0.20, 1.0)
 POOL_RGBA = (0.58, 0.58, 0.60, 1.0)
 POOL_FRICTION_RANGE = (0.1, 0.2)
-POOL_TOP_M = 0.004
+POOL_TOP_M = 0.015
 """Pools are thin slabs whose top sits this far above the grass, so feet on a pool touch only the pool."""
 POOL_PRIORITY = 2
 """Contact priority of pools (grass has 1, the robot's feet 0): MuJoCo then uses the pool's friction."""
@@ -65,9 +65,7 @@ class Pool:
     def __post_init__(self) -> None:
         want = {"rect": 2, "disk": 1}.get(self.shape)
         if want is None or len(self.size) != want:
-            raise ConfigError(
-                f"pool shape {self.shape!r} with size {self.size}: expected rect (hx, hy) or disk (r,)"
-            )
+            raise ConfigError(f"pool shape {self.shape!r} with size {self.size}: expected rect (hx, hy) or disk (r,)")
 
     def contains(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
         """Boolean mask of which points `xy` (N, 2) lie inside the pool grown by `margin_m`."""
@@ -208,8 +206,7 @@ class SceneSpec:
                 for p in self.pools
             ],
             "obstacles": [
-                {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "size": list(o.size)}
-                for o in self.obstacles
+                {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "size": list(o.size)} for o in self.obstacles
             ],
         }
 
@@ -271,9 +268,7 @@ PRESETS: dict[str, ScenePreset] = {
     "train": ScenePreset(default_seed=0, arena_half_m=12.0, n_pools=8, n_obstacles=28),
     "sparse": ScenePreset(default_seed=1, arena_half_m=10.0, n_pools=6, n_obstacles=10),
     "dense": ScenePreset(default_seed=2, arena_half_m=10.0, n_pools=6, n_obstacles=40),
-    "unseen": ScenePreset(
-        default_seed=3, arena_half_m=10.0, n_pools=6, n_obstacles=10, n_walls=6, n_humans=8
-    ),
+    "unseen": ScenePreset(default_seed=3, arena_half_m=10.0, n_pools=6, n_obstacles=10, n_walls=6, n_humans=8),
 }
 """The paper's four scenes; seeds are defaults, any seed gives a different but equally built scene."""
 
@@ -307,9 +302,7 @@ def generate_scene(name: str, seed: int | None = None, goal_index: int = 0) -> S
             x, y = rng.uniform(-half + 1.0, half - 1.0, size=2)
             friction = float(rng.uniform(*POOL_FRICTION_RANGE))
             if rng.random() < 0.5:
-                pool = Pool(
-                    "disk", float(x), float(y), 0.0, (float(rng.uniform(*preset.pool_radius_m)),), friction
-                )
+                pool = Pool("disk", float(x), float(y), 0.0, (float(rng.uniform(*preset.pool_radius_m)),), friction)
             else:
                 hx, hy = rng.uniform(preset.pool_radius_m[0], preset.pool_radius_m[1], size=2)
                 pool = Pool(
@@ -336,17 +329,14 @@ def generate_scene(name: str, seed: int | None = None, goal_index: int = 0) -> S
             if any(p.contains(centre, obstacle.radius_m)[0] for p in pools):
                 continue
             if any(
-                math.hypot(obstacle.x - o.x, obstacle.y - o.y)
-                < obstacle.radius_m + o.radius_m + _OBSTACLE_GAP_M
+                math.hypot(obstacle.x - o.x, obstacle.y - o.y) < obstacle.radius_m + o.radius_m + _OBSTACLE_GAP_M
                 for o in obstacles
             ):
                 continue
             obstacles.append(obstacle)
             break
 
-    layout = SceneSpec(
-        name, seed, GOAL_SEEDS[goal_index], half, start, ((0.0, 0.0),), tuple(pools), tuple(obstacles)
-    )
+    layout = SceneSpec(name, seed, GOAL_SEEDS[goal_index], half, start, ((0.0, 0.0),), tuple(pools), tuple(obstacles))
     goal_rng = np.random.default_rng([GOAL_SEEDS[goal_index], SCENE_NAMES.index(name)])
     goals = _sample_goals(layout, preset.n_goals, goal_rng)
     return SceneSpec(name, seed, GOAL_SEEDS[goal_index], half, start, goals, tuple(pools), tuple(obstacles))
@@ -368,9 +358,7 @@ def _random_obstacle(kind: str, rng: np.random.Generator, half: float) -> Obstac
     return Obstacle(kind, x, y, yaw, size)
 
 
-def _sample_goals(
-    layout: SceneSpec, n_goals: int, rng: np.random.Generator
-) -> tuple[tuple[float, float], ...]:
+def _sample_goals(layout: SceneSpec, n_goals: int, rng: np.random.Generator) -> tuple[tuple[float, float], ...]:
     lim = layout.arena_half_m - _GOAL_MARGIN_M
     goals: list[tuple[float, float]] = []
     prev = layout.start[:2]
@@ -428,7 +416,7 @@ def scene_mjcf_parts(spec: SceneSpec) -> SceneMjcf:
         f'rgba="{_f(GRASS_RGBA)}" '
         f'friction="{spec.grass_friction:.6g} 0.02 0.01" priority="1" condim="3"/>'
     ]
-    slab = 0.01
+    slab = 0.02
     for i, pool in enumerate(spec.pools):
         common = (
             f'name="pool_{i}" rgba="{_f(POOL_RGBA)}" friction="{pool.friction:.6g} 0.005 0.0001" '
@@ -449,8 +437,7 @@ def scene_mjcf_parts(spec: SceneSpec) -> SceneMjcf:
         lines.append(_obstacle_xml(i, obs))
     verts = _cone_mesh()
     asset = "".join(
-        f'<mesh name="scene_cone_{i}" scale="{o.size[0]:.6g} {o.size[0]:.6g} {o.size[1]:.6g}" '
-        f'vertex="{verts}"/>'
+        f'<mesh name="scene_cone_{i}" scale="{o.size[0]:.6g} {o.size[0]:.6g} {o.size[1]:.6g}" vertex="{verts}"/>'
         for i, o in enumerate(spec.obstacles)
         if o.kind == "cone"
     )
@@ -462,10 +449,7 @@ def _obstacle_xml(i: int, o: Obstacle) -> str:
     name = f"obs_{i}"
     if o.kind == "cone":
         r, h = o.size
-        return (
-            f'<geom name="{name}_cone" type="mesh" mesh="scene_cone_{i}" pos="{o.x:.6g} {o.y:.6g} 0" '
-            f'rgba="{rgba}"/>'
-        )
+        return f'<geom name="{name}_cone" type="mesh" mesh="scene_cone_{i}" pos="{o.x:.6g} {o.y:.6g} 0" rgba="{rgba}"/>'
     if o.kind == "tree":
         r, h = o.size
         return (
