@@ -130,16 +130,12 @@ class ObservationBuilder:
         if depth_encoder is None:
             spaces["depth"] = gym.spaces.Box(0.0, config.camera.max_depth_m, depth_shape, np.float32)
         else:
-            spaces["depth"] = gym.spaces.Box(
-                -np.inf, np.inf, depth_encoder.output_shape(depth_shape), np.float32
-            )
+            spaces["depth"] = gym.spaces.Box(-np.inf, np.inf, depth_encoder.output_shape(depth_shape), np.float32)
         if config.n_rgb:
             if rgb_encoder is None:
                 spaces["rgb"] = gym.spaces.Box(0, 255, rgb_shape, np.uint8)
             else:
-                spaces["rgb"] = gym.spaces.Box(
-                    -np.inf, np.inf, rgb_encoder.output_shape(rgb_shape), np.float32
-                )
+                spaces["rgb"] = gym.spaces.Box(-np.inf, np.inf, rgb_encoder.output_shape(rgb_shape), np.float32)
         spaces["velocity"] = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
         spaces["prev_action"] = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
         spaces["goal"] = gym.spaces.Box(-np.inf, np.inf, (2,), np.float32)
@@ -162,9 +158,7 @@ class ObservationBuilder:
         """The observation dict for the current state (newest frame last in each stack)."""
         depth = np.stack(self._depth)
         obs: dict[str, np.ndarray] = {
-            "depth": depth
-            if self.depth_encoder is None
-            else np.asarray(self.depth_encoder(depth), np.float32)
+            "depth": depth if self.depth_encoder is None else np.asarray(self.depth_encoder(depth), np.float32)
         }
         if self.config.n_rgb:
             rgb = np.stack(self._rgb)
@@ -188,7 +182,11 @@ def reward_terms(info: Mapping[str, Any], terrain_cost: float = 0.0) -> dict[str
 
 
 class PlannerEnv(gym.Env):
-    """The planner environment on one scene; `terrain_cost` plugs in r_terrain (None: 0)."""
+    """The planner environment on one scene; `terrain_cost` plugs in r_terrain (None: 0).
+
+    `scene` overrides the preset named in the config with a hand-made spec (tests, custom layouts);
+    ``reset(options={"goal_index": k})`` then is not available.
+    """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": PLANNER_HZ}
 
@@ -200,9 +198,10 @@ class PlannerEnv(gym.Env):
         rgb_encoder: FrameEncoder | None = None,
         terrain_cost: TerrainCost | None = None,
         render_mode: str | None = None,
+        scene: SceneSpec | None = None,
     ) -> None:
         self.config = config
-        self.scene: SceneSpec = generate_scene(config.scene, config.seed, config.goal_index)
+        self.scene: SceneSpec = scene or generate_scene(config.scene, config.seed, config.goal_index)
         self.world = World(self.scene, camera=config.camera)
         self.terrain_cost = terrain_cost
         self.render_mode = render_mode
@@ -222,6 +221,8 @@ class PlannerEnv(gym.Env):
         """Restart at the scene's start pose; ``options={"goal_index": k}`` switches the goal sequence."""
         super().reset(seed=seed)
         if options and "goal_index" in options:
+            if self.scene.name != self.config.scene:
+                raise ConfigError("goal_index options need a preset scene; this env was given a custom SceneSpec")
             self.scene = generate_scene(self.config.scene, self.config.seed, int(options["goal_index"]))
             self.world.scene = self.scene
             self.world.goals = np.asarray(self.scene.goals, dtype=float)
@@ -236,9 +237,7 @@ class PlannerEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         cfg = self.config
-        delta = np.clip(
-            np.asarray(action, dtype=float), -np.asarray(cfg.max_delta), np.asarray(cfg.max_delta)
-        )
+        delta = np.clip(np.asarray(action, dtype=float), -np.asarray(cfg.max_delta), np.asarray(cfg.max_delta))
         command = np.clip(self.command + delta, COMMAND_LOW, COMMAND_HIGH)
         applied = command - self.command
         world = self.world
