@@ -10,15 +10,16 @@ from travdata.io.convert_log import ConvertOptions
 from travdata.io.convert_many import ConversionResult, convert_logs, read_provenance
 from travdata.io.mapping import TopicMapping, load_mapping
 from travdata.io.open_log import group_logs
-from travdata.io.sample_log import T0_NS, SampleLogSpec, write_sample_log
+from travdata.io.sample_log import T0_NS, MessageEdit, SampleLogSpec, write_sample_log
 
 SUFFIX = {"mcap": ".mcap", "mcap-ros1": ".mcap", "rosbag2": "", "rosbag2-mcap": "", "ros1": ".bag"}
 
 
 def sample_log(tmp: Path, fmt: str, spec: SampleLogSpec | None = None, name: str = "log",
-               compression: str | None = None) -> Path:
+               compression: str | None = None, edit: MessageEdit | None = None) -> Path:
     """Write the synthetic log in `fmt` under `tmp` and return its path."""
-    return write_sample_log(tmp / f"{name}{SUFFIX[fmt]}", fmt, spec or SampleLogSpec(), compression=compression)
+    return write_sample_log(tmp / f"{name}{SUFFIX[fmt]}", fmt, spec or SampleLogSpec(), compression=compression,
+                            edit=edit)
 
 
 def convert(paths: list[Path], out: Path, mapping: TopicMapping | None = None, fps: float = 5.0,

@@ -81,7 +81,7 @@ def _convert_one(index: int, log: LogFiles, mapping: TopicMapping, options: Conv
     except TravdataError as exc:
         shutil.rmtree(part_dir, ignore_errors=True)
         cause = f" ({type(exc.__cause__).__name__}: {exc.__cause__})" if exc.__cause__ else ""
-        return index, None, f"{exc}{cause}"
+        return index, None, type(exc)(f"{exc}{cause}")
 
 
 def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping, options: ConvertOptions,
@@ -110,8 +110,8 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
         for index, summary, error in sorted(results, key=lambda r: r[0]):
             if error is not None:
                 if not skip_bad:
-                    raise TravdataError(error)
-                failed[logs[index].name] = error
+                    raise error
+                failed[logs[index].name] = str(error)
             else:
                 summaries.append(summary)
         if not summaries:

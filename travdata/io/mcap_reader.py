@@ -94,7 +94,7 @@ class McapLogReader:
     def _file_messages(self, index: int, topics: list[str], decode: bool) -> Iterator[LogMessage]:
         path, stream = self.paths[index], self._streams[index]
         stream.seek(0)
-        reader = make_reader(stream)
+        reader = make_reader(stream, validate_crcs=True)
         ros2 = Ros2DecoderFactory()
         ros1 = Ros1DecoderFactory()
         decoders: dict[int, Any] = {}

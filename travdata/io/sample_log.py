@@ -7,8 +7,10 @@ and piecewise constant where it holds the last value.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -109,9 +111,17 @@ def _yaw_quat(yaw: float) -> tuple[float, float, float, float]:
     return 0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2))
 
 
+MessageEdit = Callable[[str, int, Any], Any]
+"""(topic, log_time_ns, message) -> message to write instead, or None to drop it."""
+
+
 def write_sample_log(path: Path, fmt: str = "mcap", spec: SampleLogSpec | None = None,
-                     compression: str | None = None) -> Path:
-    """Write the synthetic log to `path` in `fmt` (see travdata.io.log_writer.LOG_FORMATS); returns the path."""
+                     compression: str | None = None, edit: MessageEdit | None = None) -> Path:
+    """Write the synthetic log to `path` in `fmt` (see travdata.io.log_writer.LOG_FORMATS); returns the path.
+
+    `edit` sees every message before it is written and may replace or drop it: the way tests and demos
+    inject faults (NaN odometry, a wrong-sized image, stamps that run backwards) into an otherwise known log.
+    """
     spec = spec or SampleLogSpec()
     events: list[tuple[float, int, str]] = []
     for name, hz in (("camera", spec.camera_hz), ("odom", spec.odom_hz), ("imu", spec.imu_hz),
@@ -121,9 +131,24 @@ def write_sample_log(path: Path, fmt: str = "mcap", spec: SampleLogSpec | None =
             events.append((float(t), i, name))
     events.sort(key=lambda e: (e[0], e[2]))
     with LogWriter(path, fmt, compression=compression) as writer:
+        if edit is not None:
+            writer = _EditingWriter(writer, edit)
         for t, i, name in events:
             _write_event(writer, spec, name, t, i)
     return path
+
+
+class _EditingWriter:
+    """A LogWriter front that passes each message through an edit function first."""
+
+    def __init__(self, writer: LogWriter, edit: MessageEdit) -> None:
+        self._writer, self._edit = writer, edit
+        self.typestore, self.header = writer.typestore, writer.header
+
+    def write(self, topic: str, msgtype: str, log_time_ns: int, message: Any) -> None:
+        edited = self._edit(topic, log_time_ns, message)
+        if edited is not None:
+            self._writer.write(topic, msgtype, log_time_ns, edited)
 
 
 def _write_event(w: LogWriter, spec: SampleLogSpec, name: str, t: float, i: int) -> None:
@@ -248,6 +273,7 @@ __all__ = [
     "color_image",
     "command",
     "depth_image_mm",
+    "MessageEdit",
     "goal",
     "gyro",
     "joint_position",
