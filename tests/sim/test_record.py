@@ -1,0 +1,117 @@
+"""Recorded logs read back with rosbags' AnyReader: topics, types, rates, stamps, payloads, per format."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from typer.testing import CliRunner
+
+from travdata.errors import ConfigError
+from travdata.sim.record import LOG_DELAY_NS, STAMP_OFFSET_NS, TOPICS, RecordSummary, record
+from travdata.sim.robot import JOINT_NAMES
+
+SECONDS = 3.0
+OUT_NAMES = {"mcap": "run.mcap", "rosbag2": "run", "ros1": "run.bag"}
+
+
+@pytest.fixture(scope="module", params=sorted(OUT_NAMES))
+def recorded(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> tuple[RecordSummary, dict]:
+    fmt = request.param
+    out = tmp_path_factory.mktemp(fmt) / OUT_NAMES[fmt]
+    summary = record(out, scene="sparse", demonstrator="human", seconds=SECONDS, fmt=fmt, seed=1)
+    messages: dict[str, list[tuple[int, object]]] = {}
+    with AnyReader([out]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for conn, log_time, raw in reader.messages():
+            messages.setdefault(conn.topic, []).append((log_time, reader.deserialize(raw, conn.msgtype)))
+    return summary, {"types": types, "messages": messages}
+
+
+def test_topics_and_types_follow_the_contract(recorded: tuple[RecordSummary, dict]) -> None:
+    _summary, log = recorded
+    assert log["types"] == {topic: msgtype for topic, (msgtype, _hz) in TOPICS.items()}
+
+
+@pytest.mark.parametrize("topic", sorted(TOPICS))
+def test_rates_follow_the_contract(recorded: tuple[RecordSummary, dict], topic: str) -> None:
+    _summary, log = recorded
+    count = len(log["messages"][topic])
+    nominal = TOPICS[topic][1]
+    assert abs(count - nominal * SECONDS) <= 1 + 0.02 * nominal * SECONDS
+
+
+def _stamp_ns(msg: object) -> int:
+    stamp = msg.header.stamp  # type: ignore[attr-defined]
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+@pytest.mark.parametrize("topic", sorted(t for t in TOPICS if t != "/cmd_vel"))
+def test_log_time_is_stamp_plus_one_ms_from_the_sim_epoch(recorded: tuple[RecordSummary, dict], topic: str) -> None:
+    _summary, log = recorded
+    for log_time, msg in log["messages"][topic]:
+        assert log_time == _stamp_ns(msg) + LOG_DELAY_NS
+        assert STAMP_OFFSET_NS <= _stamp_ns(msg) <= STAMP_OFFSET_NS + int((SECONDS + 0.1) * 1e9)
+
+
+def test_imu_is_evenly_spread_at_200_hz(recorded: tuple[RecordSummary, dict]) -> None:
+    _summary, log = recorded
+    gaps = np.diff([_stamp_ns(m) for _t, m in log["messages"]["/imu/data"]]) / 1e6
+    assert gaps.min() >= 4.0 and gaps.max() <= 6.0 and gaps.mean() == pytest.approx(5.0, abs=0.05)
+    acc_z = np.mean([m.linear_acceleration.z for _t, m in log["messages"]["/imu/data"]])
+    assert acc_z == pytest.approx(9.81, abs=0.5)  # gravity included: the trunk does not fall on average
+
+
+def test_colour_and_depth_share_stamps_and_encodings(recorded: tuple[RecordSummary, dict]) -> None:
+    _summary, log = recorded
+    colour = [m for _t, m in log["messages"]["/camera/color/image_raw"]]
+    depth = [m for _t, m in log["messages"]["/camera/depth/image_rect_raw"]]
+    assert [_stamp_ns(m) for m in colour] == [_stamp_ns(m) for m in depth]
+    c, d = colour[-1], depth[-1]
+    assert (c.encoding, c.width, c.height, c.header.frame_id) == ("rgb8", 64, 48, "camera")
+    assert (d.encoding, d.step, d.header.frame_id) == ("16UC1", 128, "camera")
+    mm = np.frombuffer(np.asarray(d.data, np.uint8).tobytes(), "<u2").reshape(48, 64)
+    assert 100 < np.median(mm[mm > 0]) < 10_000  # millimetres, not metres
+    assert len(np.asarray(c.data)) == 48 * 64 * 3
+
+
+def test_odometry_and_joint_states_are_consistent(recorded: tuple[RecordSummary, dict]) -> None:
+    summary, log = recorded
+    odom = [m for _t, m in log["messages"]["/odom"]]
+    assert (odom[0].header.frame_id, odom[0].child_frame_id) == ("odom", "base")
+    xy = np.array([(m.pose.pose.position.x, m.pose.pose.position.y) for m in odom])
+    np.testing.assert_allclose(xy[1:], summary.trajectory_xy, atol=1e-9)
+    joints = log["messages"]["/joint_states"][-1][1]
+    assert list(joints.name) == list(JOINT_NAMES) and len(joints.effort) == 12
+
+
+def test_controller_state_and_ground_truth_decode(recorded: tuple[RecordSummary, dict]) -> None:
+    summary, log = recorded
+    loco = log["messages"]["/locomotion/state"][-1][1]
+    assert len(loco.joint_targets) == 12 and 0.0 <= loco.gait_phase < 1.0 and len(loco.command) == 3
+    gt = [m for _t, m in log["messages"]["/ground_truth"]]
+    assert gt[-1].goals_reached == summary.goals_reached
+    assert all(0.05 <= m.friction <= 1.0 for m in gt)
+    cmd = log["messages"]["/cmd_vel"][-1][1]
+    assert cmd.linear.x == pytest.approx(float(loco.command[0]), abs=1e-5)  # /cmd_vel is what was tracked
+
+
+def test_wrong_suffix_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"\.bag"):
+        record(tmp_path / "run.mcap", fmt="ros1", seconds=0.2)
+
+
+def test_cli_records_and_views(tmp_path: Path) -> None:
+    from travdata.cli.app import app
+
+    runner = CliRunner()
+    log = tmp_path / "cli.mcap"
+    result = runner.invoke(app, ["sim", "record", "--scene", "dense", "--seconds", "1", "--out", str(log)])
+    assert result.exit_code == 0, result.output
+    assert log.exists() and (tmp_path / "cli.mcap.scene.json").exists()
+    png = tmp_path / "view.png"
+    result = runner.invoke(app, ["sim", "view", "--log", str(log), "--out", str(png)])
+    assert result.exit_code == 0, result.output
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
