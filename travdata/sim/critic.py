@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import nn
 
@@ -130,9 +131,7 @@ def lambda_returns(rollouts: LocomotionRollouts, values: np.ndarray, gamma: floa
     return out
 
 
-def _train(
-    model: Critic, x: torch.Tensor, y: torch.Tensor, cfg: CriticFitConfig, gen: torch.Generator
-) -> None:
+def _train(model: Critic, x: torch.Tensor, y: torch.Tensor, cfg: CriticFitConfig, gen: torch.Generator) -> None:
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     n = x.shape[0]
     for _ in range(cfg.epochs):
@@ -212,12 +211,10 @@ def load_critic(path: Path) -> Critic:
     path = Path(path)
     try:
         tensors = load_file(str(path))
-    except (OSError, ValueError, RuntimeError) as exc:
+    except (OSError, ValueError, RuntimeError, SafetensorError) as exc:
         raise EstimatorError(f"cannot read critic weights {path}: expected a safetensors file") from exc
     weights = sorted(
-        (int(k.split(".")[1]), v)
-        for k, v in tensors.items()
-        if k.startswith("critic.") and k.endswith(".weight")
+        (int(k.split(".")[1]), v) for k, v in tensors.items() if k.startswith("critic.") and k.endswith(".weight")
     )
     if not weights:
         raise EstimatorError(f"{path} has no 'critic.N.weight' tensors (found: {', '.join(sorted(tensors))})")
@@ -227,9 +224,7 @@ def load_critic(path: Path) -> Critic:
     try:
         model.load_state_dict(tensors)
     except RuntimeError as exc:
-        raise EstimatorError(
-            f"critic weights in {path} do not form an ELU MLP {input_size}-{hidden}-1"
-        ) from exc
+        raise EstimatorError(f"critic weights in {path} do not form an ELU MLP {input_size}-{hidden}-1") from exc
     model.eval()
     return model
 
@@ -252,9 +247,7 @@ def load_builtin_critic() -> Critic:
     """The shipped V^c of the default trot controller (input: `default_spec()`, 47 values)."""
     path = builtin_critic_path()
     if not path.exists():
-        raise EstimatorError(
-            f"the shipped critic {path} is missing; rebuild it with `travdata sim fit-critic`"
-        )
+        raise EstimatorError(f"the shipped critic {path} is missing; rebuild it with `travdata sim fit-critic`")
     return load_critic(path)
 
 
