@@ -2,9 +2,79 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import typer
 
 app = typer.Typer(
     help="Fit the traversability estimator (V_flat, V_terrain with MC dropout) or import a critic from elsewhere.",
     no_args_is_help=True,
 )
+
+
+@app.command("inspect")
+def inspect_cmd(
+    estimator: str = typer.Argument(..., help="Estimator file, or 'builtin'."),
+) -> None:
+    """Print an estimator file's header (settings, network shapes, provenance) and its sha256."""
+    from travdata.label.estimator_file import load_estimator
+
+    loaded = load_estimator(estimator)
+    typer.echo(f"{loaded.path}\nsha256 {loaded.sha256}")
+    typer.echo(json.dumps(loaded.estimator.header(), indent=2, sort_keys=True))
+
+
+@app.command("import")
+def import_cmd(
+    critic: Path = typer.Argument(..., help="rsl_rl / legged_gym / Isaac Lab .pt, TorchScript, or .safetensors critic."),
+    out: Path = typer.Option(..., "--out", "-o", help="Estimator file to write (.safetensors)."),
+    flat_from: str = typer.Option(
+        ..., "--flat-from", help="Estimator file (or 'builtin') whose V_flat, spec, gains and T_track to reuse."
+    ),
+    dropout: float = typer.Option(0.1, help="Dropout rate inserted before the critic's output layer."),
+    activation: str | None = typer.Option(None, help="Hidden activation of the critic (default: elu)."),
+) -> None:
+    """Wrap a critic trained elsewhere as V_terrain (no fine-tuning) next to an existing V_flat.
+
+    To fine-tune it on simulated returns as Algorithm 1 does, use `travdata estimator fit --critic FILE`.
+    """
+    from dataclasses import replace
+
+    from travdata.label.critic_import import load_critic
+    from travdata.label.estimator_file import file_sha256, load_estimator
+
+    base = load_estimator(flat_from).estimator
+    net = load_critic(critic, activation=activation).with_dropout(dropout)
+    provenance = {"imported_critic": str(critic), "critic_sha256": file_sha256(critic), "fine_tuned": False}
+    made = replace(base, method="value", v_terrain=net, provenance=provenance)
+    sha = made.save(out)
+    typer.echo(f"wrote {out} (sha256 {sha[:12]}): V_terrain {net.input_size}-{'-'.join(map(str, net.hidden_sizes))}-1")
+
+
+@app.command("fit")
+def fit_cmd(
+    out: Path = typer.Option(..., "--out", "-o", help="Estimator file to write (.safetensors)."),
+    critic: str = typer.Option("builtin", help="Critic V^c to start from: 'builtin' (the simulator's) or a file."),
+    method: str = typer.Option("value", help="value (the paper), sysid or tracking (the baselines)."),
+    episodes: int = typer.Option(24, help="Rollout episodes per data set (flat, terrain)."),
+    episode_s: float = typer.Option(8.0, help="Simulated seconds per episode."),
+    dropout: float = typer.Option(0.1, help="Dropout rate before V_terrain's output layer."),
+    epochs: int = typer.Option(30, help="Training epochs for V_flat and V_terrain."),
+    passes: int = typer.Option(20, help="MC-dropout passes n stored in the file."),
+    seed: int = typer.Option(0, help="Seed of rollouts and training."),
+    report: Path | None = typer.Option(None, help="Also write the fit report (R^2, sigma growth) as JSON here."),
+) -> None:
+    """Algorithm 1: fit V_flat on flat-ground returns and V_terrain from V^c + dropout on complex terrain."""
+    from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
+
+    cfg = EstimatorFitConfig(
+        method=method, critic=critic, episodes=episodes, episode_s=episode_s, dropout=dropout, epochs=epochs,
+        passes=passes, seed=seed,
+    )
+    result = fit_estimator(cfg, out)
+    text = json.dumps(result.report, indent=2, sort_keys=True)
+    if report is not None:
+        report.write_text(text)
+    typer.echo(text)
+    typer.echo(f"wrote {out} (sha256 {result.sha256[:12]})")

@@ -15,15 +15,16 @@ def _inputs(n: int, d: int, seed: int = 1) -> np.ndarray:
     return np.random.default_rng(seed).normal(size=(n, d)).astype(np.float32)
 
 
+@pytest.mark.parametrize("mode", ["trunk_once", "trunk_shared"])
 @pytest.mark.parametrize("p", [0.1, 0.3, 0.6])
-def test_sampled_mean_and_std_converge_to_closed_form(p):
+def test_sampled_mean_and_std_converge_to_closed_form(p, mode):
     net = mlp_init((10, 32, 16, 1), dropout_p=p, seed=3)
     x = _inputs(6, 10)
     n = 20000
     exact = mc_dropout(net, x, "closed_form")
-    sampled = mc_dropout(net, x, "trunk_once", passes=n, seed=5)
-    # standard errors: of the mean sigma/sqrt(n); of the std about sigma*sqrt((kurtosis-1)/(4n)), bounded here by
-    # 1.5 sigma/sqrt(n) for these Bernoulli sums; 5 standard errors keep the test from flaking
+    sampled = mc_dropout(net, x, mode, passes=n, seed=5)
+    # standard errors: of the mean sigma/sqrt(n); of the std about sigma*sqrt((kurtosis-1)/(4n)),
+    # bounded here by 1.5 sigma/sqrt(n) for these Bernoulli sums; 5 standard errors keep it from flaking
     se = exact.std / np.sqrt(n)
     np.testing.assert_array_less(np.abs(sampled.mean - exact.mean), 5 * se + 1e-6)
     np.testing.assert_array_less(np.abs(sampled.std - exact.std), 5 * 1.5 * se + 1e-6)
@@ -39,12 +40,13 @@ def test_trunk_once_equals_naive_with_the_same_seed(p):
     np.testing.assert_allclose(once.std, naive.std, rtol=1e-4, atol=1e-5)
 
 
-def test_trunk_once_and_naive_agree_in_distribution_with_different_seeds():
+@pytest.mark.parametrize("mode", ["trunk_once", "trunk_shared"])
+def test_trunk_modes_and_naive_agree_in_distribution_with_different_seeds(mode):
     net = mlp_init((10, 24, 12, 1), dropout_p=0.3, seed=2)
     x = _inputs(3, 10)
     n = 8000
     naive = mc_dropout(net, x, "naive", passes=n, seed=1)
-    once = mc_dropout(net, x, "trunk_once", passes=n, seed=2)
+    once = mc_dropout(net, x, mode, passes=n, seed=2)
     se = np.sqrt(2.0) * once.std / np.sqrt(n)
     np.testing.assert_array_less(np.abs(once.mean - naive.mean), 5 * se)
     np.testing.assert_array_less(np.abs(once.std - naive.std), 5 * 1.5 * se)

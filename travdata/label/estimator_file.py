@@ -32,7 +32,7 @@ HEADER_KEY = "travdata_estimator"
 """safetensors metadata key holding the JSON header."""
 METHODS = ("value", "tracking", "sysid")
 """value: the paper's estimator; tracking: T = T_track only; sysid: T from identified friction."""
-INFERENCE_MODES = ("naive", "trunk_once", "closed_form")
+INFERENCE_MODES = ("naive", "trunk_once", "trunk_shared", "closed_form")
 """MC-dropout inference modes (see travdata.label.mc_dropout)."""
 BUILTIN = "builtin"
 """The name `--estimator builtin` resolves: the estimator shipped for the simulated robot."""

@@ -6,6 +6,10 @@ Three ways to get the same figures (Algorithm 1, last block):
 * ``trunk_once``: the layers below the dropout are deterministic, so compute them once and resample only the
   output layer n times. With the same seed it draws the same masks in the same order as ``naive`` and gives
   the same numbers (up to float rounding);
+* ``trunk_shared``: trunk-once with one set of n masks per chunk of frames, shared by the chunk's frames. Each
+  frame's n values are still n independent dropout passes (the same per-frame distribution), but sampling
+  errors of frames in one chunk are correlated. It avoids drawing n x H Bernoulli numbers per frame, which
+  on a CPU costs more than the trunk itself (see bench/relabel.py);
 * ``closed_form``: the limit n -> infinity. With inverted dropout y = b + sum_i w_i h_i m_i / (1 - p),
   m_i ~ Bernoulli(1 - p) independent, so E[y] = w.h + b and Var[y] = p / (1 - p) * sum_i (w_i h_i)^2.
 
@@ -69,6 +73,8 @@ def mc_dropout(
                 m, s = _naive(net, chunk, passes)
             elif mode == "trunk_once":
                 m, s = _trunk_once(net, chunk, passes)
+            elif mode == "trunk_shared":
+                m, s = _trunk_shared(net, chunk, passes)
             else:
                 m, s = _closed_form(net, chunk)
             means.append(m)
@@ -110,6 +116,17 @@ def _trunk_once(net: ValueNet, x: torch.Tensor, passes: int) -> tuple[torch.Tens
     keep = torch.empty((passes, *h.shape), dtype=h.dtype).bernoulli_(1.0 - p)  # same draws as F.dropout
     y = torch.einsum("nbh,bh->nb", keep, contrib) / (1.0 - p) + net.head.bias[0]
     return y.mean(0), y.std(0, unbiased=True)
+
+
+def _trunk_shared(net: ValueNet, x: torch.Tensor, passes: int) -> tuple[torch.Tensor, torch.Tensor]:
+    contrib = net.features(x) * net.head.weight[0]  # (B, H)
+    p = net.dropout_p
+    if p == 0.0:
+        y = contrib.sum(1) + net.head.bias[0]
+        return y, torch.zeros_like(y)
+    keep = torch.empty((passes, contrib.shape[1]), dtype=contrib.dtype).bernoulli_(1.0 - p)  # (n, H)
+    y = contrib @ (keep.T / (1.0 - p)) + net.head.bias[0]  # (B, n)
+    return y.mean(1), y.std(1, unbiased=True)
 
 
 def _closed_form(net: ValueNet, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

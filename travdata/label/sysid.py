@@ -146,8 +146,11 @@ def fit_sysid(
             f"SysID fit: {feats.shape[0]} frames of signal but {mu.shape[0]} friction values"
         )
     f_mean = feats.mean(0)
-    f_std = feats.std(0) + 1e-6
+    f_std = feats.std(0)
+    constant = f_std < 1e-6  # e.g. a command held fixed in every rollout: no information, and z would explode
+    f_std[constant] = 1.0
     z = (feats - f_mean) / f_std
+    z[:, constant] = 0.0  # ridge then gives these features weight 0
     bias = float(mu.mean())
     gram = z.T @ z + l2 * z.shape[0] * np.eye(z.shape[1])
     weight = np.linalg.solve(gram, z.T @ (mu - bias))

@@ -1,0 +1,261 @@
+"""`travdata estimator fit`: Algorithm 1 of the paper on the simulated robot, written to an estimator file.
+
+1. V_flat(g): rollouts of the trot controller on flat nominal ground for sampled commands; a fresh MLP regresses
+   the discounted return on the command.
+2. V_terrain(o|g): the critic V^c (shipped with the simulator, or brought from elsewhere: rsl_rl checkpoint,
+   TorchScript, safetensors) with a dropout layer inserted right before its output layer, fine-tuned with the
+   dropout on to fit returns on complex terrain (grass-like and pool-like friction, switches mid-episode).
+3. Report: R^2 of both on held-out episodes, and how sigma grows on situations unlike the training data
+   (pushes, and friction below anything seen in fitting), so the gains a, b can be judged.
+
+Returns are discounted with the critic's gamma and bootstrapped with V^c where an episode hits its time limit.
+b is set so that w1 = a - b sigma reaches 0 at `sigma_zero_factor` times the 95th percentile of sigma on
+held-out training-like frames. This module lives in eval because it drives the simulator; the fitting itself
+(`travdata.label.fit`) only knows arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from travdata.errors import ConfigError, EstimatorError
+from travdata.io import features as F
+from travdata.label.compose import Gains, TrackSpec
+from travdata.label.estimator_file import EstimatorFile
+from travdata.label.estimators import sysid_signal
+from travdata.label.fit import TrainConfig, fine_tune_v_terrain, fit_v_flat, r2_score, split_episodes
+from travdata.label.sysid import fit_sysid
+
+CONTROL_HZ = 50.0
+"""Rate of the rollouts' steps (the controller's)."""
+
+
+@dataclass(frozen=True)
+class EstimatorFitConfig:
+    """What `fit_estimator` simulates and trains (defaults make the shipped estimator)."""
+
+    method: str = "value"
+    """value (the paper's), sysid or tracking (the baselines)."""
+    critic: str = "builtin"
+    """'builtin' (the simulator's shipped V^c), 'fit' (fit a small V^c now), or a critic file."""
+    episodes: int = 24
+    """Episodes in each rollout set (flat, terrain, and each unseen set a third of it)."""
+    episode_s: float = 8.0
+    """Simulated seconds per episode."""
+    flat_friction: tuple[float, float] = (1.0, 1.0)
+    """Friction range of 'flat ground' for V_flat."""
+    terrain_frictions: tuple[tuple[float, float], ...] = ((0.6, 1.0), (0.1, 0.2))
+    """Friction ranges of the complex-terrain rollouts (grass-like, pool-like)."""
+    unseen_friction: tuple[float, float] = (0.03, 0.06)
+    """Friction below anything in the terrain set: an unseen situation for the sigma report."""
+    push_prob_per_s: float = 1.0
+    """Push rate of the unseen 'pushes' set."""
+    push_speed_m_s: float = 0.8
+    dropout: float = 0.1
+    """Dropout rate before V_terrain's output layer."""
+    epochs: int = 30
+    passes: int = 20
+    """n stored in the file."""
+    gamma: float | None = None
+    """Discount per step; None takes the critic recipe's (0.99 otherwise)."""
+    a: float = 1.0
+    sigma_zero_factor: float = 3.0
+    v_flat_hidden: tuple[int, ...] = (64, 64)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.method not in ("value", "sysid", "tracking"):
+            raise ConfigError(f"method must be value, sysid or tracking, got {self.method!r}")
+        if self.episodes < 3:
+            raise ConfigError(f"need at least 3 episodes per rollout set (a held-out split), got {self.episodes}")
+
+
+@dataclass(frozen=True)
+class EstimatorFitResult:
+    """The written file's checksum, the estimator, and the fit report (JSON-ready)."""
+
+    sha256: str
+    estimator: EstimatorFile
+    report: dict
+
+
+def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitResult:
+    """Run Algorithm 1 (or fit a baseline) on simulated rollouts and save the estimator to `out`."""
+    from travdata.sim.critic_input import default_spec
+    from travdata.sim.rollout import RolloutConfig
+
+    spec = default_spec()
+    track = TrackSpec()
+    report: dict = {"config": _jsonable(asdict(config))}
+    base = RolloutConfig(n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed)
+    if config.method == "tracking":
+        est = EstimatorFile(method="tracking", track=track, passes=config.passes, provenance=report)
+        return EstimatorFitResult(est.save(out), est, est.provenance)
+
+    terrain = _rollouts(base, frictions=config.terrain_frictions, seed=config.seed + 1)
+    if config.method == "sysid":
+        est = _fit_sysid(spec, track, terrain, config, report)
+        return EstimatorFitResult(est.save(out), est, est.provenance)
+
+    critic, gamma, critic_info = _critic(config)
+    report["critic"] = critic_info
+    report["gamma"] = gamma
+    train_cfg = TrainConfig(epochs=config.epochs, seed=config.seed)
+
+    flat = _rollouts(base, frictions=(config.flat_friction,), seed=config.seed)
+    flat_ret = flat.discounted_returns(gamma, values=_values(critic, flat.critic_obs))
+    v_flat = fit_v_flat(flat.command, flat_ret, flat.episode, config.v_flat_hidden, train_cfg)
+    report["v_flat"] = {"r2_train": v_flat.r2_train, "r2_holdout": v_flat.r2_holdout, "steps": flat.n_steps}
+
+    terrain_ret = terrain.discounted_returns(gamma, values=_values(critic, terrain.critic_obs))
+    _, hold = split_episodes(terrain.episode, train_cfg.holdout, train_cfg.seed)
+    r2_before = r2_score(_values(critic, terrain.critic_obs[hold]), terrain_ret[hold])
+    v_terrain = fine_tune_v_terrain(critic, terrain.critic_obs, terrain_ret, terrain.episode, config.dropout, train_cfg)
+    report["v_terrain"] = {
+        "r2_holdout_critic_before": r2_before,
+        "r2_train": v_terrain.r2_train,
+        "r2_holdout": v_terrain.r2_holdout,
+        "steps": terrain.n_steps,
+        "dropout": config.dropout,
+    }
+
+    from travdata.label.mc_dropout import mc_dropout
+
+    sig_seen = mc_dropout(v_terrain.net, terrain.critic_obs[hold], "closed_form").std
+    third = max(3, config.episodes // 3)
+    unseen_cfg = RolloutConfig(n_episodes=third, episode_s=config.episode_s, seed=config.seed + 7)
+    unseen_mu = _rollouts(unseen_cfg, frictions=(config.unseen_friction,), seed=config.seed + 7)
+    pushes = _rollouts(
+        unseen_cfg,
+        frictions=((config.terrain_frictions[0]),),
+        seed=config.seed + 8,
+        push_prob_per_s=config.push_prob_per_s,
+        push_speed_m_s=config.push_speed_m_s,
+    )
+    sigma = {"seen_holdout": _summary(sig_seen)}
+    for name, data in (("unseen_friction", unseen_mu), ("pushes", pushes)):
+        sigma[name] = _summary(mc_dropout(v_terrain.net, data.critic_obs, "closed_form").std)
+        sigma[name]["ratio_to_seen_mean"] = sigma[name]["mean"] / max(sigma["seen_holdout"]["mean"], 1e-12)
+    report["sigma"] = sigma
+    b = config.a / max(config.sigma_zero_factor * float(np.quantile(sig_seen, 0.95)), 1e-9)
+    gains = Gains(config.a, b)
+    report["gains"] = {"a": gains.a, "b": gains.b}
+    report["t_value_holdout"] = _t_value_by_friction(v_flat.net, v_terrain.net, terrain, hold)
+
+    report = _jsonable(report)
+    est = EstimatorFile(
+        method="value",
+        track=track,
+        critic_input=spec,
+        command_feature=F.ACTION,
+        v_flat=v_flat.net,
+        v_terrain=v_terrain.net,
+        gains=gains,
+        passes=config.passes,
+        inference="trunk_once",
+        seed=config.seed,
+        provenance=report,
+    )
+    return EstimatorFitResult(est.save(out), est, est.provenance)
+
+
+def _rollouts(base, frictions, seed: int, **overrides):
+    from dataclasses import replace
+
+    from travdata.sim.rollout import collect_locomotion_rollouts
+
+    return collect_locomotion_rollouts(replace(base, frictions=tuple(frictions), seed=seed, **overrides))
+
+
+def _critic(config: EstimatorFitConfig):
+    """(ValueNet, gamma, provenance) for the configured critic."""
+    from travdata.label.critic_import import load_critic
+    from travdata.label.estimator_file import file_sha256
+
+    if config.critic == "fit":
+        from travdata.sim.critic import CriticFitConfig, fit_critic
+        from travdata.sim.rollout import RolloutConfig
+
+        cfg = CriticFitConfig(
+            rollout=RolloutConfig(n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed + 3,
+                                  push_prob_per_s=0.1),
+            epochs=config.epochs,
+            seed=config.seed,
+        )
+        model, fit_report = fit_critic(cfg)
+        from travdata.label.critic_import import critic_from_state_dict
+
+        net = critic_from_state_dict(model.state_dict(), "critic.", "elu")
+        return net, config.gamma or cfg.gamma, {"source": "fit", "report": fit_report.to_dict()}
+    if config.critic == "builtin":
+        from travdata.sim.critic import builtin_critic_path
+
+        path = builtin_critic_path()
+        if not path.is_file():
+            raise EstimatorError(
+                f"the simulator's critic {path} is not shipped yet; run `travdata sim fit-critic` or pass "
+                "--critic fit (fit a small one now) or --critic FILE"
+            )
+    else:
+        path = Path(config.critic)
+    gamma = config.gamma or _recipe_gamma(path)
+    return load_critic(path), gamma, {"source": str(path), "sha256": file_sha256(path)}
+
+
+def _recipe_gamma(path: Path) -> float:
+    if path.suffix != ".safetensors":
+        return 0.99
+    from travdata.sim.critic import critic_recipe
+
+    recipe = critic_recipe(path)
+    return float(recipe.get("config", {}).get("gamma", recipe.get("gamma", 0.99)))
+
+
+def _fit_sysid(spec, track, terrain, config: EstimatorFitConfig, report: dict) -> EstimatorFile:
+    cols = dict(terrain.columns)
+    cols[F.VELOCITY] = terrain.velocity
+    signal = sysid_signal(spec, track, cols)
+    train, hold = split_episodes(terrain.episode, 0.2, config.seed)
+    model = fit_sysid(signal[train], terrain.friction[train], terrain.episode[train], CONTROL_HZ)
+    pred = model.friction(signal[hold], terrain.episode[hold], CONTROL_HZ)
+    report["sysid"] = {"r2_holdout": r2_score(pred, terrain.friction[hold]), "steps": terrain.n_steps}
+    return EstimatorFile(method="sysid", track=track, critic_input=spec, sysid=model, passes=config.passes,
+                         provenance=_jsonable(report))
+
+
+def _values(net, obs: np.ndarray) -> np.ndarray:
+    from travdata.label.mc_dropout import plain_forward
+
+    return plain_forward(net, obs)
+
+
+def _t_value_by_friction(v_flat, v_terrain, data, hold) -> dict:
+    from travdata.label.mc_dropout import plain_forward
+
+    t_value = plain_forward(v_flat, data.command[hold]) - plain_forward(v_terrain, data.critic_obs[hold])
+    mu = data.friction[hold]
+    out = {}
+    for name, mask in (("friction_ge_0.5", mu >= 0.5), ("friction_lt_0.3", mu < 0.3)):
+        out[name] = float(t_value[mask].mean()) if mask.any() else float("nan")
+    return out
+
+
+def _summary(x: np.ndarray) -> dict:
+    return {"mean": float(np.mean(x)), "p95": float(np.quantile(x, 0.95)), "n": len(x)}
+
+
+def _jsonable(obj):
+    """Nested dicts/tuples as JSON-ready lists, non-finite floats as None (strict JSON has no NaN)."""
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    return obj
+
+
+__all__ = ["EstimatorFitConfig", "EstimatorFitResult", "fit_estimator"]
