@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import itertools
 import platform
 import time
 from collections.abc import Callable
@@ -48,7 +49,7 @@ class StraightforwardRLPD:
     def _critic(self) -> nn.Module:
         layers: list[nn.Module] = []
         dims = (OBS_DIM + ACTION_DIM, *self.config.hidden_dims)
-        for i, o in zip(dims[:-1], dims[1:], strict=True):
+        for i, o in itertools.pairwise(dims):
             layers.append(nn.Linear(i, o))
             if self.config.critic_layer_norm:
                 layers.append(nn.LayerNorm(o))
@@ -103,31 +104,34 @@ def sampler_for(config, device: str) -> MixedSampler:
 
 
 def time_updates(update: Callable, batches: list, steps_per_call: int, seconds: float, device: str) -> float:
-    """Critic (or BC) gradient steps per second, after two warm-up calls."""
+    """Critic (or BC) gradient steps per second over a window of `seconds`."""
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
-    for batch in batches[:2]:
-        update(batch)
     sync()
     calls, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    while time.perf_counter() - start < seconds or calls == 0:
         update(batches[calls % len(batches)])
         calls += 1
     sync()
     return calls * steps_per_call / (time.perf_counter() - start)
 
 
-def compiled(learner) -> object:
-    """The learner with its networks wrapped in torch.compile (same parameters, same state)."""
-    learner.critic.forward = torch.compile(learner.critic.forward, dynamic=False)
-    learner.target_critic.forward = torch.compile(learner.target_critic.forward, dynamic=False)
-    learner.actor.net = torch.compile(learner.actor.net, dynamic=False)
-    return learner
+def interleaved(variants: dict[str, Callable], batches: list, steps: int, seconds: float, rounds: int, device: str):
+    """Median updates/s of each variant, timed in alternating rounds so machine load hits all alike."""
+    for update in variants.values():  # warm-up (and, for compiled variants, compilation)
+        update(batches[0])
+        update(batches[1])
+    results: dict[str, list[float]] = {name: [] for name in variants}
+    for _ in range(rounds):
+        for name, update in variants.items():
+            results[name].append(time_updates(update, batches, steps, seconds / rounds, device))
+    return {name: float(np.median(v)) for name, v in results.items()}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--seconds", type=float, default=4.0, help="timing window per variant")
+    parser.add_argument("--seconds", type=float, default=6.0, help="timing window per variant")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating timing rounds per variant")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--utd", type=int, default=20, help="RLPD's UTD ratio (paper profile: 20)")
     parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile variants")
@@ -146,29 +150,22 @@ def main() -> None:
         "SAC+BC": sac_bc(**common),
         "BC": BCConfig(**common),
     }
-    rows: list[tuple[str, float, float | None, float | None]] = []
     for name, cfg in configs.items():
         sampler = sampler_for(cfg, dev)
-        rows_per_call = cfg.batch_size * getattr(cfg, "utd_ratio", 1)
-        batches = [sampler.sample_updates(cfg.batch_size, rows_per_call // cfg.batch_size) for _ in range(4)]
-        steps = getattr(cfg, "utd_ratio", 1)
-        ours = time_updates(make_learner(cfg, OBS_DIM, ACTION_DIM, dev).update, batches, steps, args.seconds, dev)
-        base = comp = None
+        utd = getattr(cfg, "utd_ratio", 1)
+        batches = [sampler.sample_updates(cfg.batch_size, utd) for _ in range(4)]
+        variants: dict[str, Callable] = {"ours": make_learner(cfg, OBS_DIM, ACTION_DIM, dev).update}
         if name in ("RLPD", "SAC"):
-            naive = StraightforwardRLPD(cfg, dev)
-            base = time_updates(naive.update, batches, steps, args.seconds, dev)
+            variants["straightforward"] = StraightforwardRLPD(cfg, dev).update
         if not args.no_compile and isinstance(cfg, SACConfig) and cfg.critic_dropout == 0.0:
-            learner = compiled(make_learner(cfg, OBS_DIM, ACTION_DIM, dev))
-            comp = time_updates(learner.update, batches, steps, args.seconds, dev)
-        rows.append((name, ours, base, comp))
-        fmt = lambda v: "-" if v is None else f"{v:8.1f}"  # noqa: E731
-        ratio = "-" if base is None else f"{ours / base:5.2f}x"
-        cratio = "-" if comp is None else f"{comp / ours:5.2f}x"
-        print(
-            f"{name:10s} ours {fmt(ours)} upd/s | straightforward {fmt(base)} upd/s | ours/straightforward "
-            f"{ratio} | torch.compile {fmt(comp)} upd/s ({cratio} of eager)",
-            flush=True,
-        )
+            variants["compiled"] = make_learner(cfg, OBS_DIM, ACTION_DIM, dev, compile_networks=True).update
+        r = interleaved(variants, batches, utd, args.seconds, args.rounds, dev)
+        line = f"{name:10s} ours {r['ours']:7.1f} upd/s"
+        if "straightforward" in r:
+            line += f" | straightforward {r['straightforward']:7.1f} upd/s ({r['ours'] / r['straightforward']:.2f}x)"
+        if "compiled" in r:
+            line += f" | ours+torch.compile {r['compiled']:7.1f} upd/s ({r['compiled'] / r['ours']:.2f}x of eager)"
+        print(line, flush=True)
 
 
 if __name__ == "__main__":

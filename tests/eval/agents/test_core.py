@@ -158,9 +158,8 @@ def test_same_seed_same_run(name: str) -> None:
 
 
 def test_other_seed_other_run() -> None:
-    a, sa = make(CONFIGS["rlpd_droq"])
-    b, sb = make_learner(rlpd(**TINY, utd_ratio=3, critic_dropout=0.01, seed=1), OBS, ACT), sa
-    assert any(not torch.equal(x, y) for x, y in zip(params(a), params(b), strict=True))
+    (a, sa), (b, sb) = make(CONFIGS["rlpd_droq"]), make(rlpd(**TINY, utd_ratio=3, critic_dropout=0.01, seed=1))
+    assert run_updates(a, sa, 3) != run_updates(b, sb, 3)
 
 
 @pytest.mark.parametrize("name", list(CONFIGS))

@@ -58,7 +58,7 @@ class EnsembleLayerNorm(nn.Module):
         weight, bias = self.weight, self.bias
         if members is not None:
             weight, bias = weight.index_select(0, members), bias.index_select(0, members)
-        return F.layer_norm(x, x.shape[-1:], eps=self.eps) * weight + bias
+        return torch.addcmul(bias, F.layer_norm(x, x.shape[-1:], eps=self.eps), weight)
 
 
 def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None) -> torch.Tensor:

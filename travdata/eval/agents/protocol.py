@@ -37,11 +37,20 @@ class Learner(Protocol):
         ...
 
 
-def make_learner(config: SACConfig | BCConfig, obs_dim: int, action_dim: int, device: str = "cpu") -> Learner:
-    """A fresh learner for `config`: BCLearner for BCConfig, SACLearner (RLPD/SAC/SAC+BC) for SACConfig."""
+def make_learner(
+    config: SACConfig | BCConfig,
+    obs_dim: int,
+    action_dim: int,
+    device: str = "cpu",
+    compile_networks: bool = False,
+) -> Learner:
+    """A fresh learner for `config`: BCLearner for BCConfig, SACLearner (RLPD/SAC/SAC+BC) for SACConfig.
+
+    `compile_networks` applies to the SAC family only (see SACLearner); BC is cheap enough without it.
+    """
     if isinstance(config, BCConfig):
         return BCLearner(obs_dim, action_dim, config, device)
-    return SACLearner(obs_dim, action_dim, config, device)
+    return SACLearner(obs_dim, action_dim, config, device, compile_networks=compile_networks)
 
 
 def load_learner(path: Path, device: str = "cpu") -> Learner:

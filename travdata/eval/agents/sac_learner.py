@@ -31,7 +31,20 @@ from travdata.eval.agents.networks import EnsembleCritic, TanhGaussianActor, Tem
 class SACLearner:
     """RLPD / SAC / SAC + BC on flat observations (B, obs_dim) and actions in [-1, 1]^action_dim."""
 
-    def __init__(self, obs_dim: int, action_dim: int, config: SACConfig, device: str = "cpu") -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        config: SACConfig,
+        device: str = "cpu",
+        compile_networks: bool = False,
+    ) -> None:
+        """Build networks and optimisers from `config`.
+
+        `compile_networks` wraps the critic, target critic and actor trunk in torch.compile: about 10-25%
+        more updates/s on CPU at the paper's sizes (bench/agents.py) after roughly a minute of compilation,
+        so it pays off only for long runs. Results match eager mode up to floating-point rounding.
+        """
         self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
         self.generator = torch.Generator(device=device).manual_seed(config.seed)
         with torch.random.fork_rng(devices=[]):
@@ -46,12 +59,18 @@ class SACLearner:
                 dropout=config.critic_dropout,
             ).to(device)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
+        self._online_params = list(self.critic.parameters())
+        self._target_params = list(self.target_critic.parameters())
         self.temperature = Temperature(config.init_temperature).to(device)
         self.target_entropy = -config.target_entropy_scale * action_dim
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
         self.temperature_opt = torch.optim.Adam(self.temperature.parameters(), lr=config.temperature_lr)
         self.steps = 0
+        if compile_networks:
+            self.critic.forward = torch.compile(self.critic.forward, dynamic=False)
+            self.target_critic.forward = torch.compile(self.target_critic.forward, dynamic=False)
+            self.actor._mean_log_std = torch.compile(self.actor._mean_log_std, dynamic=False)
 
     @property
     def batch_rows(self) -> int:
@@ -81,8 +100,8 @@ class SACLearner:
         loss.backward()
         self.critic_opt.step()
         with torch.no_grad():
-            for p, tp in zip(self.critic.parameters(), self.target_critic.parameters(), strict=True):
-                tp.lerp_(p, cfg.tau)
+            # one fused multi-tensor op instead of a Python loop over parameters
+            torch._foreach_lerp_(self._target_params, self._online_params, cfg.tau)
         return {"losses/critic": loss.detach(), "train/q_mean": q.detach().mean()}
 
     def _actor_step(self, mb: Batch) -> dict[str, torch.Tensor]:
