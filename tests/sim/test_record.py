@@ -115,3 +115,32 @@ def test_cli_records_and_views(tmp_path: Path) -> None:
     result = runner.invoke(app, ["sim", "view", "--log", str(log), "--out", str(png)])
     assert result.exit_code == 0, result.output
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_recording_converts_with_the_go1_preset(tmp_path: Path) -> None:
+    """End to end as a user runs it: `travdata sim record` then `travdata convert logs`, as subprocesses."""
+    import json
+    import subprocess
+    import sys
+
+    from travdata.io import features as F
+
+    log, dataset = tmp_path / "run.mcap", tmp_path / "dataset"
+    cli = [sys.executable, "-m", "travdata.cli.app"]
+    subprocess.run([*cli, "sim", "record", "--scene", "sparse", "--seconds", "3", "--out", str(log)], check=True)
+    subprocess.run([*cli, "convert", "logs", str(log), "--out", str(dataset)], check=True, capture_output=True)
+    info = json.loads((dataset / "meta" / "info.json").read_text())
+    for name in (
+        F.RGB,
+        F.DEPTH,
+        F.VELOCITY,
+        F.ACTION,
+        F.GOAL,
+        F.LOCO_JOINT_TARGETS,
+        F.LOCO_GAIT_PHASE,
+        F.GT_FRICTION,
+        F.GT_ON_POOL,
+        F.GT_COLLISION,
+    ):
+        assert name in info["features"], name
+    assert info["total_frames"] >= 10
