@@ -169,6 +169,10 @@ class TrotController:
         """Compute the servo targets for `command` (vx, vy, yaw rate; clamped) and advance physics 20 ms."""
         self.compute(data, command)
         mujoco.mj_step(self.model, data, nstep=self._nsub)
+        self.advance_clock()
+
+    def advance_clock(self) -> None:
+        """Move the gait phase on by one control period; call it after stepping physics yourself."""
         self.phase = (self.phase + self.control_dt_s / self.config.period_s) % 1.0
 
     def compute(self, data: mujoco.MjData, command: Sequence[float]) -> np.ndarray:
