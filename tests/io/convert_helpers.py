@@ -29,14 +29,14 @@ def convert(paths: list[Path], out: Path, mapping: TopicMapping | None = None, f
                         executor=kwargs.pop("executor", "inline"), **kwargs)
 
 
-def load(out: Path):  # noqa: ANN201
+def load(out: Path):
     """The dataset through LeRobot's own loader, depth in metres."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     return LeRobotDataset(f"local/{out.name}", root=out, depth_output_unit="m")
 
 
-def frame_times_s(out: Path, dataset) -> np.ndarray:  # noqa: ANN001
+def frame_times_s(out: Path, dataset) -> np.ndarray:
     """Seconds since the sample log's first stamp for every frame, from the recorded episode starts."""
     starts = [s for log in read_provenance(out)["logs"] for s in log["episode_start_ns"]]
     ep = np.asarray(dataset.hf_dataset["episode_index"]).astype(int)
@@ -44,7 +44,7 @@ def frame_times_s(out: Path, dataset) -> np.ndarray:  # noqa: ANN001
     return (np.asarray(starts, dtype=np.int64)[ep] - T0_NS) / 1e9 + ts
 
 
-def column(dataset, key: str) -> np.ndarray:  # noqa: ANN001
+def column(dataset, key: str) -> np.ndarray:
     """A numeric feature for all frames as (N, ...) float64."""
     values = np.stack([np.asarray(v, dtype=np.float64) for v in dataset.hf_dataset[key]])
     return values.reshape(values.shape[0], -1)

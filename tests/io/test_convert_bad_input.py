@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 from convert_helpers import convert, load, sample_log
@@ -71,10 +70,10 @@ def test_unknown_message_type_names_topic_and_type(tmp_path: Path) -> None:
     assert_nothing_written(out)
 
 
-def _shrink_image_at(stamp_s: float):  # noqa: ANN202
+def _shrink_image_at(stamp_s: float):
     target_ns = T0_NS + round(stamp_s * 1e9)
 
-    def edit(topic: str, t_ns: int, msg):  # noqa: ANN001, ANN202
+    def edit(topic: str, t_ns: int, msg):
         if topic == "/camera/color/image_raw" and abs(t_ns - target_ns) < 5_000_000:
             return replace(msg, data=msg.data[: len(msg.data) - 7])
         return msg
@@ -104,7 +103,7 @@ def test_empty_log(tmp_path: Path) -> None:
 def test_nan_in_odometry_names_the_time(tmp_path: Path) -> None:
     bad_ns = T0_NS + 1_500_000_000 + 2_000_000
 
-    def edit(topic: str, t_ns: int, msg):  # noqa: ANN001, ANN202
+    def edit(topic: str, t_ns: int, msg):
         if topic == "/odom" and t_ns == bad_ns:
             pose = replace(msg.pose.pose, position=replace(msg.pose.pose.position, x=float("nan")))
             return replace(msg, pose=replace(msg.pose, pose=pose))
@@ -151,7 +150,7 @@ def test_gap_starts_a_new_episode(tmp_path: Path) -> None:
 def test_stamps_running_backwards_are_reordered(tmp_path: Path) -> None:
     swap = {T0_NS + 1_000_000_000 + 2_000_000: -30_000_000}  # one odometry stamp jumps 30 ms back
 
-    def edit(topic: str, t_ns: int, msg):  # noqa: ANN001, ANN202
+    def edit(topic: str, t_ns: int, msg):
         if topic == "/odom" and t_ns in swap:
             stamp = msg.header.stamp
             new_ns = stamp.sec * 1_000_000_000 + stamp.nanosec + swap[t_ns]

@@ -6,8 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from convert_helpers import column, convert, frame_times_s, load, sample_log
+
 from travdata.io import features as F
 from travdata.io.sample_log import (
     LOG_LATENCY_NS,
@@ -37,7 +37,7 @@ CASES = {
 
 
 @pytest.fixture(scope="module", params=list(CASES))
-def converted(request, tmp_path_factory):  # noqa: ANN001, ANN201
+def converted(request, tmp_path_factory):
     fmt, compression, spec = CASES[request.param]
     tmp = tmp_path_factory.mktemp(request.param.replace("-", "_"))
     log = sample_log(tmp, fmt, spec, compression=compression)
@@ -46,7 +46,7 @@ def converted(request, tmp_path_factory):  # noqa: ANN001, ANN201
     return request.param, out, result, load(out)
 
 
-def test_frame_count_follows_duration_and_fps(converted) -> None:  # noqa: ANN001
+def test_frame_count_follows_duration_and_fps(converted) -> None:
     _fmt, _out, result, dataset = converted
     start_s = LOG_LATENCY_NS / 1e9  # /cmd_vel has no header: the grid starts at its first log time
     last_camera_s = (np.floor(SPEC.duration_s * SPEC.camera_hz - 1e-9)) / SPEC.camera_hz
@@ -56,7 +56,7 @@ def test_frame_count_follows_duration_and_fps(converted) -> None:  # noqa: ANN00
     assert dataset.meta.total_episodes == 1
 
 
-def test_velocity_and_pose_are_interpolated_exactly(converted) -> None:  # noqa: ANN001
+def test_velocity_and_pose_are_interpolated_exactly(converted) -> None:
     _fmt, out, _result, dataset = converted
     t = frame_times_s(out, dataset)
     np.testing.assert_allclose(column(dataset, F.VELOCITY), odom_twist(t), atol=1e-5)
@@ -65,7 +65,7 @@ def test_velocity_and_pose_are_interpolated_exactly(converted) -> None:  # noqa:
     np.testing.assert_allclose(column(dataset, F.JOINT_POSITION), joint_position(t), atol=1e-5)
 
 
-def test_command_holds_the_last_value(converted) -> None:  # noqa: ANN001
+def test_command_holds_the_last_value(converted) -> None:
     _fmt, out, _result, dataset = converted
     t = frame_times_s(out, dataset)
     # /cmd_vel has no header, so it is timed by log time; frames fall exactly on command times, and the
@@ -74,7 +74,7 @@ def test_command_holds_the_last_value(converted) -> None:  # noqa: ANN001
     np.testing.assert_allclose(column(dataset, F.ACTION), expected, atol=1e-6)
 
 
-def test_custom_ground_truth_type_decodes(converted) -> None:  # noqa: ANN001
+def test_custom_ground_truth_type_decodes(converted) -> None:
     _fmt, out, _result, dataset = converted
     t = frame_times_s(out, dataset)
     on_pool = column(dataset, F.GT_ON_POOL)[:, 0]
@@ -82,7 +82,7 @@ def test_custom_ground_truth_type_decodes(converted) -> None:  # noqa: ANN001
     np.testing.assert_allclose(column(dataset, F.GT_FRICTION)[:, 0], 0.8, atol=1e-6)
 
 
-def test_depth_within_quantisation_step(converted) -> None:  # noqa: ANN001
+def test_depth_within_quantisation_step(converted) -> None:
     _fmt, out, _result, dataset = converted
     t = frame_times_s(out, dataset)
     from travdata.io.convert_many import read_provenance
@@ -97,7 +97,7 @@ def test_depth_within_quantisation_step(converted) -> None:  # noqa: ANN001
         assert np.all(got[~valid] == 0.0)  # invalid pixels are stored as 0 m
 
 
-def test_colour_within_codec_tolerance(converted) -> None:  # noqa: ANN001
+def test_colour_within_codec_tolerance(converted) -> None:
     _fmt, out, _result, dataset = converted
     t = frame_times_s(out, dataset)
     for i in (0, len(dataset) - 1):
@@ -109,7 +109,7 @@ def test_colour_within_codec_tolerance(converted) -> None:  # noqa: ANN001
         assert np.abs(got - wrong).mean() > np.abs(got - want).mean() + 3.0  # it is this frame, not a neighbour
 
 
-def test_parquet_loads_with_hf_datasets(converted) -> None:  # noqa: ANN001
+def test_parquet_loads_with_hf_datasets(converted) -> None:
     import datasets
 
     _fmt, out, _result, dataset = converted
@@ -118,7 +118,7 @@ def test_parquet_loads_with_hf_datasets(converted) -> None:  # noqa: ANN001
     assert F.VELOCITY in loaded.column_names and F.ACTION in loaded.column_names
 
 
-def test_provenance_records_sources_mapping_and_version(converted) -> None:  # noqa: ANN001
+def test_provenance_records_sources_mapping_and_version(converted) -> None:
     from travdata import __version__
     from travdata.io.convert_many import read_provenance
 

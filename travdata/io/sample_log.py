@@ -7,7 +7,7 @@ and piecewise constant where it holds the last value.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -116,11 +116,13 @@ MessageEdit = Callable[[str, int, Any], Any]
 
 
 def write_sample_log(path: Path, fmt: str = "mcap", spec: SampleLogSpec | None = None,
-                     compression: str | None = None, edit: MessageEdit | None = None) -> Path:
+                     compression: str | None = None, edit: MessageEdit | None = None,
+                     rename: Mapping[str, str] | None = None) -> Path:
     """Write the synthetic log to `path` in `fmt` (see travdata.io.log_writer.LOG_FORMATS); returns the path.
 
     `edit` sees every message before it is written and may replace or drop it: the way tests and demos
     inject faults (NaN odometry, a wrong-sized image, stamps that run backwards) into an otherwise known log.
+    `rename` maps the go1 topic names to others, as another robot would publish them.
     """
     spec = spec or SampleLogSpec()
     events: list[tuple[float, int, str]] = []
@@ -131,8 +133,8 @@ def write_sample_log(path: Path, fmt: str = "mcap", spec: SampleLogSpec | None =
             events.append((float(t), i, name))
     events.sort(key=lambda e: (e[0], e[2]))
     with LogWriter(path, fmt, compression=compression) as writer:
-        if edit is not None:
-            writer = _EditingWriter(writer, edit)
+        if edit is not None or rename:
+            writer = _EditingWriter(writer, edit or (lambda topic, t, msg: msg), rename or {})
         for t, i, name in events:
             _write_event(writer, spec, name, t, i)
     return path
@@ -141,14 +143,14 @@ def write_sample_log(path: Path, fmt: str = "mcap", spec: SampleLogSpec | None =
 class _EditingWriter:
     """A LogWriter front that passes each message through an edit function first."""
 
-    def __init__(self, writer: LogWriter, edit: MessageEdit) -> None:
-        self._writer, self._edit = writer, edit
+    def __init__(self, writer: LogWriter, edit: MessageEdit, rename: Mapping[str, str]) -> None:
+        self._writer, self._edit, self._rename = writer, edit, rename
         self.typestore, self.header = writer.typestore, writer.header
 
     def write(self, topic: str, msgtype: str, log_time_ns: int, message: Any) -> None:
         edited = self._edit(topic, log_time_ns, message)
         if edited is not None:
-            self._writer.write(topic, msgtype, log_time_ns, edited)
+            self._writer.write(self._rename.get(topic, topic), msgtype, log_time_ns, edited)
 
 
 def _write_event(w: LogWriter, spec: SampleLogSpec, name: str, t: float, i: int) -> None:

@@ -1,0 +1,66 @@
+"""The convert commands through Typer's runner, and once as a real subprocess."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from travdata.cli.app import app
+from typer.testing import CliRunner
+
+from travdata.io.sample_log import SampleLogSpec, write_sample_log
+
+runner = CliRunner()
+
+
+def test_version() -> None:
+    from travdata import __version__
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0 and __version__ in result.output
+
+
+def test_help_teaches_the_flow() -> None:
+    result = runner.invoke(app, ["convert", "logs", "--help"])
+    assert result.exit_code == 0
+    for option in ("--out", "--mapping", "--fps", "--workers", "--executor", "--skip-bad"):
+        assert option in result.output
+
+
+def test_inspect_lists_topics_with_rates(tmp_path: Path) -> None:
+    log = write_sample_log(tmp_path / "s.bag", "ros1", SampleLogSpec(duration_s=2.0))
+    result = runner.invoke(app, ["convert", "inspect", str(log)])
+    assert result.exit_code == 0, result.output
+    assert "/odom" in result.output and "nav_msgs/msg/Odometry" in result.output and "50.0" in result.output
+
+
+def test_sample_log_then_convert_prints_a_summary(tmp_path: Path) -> None:
+    log = tmp_path / "s.mcap"
+    assert runner.invoke(app, ["convert", "sample-log", str(log), "--seconds", "3"]).exit_code == 0
+    result = runner.invoke(app, ["convert", "logs", str(log), "--out", str(tmp_path / "ds")])
+    assert result.exit_code == 0, result.output
+    assert "frames" in result.output and "Worst staleness" in result.output
+    assert (tmp_path / "ds" / "meta" / "info.json").exists()
+
+
+def test_bad_log_gives_one_line_error_and_exit_2(tmp_path: Path) -> None:
+    bad = tmp_path / "broken.mcap"
+    bad.write_bytes(b"\x89MCAP0\r\n" + bytes(100))
+    result = subprocess.run(
+        [sys.executable, "-m", "travdata.cli.app", "convert", "logs", str(bad), "--out", str(tmp_path / "ds")],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 2
+    assert "broken.mcap" in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "ds").exists()
+
+
+def test_debug_shows_the_traceback(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "travdata.cli.app", "--debug", "convert", "logs", str(tmp_path / "missing.bag"),
+         "--out", str(tmp_path / "ds")],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode != 0
+    assert "Traceback" in result.stderr and "missing.bag" in result.stderr
