@@ -76,9 +76,7 @@ class TrotConfig:
         if not 0.0 < self.duty < 1.0:
             raise ConfigError(f"TrotConfig.duty must be in (0, 1), got {self.duty}")
         if self.period_s <= 2 * self.control_dt_s:
-            raise ConfigError(
-                f"TrotConfig.period_s {self.period_s} too short for control_dt_s {self.control_dt_s}"
-            )
+            raise ConfigError(f"TrotConfig.period_s {self.period_s} too short for control_dt_s {self.control_dt_s}")
 
 
 def clamp_command(command: Sequence[float]) -> np.ndarray:
@@ -90,16 +88,17 @@ def clamp_command(command: Sequence[float]) -> np.ndarray:
 
 
 def leg_ik(foot_in_hip: np.ndarray, geometry: R.LegGeometry = R.GEOMETRY) -> np.ndarray:
-    """Joint angles (4, 3) = (hip, thigh, calf) putting each foot at `foot_in_hip` (4, 3), trunk-frame axes.
+    """Joint angles (..., 4, 3) = (hip, thigh, calf) putting each foot at `foot_in_hip` (..., 4, 3).
 
-    Positions are relative to each leg's hip joint. Unreachable targets are clamped to the nearest reachable
-    point (fully stretched or folded) rather than raising, since gait targets near the edge are normal.
+    Positions are relative to each leg's hip joint, in trunk-frame axes, legs in LEGS order. Unreachable
+    targets are clamped to the nearest reachable point (fully stretched or folded) rather than raising, since
+    gait targets near the edge are normal.
     """
     p = np.asarray(foot_in_hip, dtype=np.float64)
     side = np.array([R.LegGeometry.side(i) for i in range(4)])
     l1 = side * geometry.thigh_offset_m
     l2, l3 = geometry.thigh_length_m, geometry.calf_length_m
-    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
     r2 = y * y + z * z
     leg_len = np.sqrt(np.maximum(r2 - l1 * l1, 1e-6))
     hip = np.arctan2(z, y) - np.arctan2(-leg_len, l1)
@@ -109,7 +108,7 @@ def leg_ik(foot_in_hip: np.ndarray, geometry: R.LegGeometry = R.GEOMETRY) -> np.
     knee = -np.arccos(cos_knee)
     beta = np.arctan2(-x, leg_len)
     thigh = beta - np.arctan2(l3 * np.sin(knee), l2 + l3 * np.cos(knee))
-    return np.stack([hip, thigh, knee], axis=1)
+    return np.stack([hip, thigh, knee], axis=-1)
 
 
 class TrotController:
@@ -141,6 +140,9 @@ class TrotController:
         self._hips = hips
         self._neutral = hips + np.stack([np.zeros(4), side * R.GEOMETRY.thigh_offset_m, np.zeros(4)], axis=1)
         self._jac_p = np.zeros((3, model.nv))
+        self._q_low = np.array([R.JOINT_RANGES_RAD[n.split("_")[1]][0] for n in R.JOINT_NAMES])
+        self._q_high = np.array([R.JOINT_RANGES_RAD[n.split("_")[1]][1] for n in R.JOINT_NAMES])
+        self._yaw_dirs = np.stack([-self._neutral[:, 1], self._neutral[:, 0]], axis=1)
         self.phase = 0.0
         self.command = np.zeros(3)
         self.joint_targets = R.DEFAULT_JOINT_POS.copy()
@@ -193,12 +195,11 @@ class TrotController:
 
         ahead = cfg.lookahead * self.control_dt_s / cfg.period_s
         step_phase = self.control_dt_s / cfg.period_s
-        q_now, stance = self._targets(self.phase + ahead, cmd_eff, cmd, v_body, w_body, roll_pitch)
-        q_next, _ = self._targets(self.phase + ahead + step_phase, cmd_eff, cmd, v_body, w_body, roll_pitch)
-        qd_des = (q_next - q_now) / self.control_dt_s
-        lo = np.array([JR[0] for JR in _ranges()])
-        hi = np.array([JR[1] for JR in _ranges()])
-        q_des = np.clip(q_now, lo, hi)
+        phases = np.array([self.phase + ahead, self.phase + ahead + step_phase])
+        q, stance = self._targets(phases, cmd_eff, cmd, v_body, w_body, roll_pitch)
+        qd_des = (q[1] - q[0]) / self.control_dt_s
+        q_des = np.clip(q[0], self._q_low, self._q_high)
+        stance = stance[0]
         self.joint_targets = q_des
         self.in_stance = stance
 
@@ -224,19 +225,19 @@ class TrotController:
 
     def _targets(
         self,
-        phase: float,
+        phases: np.ndarray,
         cmd: np.ndarray,
         cmd_ref: np.ndarray,
         v_body: np.ndarray,
         w_body: np.ndarray,
         roll_pitch: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint targets (P, 12) and stance flags (P, 4) at each gait phase in `phases` (P,)."""
         cfg = self.config
         t_stance = cfg.duty * cfg.period_s
-        leg_phase = (phase + LEG_PHASE_OFFSETS) % 1.0
+        leg_phase = (phases[:, None] + LEG_PHASE_OFFSETS) % 1.0
         stance = leg_phase < cfg.duty
         s = np.where(stance, leg_phase / cfg.duty, (leg_phase - cfg.duty) / (1.0 - cfg.duty))
-        nx, ny = self._neutral[:, 0], self._neutral[:, 1]
         neutral = self._neutral[:, :2]
         # A world-fixed foot seen from a trunk moving at (vx, vy, w) travels an arc about the turn centre.
         w = float(cmd[2]) if abs(cmd[2]) > 1e-3 else 1e-3
@@ -247,27 +248,22 @@ class TrotController:
         touch_down = centre + _rotate(neutral - centre, w * 0.5 * t_stance)
         err = v_body[:2] - cmd_ref[:2]
         yaw_err = w_body[2] - cmd_ref[2]
-        land = (
-            touch_down + cfg.raibert_gain * err + cfg.yaw_raibert_gain * yaw_err * np.stack([-ny, nx], axis=1)
-        )
+        land = touch_down + cfg.raibert_gain * err + cfg.yaw_raibert_gain * yaw_err * self._yaw_dirs
         smooth = s * s * (3.0 - 2.0 * s)
-        xy_swing = lift_off + smooth[:, None] * (land - lift_off)
-        xy = np.where(stance[:, None], xy_stance, xy_swing)
-        z = np.where(stance, 0.0, cfg.lift_m * np.sin(np.pi * s))
-        feet_level = np.column_stack([xy, z - cfg.height_m])
+        xy_swing = lift_off + smooth[..., None] * (land - lift_off)
+        xy = np.where(stance[..., None], xy_stance, xy_swing)
+        z = np.where(stance, 0.0, cfg.lift_m * np.sin(np.pi * s)) - cfg.height_m
+        feet_level = np.concatenate([xy, z[..., None]], axis=-1)
         feet_body = feet_level @ roll_pitch  # row-vector form of roll_pitch.T @ p
         q = leg_ik(feet_body - self._hips)
-        return q.reshape(-1), stance
+        return q.reshape(len(phases), 12), stance
 
 
 def _rotate(xy: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
-    """Rotate 2-D points (N, 2) by `angle` (scalar or (N,)) rad about the origin."""
+    """Rotate 2-D points (..., 2) by `angle` (broadcast against (...)) rad about the origin."""
     c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]], axis=1)
-
-
-def _ranges() -> list[tuple[float, float]]:
-    return [R.JOINT_RANGES_RAD[name.split("_")[1]] for name in R.JOINT_NAMES]
+    x, y = xy[..., 0], xy[..., 1]
+    return np.stack(np.broadcast_arrays(c * x - s * y, s * x + c * y), axis=-1)
 
 
 def _roll_pitch_matrix(rot: np.ndarray, gain: float) -> np.ndarray:
