@@ -169,13 +169,16 @@ def record_cmd(
     width: int = typer.Option(64, "--width", help="Camera image width in pixels."),
     height: int = typer.Option(48, "--height", help="Camera image height in pixels."),
     backend: str = typer.Option("ray", "--camera-backend", help="ray (GL-free, fast) or gl (MuJoCo Renderer)."),
+    spec_file: Annotated[
+        Path | None, typer.Option("--spec", help="A scene spec JSON (schemas/scene.schema.json) instead of --scene.")
+    ] = None,
 ) -> None:
     """Drive a demonstrator through a scene and write the go1-preset topics as a ROS log."""
     from travdata.sim.camera import CameraConfig
     from travdata.sim.record import record
-    from travdata.sim.scene import generate_scene
+    from travdata.sim.scene import generate_scene, load_scene_spec
 
-    spec = generate_scene(scene, scene_seed, goal_index)
+    spec = load_scene_spec(spec_file) if spec_file else generate_scene(scene, scene_seed, goal_index)
     summary = record(
         out, scene=spec, demonstrator=demonstrator, seconds=seconds, fmt=fmt, seed=seed,
         camera=CameraConfig(width=width, height=height, backend=backend),
@@ -198,12 +201,18 @@ def view_cmd(
     log: Annotated[
         Path | None, typer.Option("--log", help="A recorded log: draw its /odom trajectory in its own scene.")
     ] = None,
+    spec_file: Annotated[
+        Path | None, typer.Option("--spec", help="A scene spec JSON (schemas/scene.schema.json) instead of --scene.")
+    ] = None,
+    write_spec: Annotated[
+        Path | None, typer.Option("--write-spec", help="Also save the scene's spec as JSON (to edit and --spec).")
+    ] = None,
 ) -> None:
     """Write a top-down PNG of a scene with pools, obstacles, goals and optionally a recorded trajectory."""
     import json
 
     from travdata.errors import ConfigError
-    from travdata.sim.scene import SceneSpec, generate_scene
+    from travdata.sim.scene import SceneSpec, generate_scene, load_scene_spec
     from travdata.sim.view import render_topdown, trajectory_from_log
 
     trajectory = None
@@ -213,7 +222,11 @@ def view_cmd(
             raise ConfigError(f"{sidecar} not found: --log needs the scene file `travdata sim record` writes beside it")
         spec = SceneSpec.from_dict(json.loads(sidecar.read_text())["scene"], where=str(sidecar))
         trajectory = trajectory_from_log(log)
+    elif spec_file is not None:
+        spec = load_scene_spec(spec_file)
     else:
         spec = generate_scene(scene, scene_seed, goal_index)
     render_topdown(spec, out, trajectory)
-    typer.echo(f"wrote {out}")
+    if write_spec is not None:
+        write_spec.write_text(json.dumps(spec.to_dict(), indent=1) + "\n")
+    typer.echo(f"wrote {out}" + (f" and {write_spec}" if write_spec else ""))

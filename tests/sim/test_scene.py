@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -17,6 +18,7 @@ from travdata.sim.scene import (
     Pool,
     SceneSpec,
     generate_scene,
+    load_scene_spec,
 )
 from travdata.sim.world import World
 
@@ -106,3 +108,22 @@ def test_obstacle_footprint_contains_its_centre_only_nearby() -> None:
 def test_bad_sizes_are_rejected() -> None:
     with pytest.raises(ConfigError, match="cone"):
         Obstacle("cone", 0.0, 0.0, 0.0, (0.2,))
+
+
+def test_spec_file_written_by_view_loads_back(tmp_path: Path) -> None:
+    from travdata.cli.app import app
+    from typer.testing import CliRunner
+
+    spec_path = tmp_path / "dense.json"
+    result = CliRunner().invoke(
+        app, ["sim", "view", "--scene", "dense", "--out", str(tmp_path / "d.png"), "--write-spec", str(spec_path)]
+    )
+    assert result.exit_code == 0, result.output
+    assert load_scene_spec(spec_path) == generate_scene("dense")
+
+
+def test_broken_spec_file_names_the_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"name": "x", "seed": 0}')
+    with pytest.raises(ConfigError, match=r"bad\.json.*goals"):
+        load_scene_spec(bad)

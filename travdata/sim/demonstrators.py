@@ -117,9 +117,7 @@ class CostMap:
         gi, gj = self.cell(np.asarray(goal))
         dist[gi, gj] = 0.0
         heap = [(0.0, gi, gj)]
-        steps = [
-            (di, dj, math.hypot(di, dj) * self.res) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj
-        ]
+        steps = [(di, dj, math.hypot(di, dj) * self.res) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
         cost_l = cost.tolist()
         dist_l = dist.tolist()
         while heap:
@@ -241,9 +239,7 @@ class PolicyDemonstrator:
 
     def command(self, world: World, observation: Mapping[str, np.ndarray] | None) -> np.ndarray:
         if observation is None:
-            raise ConfigError(
-                "PolicyDemonstrator needs the planner observation; build it with ObservationBuilder"
-            )
+            raise ConfigError("PolicyDemonstrator needs the planner observation; build it with ObservationBuilder")
         delta = np.clip(np.asarray(self.policy(observation), dtype=float), -self.max_delta, self.max_delta)
         self._command = np.clip(self._command + delta, COMMAND_LOW, COMMAND_HIGH)
         return self._command.copy()

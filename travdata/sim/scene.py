@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -247,6 +248,20 @@ class SceneSpec:
                 for o in data.get("obstacles", ())
             ),
         )
+
+
+def load_scene_spec(path: Path) -> SceneSpec:
+    """Read a scene spec JSON file (schemas/scene.schema.json); ConfigError naming the file if invalid."""
+    import json
+
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ConfigError(
+            f"{path}: cannot read the scene spec ({exc}); write one with `travdata sim view --write-spec`"
+        ) from exc
+    return SceneSpec.from_dict(data, where=str(path))
 
 
 @dataclass(frozen=True)
@@ -506,5 +521,6 @@ __all__ = [
     "ScenePreset",
     "SceneSpec",
     "generate_scene",
+    "load_scene_spec",
     "scene_mjcf_parts",
 ]

@@ -153,9 +153,7 @@ class World:
         self.is_robot_geom[R.robot_geom_ids(m)] = True
         names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or "" for i in range(m.ngeom)]
         self.is_obstacle_geom = np.array([n.startswith("obs_") for n in names], dtype=bool)
-        self._geom_code: list[int] = (
-            self.is_robot_geom.astype(int) + 2 * self.is_obstacle_geom.astype(int)
-        ).tolist()
+        self._geom_code: list[int] = (self.is_robot_geom.astype(int) + 2 * self.is_obstacle_geom.astype(int)).tolist()
         self._ground = GroundMap(scene)
         self._nsub = round(self.controller.control_dt_s / m.opt.timestep)
         self.goals = np.asarray(scene.goals, dtype=float)
@@ -293,19 +291,14 @@ class World:
                 self._collision_count += 1
         self._was_colliding = collided
         arrived = False
-        if (
-            not self.done
-            and float(np.hypot(*(xy - self.goals[self._goal_index]))) <= self.scene.goal_radius_m
-        ):
+        if not self.done and float(np.hypot(*(xy - self.goals[self._goal_index]))) <= self.scene.goal_radius_m:
             arrived = True
             self._goal_index += 1
             self._goals_reached += 1
         self.truth = self._truth(collided, arrived, xy, float(friction[1:].mean()), bool(on_pool[0]))
         return self.truth
 
-    def _truth(
-        self, collided: bool, arrived: bool, xy: np.ndarray, friction: float, on_pool: bool
-    ) -> StepTruth:
+    def _truth(self, collided: bool, arrived: bool, xy: np.ndarray, friction: float, on_pool: bool) -> StepTruth:
         up_z = float(self.data.xmat[self._trunk][8])
         fallen = float(self.data.qpos[self._qadr + 2]) < FALL_HEIGHT_M or up_z < FALL_UPRIGHT
         return StepTruth(
