@@ -125,5 +125,5 @@ def test_spec_file_written_by_view_loads_back(tmp_path: Path) -> None:
 def test_broken_spec_file_names_the_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.json"
     bad.write_text('{"name": "x", "seed": 0}')
-    with pytest.raises(ConfigError, match=r"bad\.json.*goals"):
+    with pytest.raises(ConfigError, match=r"(?s)bad\.json.*goals"):
         load_scene_spec(bad)
