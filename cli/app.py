@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from travdata import __version__
-from travdata.cli import benchmark, convert, estimator, relabel, sim
+from travdata.cli import benchmark, convert, estimator, quickstart, relabel, sim
 from travdata.cli.errors import run_guarded, set_debug
 
 app = typer.Typer(
@@ -23,6 +23,7 @@ app.add_typer(relabel.app, name="relabel")
 app.add_typer(estimator.app, name="estimator")
 app.add_typer(benchmark.app, name="benchmark")
 app.add_typer(sim.app, name="sim")
+app.command("quickstart")(quickstart.quickstart)
 
 
 def _print_version(value: bool) -> None:

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Set up travdata on a fresh Debian machine: system libraries, a Python 3.12 virtual environment, the package.
+# Idempotent: re-running only installs what is missing. Usage: bash scripts/setup.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# FFmpeg for torchcodec (LeRobot's video decoder); Mesa's OSMesa/EGL for headless MuJoCo rendering.
+SYSTEM_PACKAGES=(ffmpeg libosmesa6 libegl1 libgl1)
+missing=()
+for pkg in "${SYSTEM_PACKAGES[@]}"; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+done
+if ((${#missing[@]})); then
+    echo "setup: installing ${missing[*]}"
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+# LeRobot needs Python >= 3.12. On pyenv machines python3.12 is selected with PYENV_VERSION.
+if [ ! -x .venv/bin/python ]; then
+    PYTHON="${PYTHON:-}"
+    if [ -z "$PYTHON" ]; then
+        if command -v pyenv >/dev/null 2>&1 && pyenv versions --bare | grep -q '^3\.12'; then
+            export PYENV_VERSION="$(pyenv versions --bare | grep '^3\.12' | tail -1)"
+        fi
+        PYTHON=python3.12
+    fi
+    echo "setup: creating .venv with $($PYTHON --version)"
+    "$PYTHON" -m venv .venv
+    .venv/bin/python -m pip install -q --upgrade pip
+fi
+
+stamp=.venv/.travdata-installed
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+    echo "setup: installing travdata and its dependencies into .venv (first time: several minutes, torch is large)"
+    .venv/bin/python -m pip install -q -e ".[dev,ray]"
+    touch "$stamp"
+fi
+echo "setup: ready (.venv/bin/travdata --help)"

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Set up if needed, then run the whole test suite. Usage: bash scripts/test.sh [pytest args]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+status=0
+.venv/bin/python -m pytest -q "$@" || status=$?
+if [ "$status" -eq 5 ]; then
+    echo "0 passed, 0 failed (pytest collected no tests)"
+    exit 0
+fi
+exit "$status"
