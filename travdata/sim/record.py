@@ -5,7 +5,7 @@ A demonstrator drives the robot at 5 Hz through a scene; the log holds what a re
 controller's state and ground truth, so `travdata convert logs` ingests it like a real run. Header stamps
 are simulation time plus `STAMP_OFFSET_NS`; each message's log time is its stamp plus 1 ms. Samples are
 taken at physics ticks (2 ms), so 200 Hz IMU stamps alternate 4 ms / 6 ms gaps and camera stamps are the
-first tick at or after each 1/15 s; stamps are always the true simulation time of the sample.
+first tick at or after each 1/15 s; stamps are always the true simulation time of the sampled state.
 """
 
 from __future__ import annotations
@@ -113,8 +113,9 @@ class _Recorder:
         self._zero9 = np.zeros(9)
         self._zero36 = np.zeros(36)
 
-    def stamp_ns(self) -> int:
-        return STAMP_OFFSET_NS + round(self.world.time_s * 1e9)
+    def stamp_ns(self, lag_s: float = 0.0) -> int:
+        """ROS time of the current simulation time minus `lag_s`."""
+        return STAMP_OFFSET_NS + round((self.world.time_s - lag_s) * 1e9)
 
     def _put(self, topic: str, stamp_ns: int, message: Any) -> None:
         self.w.write(topic, TOPICS[topic][0], stamp_ns + LOG_DELAY_NS, message)
@@ -127,8 +128,8 @@ class _Recorder:
         w, x, y, z = (float(c) for c in wxyz)
         return self.w.msg("geometry_msgs/msg/Quaternion", x=x, y=y, z=z, w=w)
 
-    def images(self, frame: RGBDFrame) -> None:
-        stamp = self.stamp_ns()
+    def images(self, frame: RGBDFrame, lag_s: float) -> None:
+        stamp = self.stamp_ns(lag_s)
         h, wd = frame.rgb.shape[:2]
         header = self.w.header(stamp, FRAME_CAMERA)
         rgb = self.w.msg(
@@ -155,9 +156,9 @@ class _Recorder:
         )
         self._put("/camera/depth/image_rect_raw", stamp, dmsg)
 
-    def imu(self) -> None:
+    def imu(self, lag_s: float) -> None:
         d = self.world.data
-        stamp = self.stamp_ns()
+        stamp = self.stamp_ns(lag_s)
         msg = self.w.msg(
             "sensor_msgs/msg/Imu",
             header=self.w.header(stamp, FRAME_BASE),
@@ -291,18 +292,21 @@ def record(
     dt_cam, dt_imu, dt_goal = 1.0 / CAMERA_HZ, 1.0 / IMU_HZ, 1.0 / GOAL_HZ
     n_control = round(1.0 / (PLANNER_HZ * world.control_dt_s))
     eps = 1e-9
+    tick_s = float(world.model.opt.timestep)
     with LogWriter(out, fmt) as writer:
         rec = _Recorder(writer, world)
         next_cam, next_imu, next_goal = 0.0, 0.0, 0.0
 
         def tick() -> None:
             nonlocal next_cam, next_imu
-            t = world.time_s
+            # After mj_step, sensor readings and camera poses belong to the state one tick earlier (MuJoCo
+            # computes them before integrating), so they are stamped with that earlier time.
+            t = world.time_s - tick_s
             if t >= next_imu - eps:
-                rec.imu()
+                rec.imu(tick_s)
                 next_imu += dt_imu
             if t >= next_cam - eps:
-                rec.images(world.render())
+                rec.images(world.render(), tick_s)
                 next_cam += dt_cam
 
         rec.control_topics()
