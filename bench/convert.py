@@ -30,11 +30,10 @@ def main() -> None:
     parser.add_argument("--keep", type=Path, default=None, help="Folder to keep the log in (default: a temp dir).")
     args = parser.parse_args()
 
-    from lerobot.configs.video import DepthEncoderConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from rosbags.highlevel import AnyReader
 
-    from travdata.io.convert_log import ConvertOptions
+    from travdata.io.convert_log import ConvertOptions, depth_encoder_config
     from travdata.io.convert_many import convert_logs, quiet_encoders
     from travdata.io.dataset_features import DepthStorage
     from travdata.io.mapping import load_mapping
@@ -90,7 +89,7 @@ def main() -> None:
     t = time.perf_counter()
     ds = LeRobotDataset.create("local/encode_only", fps=round(args.fps), features=feats, root=enc_root,
                                use_videos=True, streaming_encoding=True,
-                               depth_encoder=DepthEncoderConfig(use_log=False, depth_min=0.0, depth_max=depth.max_m))
+                               depth_encoder=depth_encoder_config(depth.max_m))
     for i in range(frames):
         ds.add_frame({"observation.images.rgb": rgb[i], "observation.images.depth": dep[i], "task": "t"})
     ds.save_episode()

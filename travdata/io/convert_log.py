@@ -96,9 +96,16 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     )
 
 
+def depth_encoder_config(max_m: float):  # noqa: ANN201 - lerobot's DepthEncoderConfig, imported lazily
+    """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265."""
+    from lerobot.configs.video import DepthEncoderConfig
+
+    return DepthEncoderConfig(use_log=False, depth_min=0.0, depth_max=max_m,
+                              extra_options={"x265-params": "lossless=1:log-level=error"})
+
+
 def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOptions, out_dir: Path,
                    repo_id: str, on_message: ProgressFn | None) -> None:
-    from lerobot.configs.video import DepthEncoderConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     logging.getLogger("lerobot").setLevel(logging.WARNING)
@@ -106,8 +113,7 @@ def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOption
     dataset = LeRobotDataset.create(
         repo_id, fps=round(options.fps), features=features, root=out_dir, robot_type=options.robot_type,
         use_videos=True, streaming_encoding=True,
-        depth_encoder=DepthEncoderConfig(use_log=False, depth_min=0.0, depth_max=options.depth.max_m)
-        if depth_video else None,
+        depth_encoder=depth_encoder_config(options.depth.max_m) if depth_video else None,
     )
     frames = _frame_stream(reader, plan, on_message)
     numeric = [(role, key) for role, p in plan.roles.items() for key in p.frame_values if key in features]
@@ -199,4 +205,4 @@ def _frame_stream(reader, plan: LogPlan, on_message: ProgressFn | None) -> _Imag
     return _ImageFrames(reader, plan, on_message)
 
 
-__all__ = ["TASK", "ConvertOptions", "LogSummary", "convert_log"]
+__all__ = ["TASK", "ConvertOptions", "LogSummary", "convert_log", "depth_encoder_config"]
