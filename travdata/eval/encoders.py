@@ -299,6 +299,52 @@ def read_frames(repo_id: str, root: Path, key: str) -> np.ndarray:
     return np.stack(frames)
 
 
+class ImageStateEncoder(nn.Module):
+    """Trainable observation trunk for a planner that sees images: flat obs -> [k conv embeddings, state].
+
+    The flat observation (B, k * S * S * C + state_dim) is the k-frame history already passed through
+    `to_input` (values in [0, 1]) and flattened, followed by the state vector. The depth-only planner
+    trains this inside SACLearner (critic gradients reach the CNN; the actor sees detached features, as in
+    DrQ), after which `save_encoder(path, trunk.conv)` stores the frozen phi_depth artifact.
+    """
+
+    def __init__(self, spec: EncoderSpec, history: int, state_dim: int) -> None:
+        super().__init__()
+        self.spec, self.history, self.state_dim = spec, history, state_dim
+        self.conv = ConvEncoder(spec)
+        self.image_values = history * spec.in_channels * spec.image_size**2
+        self.out_dim = history * spec.embed_dim + state_dim
+        """Length of the feature vector the actor and critics see."""
+
+    @property
+    def obs_dim(self) -> int:
+        """Length of the flat observation this trunk expects."""
+        return self.image_values + self.state_dim
+
+    def flatten(self, frames: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """Build the flat observation from one history stack (k, H, W[, 3]) and a state vector."""
+        images = to_input(frames, self.spec).numpy().reshape(-1)
+        return np.concatenate([images, np.asarray(state, np.float32)]).astype(np.float32)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Features (B, out_dim) from flat observations (B, obs_dim)."""
+        s, c = self.spec.image_size, self.spec.in_channels
+        images = obs[:, : self.image_values].reshape(-1, c, s, s)
+        emb = self.conv(images).reshape(obs.shape[0], self.history * self.spec.embed_dim)
+        return torch.cat([emb, obs[:, self.image_values :]], dim=1)
+
+    def describe(self) -> dict:
+        """JSON-ready constructor arguments (stored in learner checkpoints)."""
+        return {"spec": asdict(self.spec), "history": self.history, "state_dim": self.state_dim}
+
+    @classmethod
+    def from_description(cls, data: dict) -> ImageStateEncoder:
+        """Inverse of `describe`."""
+        spec = dict(data["spec"])
+        spec["channels"] = tuple(spec["channels"])
+        return cls(EncoderSpec(**spec), int(data["history"]), int(data["state_dim"]))
+
+
 __all__ = [
     "ARTIFACT_KIND",
     "AutoencoderConfig",
@@ -307,6 +353,7 @@ __all__ = [
     "EmbeddingCache",
     "EncoderSpec",
     "FrozenEncoder",
+    "ImageStateEncoder",
     "load_encoder",
     "read_frames",
     "save_encoder",

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch import nn
 
 from travdata.eval.agents.buffers import Batch
 from travdata.eval.agents.checkpoint import (
@@ -38,8 +39,13 @@ class SACLearner:
         config: SACConfig,
         device: str = "cpu",
         compile_networks: bool = False,
+        encoder: nn.Module | None = None,
     ) -> None:
         """Build networks and optimisers from `config`.
+
+        `encoder` (e.g. travdata.eval.encoders.ImageStateEncoder, with `out_dim` and `describe()`) maps raw
+        observations to the features the actor and critics see; it is trained by the critic loss only and
+        saved with the checkpoint. Without it, observations are used as they are (frozen embeddings).
 
         `compile_networks` wraps the critic, target critic and actor trunk in torch.compile: about 10-25%
         more updates/s on CPU at the paper's sizes (bench/agents.py) after roughly a minute of compilation,
@@ -47,11 +53,13 @@ class SACLearner:
         """
         self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
         self.generator = torch.Generator(device=device).manual_seed(config.seed)
+        self.encoder = encoder.to(device) if encoder is not None else None
+        feat_dim = int(encoder.out_dim) if encoder is not None else obs_dim
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(config.seed)
-            self.actor = TanhGaussianActor(obs_dim, action_dim, config.hidden_dims).to(device)
+            self.actor = TanhGaussianActor(feat_dim, action_dim, config.hidden_dims).to(device)
             self.critic = EnsembleCritic(
-                obs_dim,
+                feat_dim,
                 action_dim,
                 config.hidden_dims,
                 config.num_qs,
@@ -64,13 +72,18 @@ class SACLearner:
         self.temperature = Temperature(config.init_temperature).to(device)
         self.target_entropy = -config.target_entropy_scale * action_dim
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        critic_params = [*self.critic.parameters(), *(encoder.parameters() if encoder is not None else [])]
+        self.critic_opt = torch.optim.Adam(critic_params, lr=config.critic_lr)
         self.temperature_opt = torch.optim.Adam(self.temperature.parameters(), lr=config.temperature_lr)
         self.steps = 0
         if compile_networks:
             self.critic.forward = torch.compile(self.critic.forward, dynamic=False)
             self.target_critic.forward = torch.compile(self.target_critic.forward, dynamic=False)
             self.actor._mean_log_std = torch.compile(self.actor._mean_log_std, dynamic=False)
+
+    def _modules(self) -> tuple[str, ...]:
+        names = ("actor", "critic", "target_critic", "temperature")
+        return names if self.encoder is None else (*names, "encoder")
 
     @property
     def batch_rows(self) -> int:
@@ -83,18 +96,21 @@ class SACLearner:
             return None
         return torch.randperm(n, generator=self.generator, device=self.device)[:k]
 
+    def _features(self, obs: torch.Tensor) -> torch.Tensor:
+        return obs if self.encoder is None else self.encoder(obs)
+
     def _critic_step(self, mb: Batch) -> dict[str, torch.Tensor]:
         cfg = self.config
         with torch.no_grad():
             alpha = self.temperature()
-            next_action, next_logp = self.actor.sample(mb.next_obs, self.generator)
-            next_q = (
-                self.target_critic(mb.next_obs, next_action, self._target_members(), self.generator).min(dim=0).values
-            )
+            next_feat = self._features(mb.next_obs)
+            next_action, next_logp = self.actor.sample(next_feat, self.generator)
+            members = self._target_members()
+            next_q = self.target_critic(next_feat, next_action, members, self.generator).min(dim=0).values
             if cfg.backup_entropy:
                 next_q = next_q - alpha * next_logp
             target = mb.reward + cfg.gamma * (1.0 - mb.done) * next_q
-        q = self.critic(mb.obs, mb.action, None, self.generator)
+        q = self.critic(self._features(mb.obs), mb.action, None, self.generator)
         loss = (q - target).pow(2).mean()
         self.critic_opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -106,16 +122,18 @@ class SACLearner:
 
     def _actor_step(self, mb: Batch) -> dict[str, torch.Tensor]:
         cfg = self.config
+        with torch.no_grad():
+            feat = self._features(mb.obs)  # the actor does not train the encoder (DrQ convention)
         self.critic.requires_grad_(False)
         try:
-            action, logp = self.actor.sample(mb.obs, self.generator)
-            q = self.critic(mb.obs, action, None, self.generator).mean(dim=0)
+            action, logp = self.actor.sample(feat, self.generator)
+            q = self.critic(feat, action, None, self.generator).mean(dim=0)
             alpha = self.temperature().detach()
             loss = (alpha * logp - q).mean()
             metrics = {"losses/actor": loss.detach(), "train/entropy": -logp.detach().mean()}
             if cfg.bc_weight > 0.0:
                 scale = cfg.bc_weight / q.abs().mean().detach().clamp(min=1e-6)
-                err = (self.actor.mode(mb.obs) - mb.action).pow(2).mean(dim=-1)
+                err = (self.actor.mode(feat) - mb.action).pow(2).mean(dim=-1)
                 bc = (err * mb.offline).sum() / mb.offline.sum().clamp(min=1.0)
                 loss = scale * loss + bc
                 metrics["losses/bc"] = bc.detach()
@@ -148,7 +166,7 @@ class SACLearner:
         """Actions in [-1, 1] for obs (obs_dim,) or (N, obs_dim); sampled unless `deterministic`."""
         x = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
         single = x.dim() == 1
-        x = x[None] if single else x
+        x = self._features(x[None] if single else x)
         a = self.actor.mode(x) if deterministic else self.actor.sample(x, self.generator)[0]
         out = a.cpu().numpy()
         return out[0] if single else out
@@ -156,7 +174,7 @@ class SACLearner:
     def save(self, path: Path) -> None:
         """Write a checkpoint directory (safetensors + JSON) from which `load` resumes exactly."""
         tensors: dict[str, torch.Tensor] = {}
-        for name in ("actor", "critic", "target_critic", "temperature"):
+        for name in self._modules():
             tensors |= {f"{name}.{k}": v for k, v in getattr(self, name).state_dict().items()}
         groups = {}
         for name in ("actor_opt", "critic_opt", "temperature_opt"):
@@ -170,6 +188,7 @@ class SACLearner:
             "action_dim": self.action_dim,
             "steps": self.steps,
             "optimizers": groups,
+            "encoder": None if self.encoder is None else self.encoder.describe(),
         }
         save_checkpoint(path, tensors, state)
 
@@ -182,8 +201,16 @@ class SACLearner:
         config = config_from_dict(state["config"], str(path))
         if not isinstance(config, SACConfig):
             raise CheckpointError(f"{path}: config kind {type(config).__name__} is not SACConfig")
-        learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device)
-        for name in ("actor", "critic", "target_critic", "temperature"):
+        encoder = None
+        if state.get("encoder") is not None:
+            from travdata.eval.encoders import ImageStateEncoder  # lazy: encoders imports this package
+
+            try:
+                encoder = ImageStateEncoder.from_description(state["encoder"])
+            except (KeyError, TypeError, ValueError) as err:
+                raise CheckpointError(f"{path}: encoder description does not fit ({err})") from err
+        learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device, encoder=encoder)
+        for name in learner._modules():
             load_module(getattr(learner, name), tensors, name, Path(path))
         for name in ("actor_opt", "critic_opt", "temperature_opt"):
             load_optimizer(getattr(learner, name), tensors, name, state["optimizers"][name])
