@@ -13,6 +13,7 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "osmesa")
+os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's llvmpipe would otherwise render on every core
 
 import mujoco
 import numpy as np
@@ -23,14 +24,22 @@ from travdata.sim.scene import generate_scene
 from travdata.sim.world import World
 
 
-def _rate(fn: object, seconds: float) -> float:
-    """Calls per second of `fn` over about `seconds` of wall time (after one warm-up call)."""
+def _rate(fn: object, seconds: float) -> tuple[float, float]:
+    """Calls per wall-clock second and per CPU second of `fn` over about `seconds` (after a warm-up call).
+
+    On a shared machine the CPU-time rate is the better single-core figure: it does not count the time
+    the process waited for a core.
+    """
     fn()  # type: ignore[operator]
-    n, start = 0, time.perf_counter()
+    n, start, cpu = 0, time.perf_counter(), time.process_time()
     while (elapsed := time.perf_counter() - start) < seconds:
         fn()  # type: ignore[operator]
         n += 1
-    return n / elapsed
+    return n / elapsed, n / max(time.process_time() - cpu, 1e-9)
+
+
+def _show(label: str, rates: tuple[float, float], note: str = "") -> None:
+    print(f"{label:24s}{rates[0]:10.1f} /s wall {rates[1]:10.1f} /s cpu   {note}")
 
 
 def main() -> None:
@@ -47,18 +56,16 @@ def main() -> None:
     model, data = world.model, world.data
     print(f"scene {args.scene}: {model.ngeom} geoms, timestep {model.opt.timestep * 1e3:g} ms")
 
-    physics = _rate(lambda: mujoco.mj_step(model, data), args.seconds)
-    print(f"physics steps/s        {physics:10.0f}")
+    _show("physics steps", _rate(lambda: mujoco.mj_step(model, data), args.seconds))
     world.reset()
-    control = _rate(lambda: world.step((0.5, 0.0, 0.2)), args.seconds)
-    print(f"control steps/s        {control:10.0f}   (50 Hz controller + 10 physics ticks + ground truth)")
+    _show("control steps", _rate(lambda: world.step((0.5, 0.0, 0.2)), args.seconds), "(controller + 10 ticks + truth)")
 
     world.reset()
     for backend in ("ray", "gl"):
         cam = RGBDCamera(model, CameraConfig(width=args.width, height=args.height, backend=backend), "trunk")
         fps = _rate(lambda cam=cam: cam.render(data), args.seconds)
         cam.close()
-        print(f"camera RGB-D frames/s  {fps:10.0f}   ({backend}, {args.width}x{args.height})")
+        _show(f"camera RGB-D frames {backend}", fps, f"({args.width}x{args.height})")
 
     env = PlannerEnv(PlannerEnvConfig(scene=args.scene, camera=CameraConfig(width=args.width, height=args.height)))
     env.reset(seed=0)
@@ -69,7 +76,7 @@ def main() -> None:
         if terminated or truncated:
             env.reset()
 
-    print(f"planner steps/s        {_rate(planner_step, args.seconds):10.1f}   (5 Hz env: 10 control steps + camera)")
+    _show("planner steps", _rate(planner_step, args.seconds), "(5 Hz env: 10 control steps + camera)")
 
 
 if __name__ == "__main__":
