@@ -160,7 +160,7 @@ def fit_critic_cmd(
 def record_cmd(
     out: Annotated[Path, typer.Option("--out", help="Log to write: .mcap file, rosbag2 folder or .bag file.")],
     scene: str = typer.Option("train", "--scene", help="Scene preset: train, sparse, dense or unseen."),
-    demonstrator: str = typer.Option("human", "--demonstrator", help="Who drives: human (teleop stand-in) or greedy."),
+    demonstrator: str = typer.Option("human", "--demonstrator", help="Who drives: human, human-careless or greedy."),
     seconds: float = typer.Option(30.0, "--seconds", help="Simulated seconds (ends early once all goals are met)."),
     fmt: str = typer.Option("mcap", "--format", help="mcap (ROS2, default), rosbag2 (sqlite3 folder) or ros1 (.bag)."),
     scene_seed: int | None = typer.Option(None, "--scene-seed", help="Layout seed (default: the preset's)."),

@@ -10,6 +10,9 @@ it may read the privileged `World` (scene map, pose) and the planner observation
 - `PolicyDemonstrator`: the slot for the depth-only planner trained later; wraps any `PlannerPolicy` mapping
   the planner observation to a command change, integrated and clamped like the environment does.
 - `GreedyDemonstrator`: walks straight at the goal, ignoring obstacles and pools (a baseline).
+
+`make_demonstrator` knows "human", "human-careless" (the same person, but not minding pools: it walks
+through them when they lie on the way, which gives the estimator slippery-ground experience) and "greedy".
 """
 
 from __future__ import annotations
@@ -245,7 +248,7 @@ class PolicyDemonstrator:
         return self._command.copy()
 
 
-DEMONSTRATORS = ("human", "greedy")
+DEMONSTRATORS = ("human", "human-careless", "greedy")
 """Names `make_demonstrator` knows; a trained depth planner plugs in through PolicyDemonstrator."""
 
 
@@ -253,6 +256,8 @@ def make_demonstrator(name: str) -> Demonstrator:
     """The demonstrator called `name` (one of DEMONSTRATORS)."""
     if name == "human":
         return HumanTeleop()
+    if name == "human-careless":
+        return HumanTeleop(TeleopConfig(pool_cost=0.0))
     if name == "greedy":
         return GreedyDemonstrator()
     raise ConfigError(

@@ -318,15 +318,5 @@ class World:
             fallen=fallen,
         )
 
-    def teleport(self, xy: Sequence[float], yaw_rad: float) -> None:
-        """Move the standing robot to `xy`, heading `yaw_rad`, at rest (for tests and scripted starts).
-
-        Ground-truth counters keep running; the path length does not count the jump.
-        """
-        t = self.data.time
-        R.reset_to_stand(self.model, self.data, xy=(float(xy[0]), float(xy[1])), yaw_rad=yaw_rad)
-        self.data.time = t
-        self._prev_xy = self.base_xy()
-
 
 __all__ = ["FALL_HEIGHT_M", "FALL_UPRIGHT", "SETTLE_S", "GroundMap", "StepTruth", "World", "build_model"]
