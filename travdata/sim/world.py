@@ -275,7 +275,7 @@ class World:
                 collided = True
             if on_physics_step is not None:
                 on_physics_step()
-        ctrl.phase = (ctrl.phase + ctrl.control_dt_s / ctrl.config.period_s) % 1.0
+        ctrl.advance_clock()
 
         dt = self.control_dt_s
         xy = self.base_xy()
