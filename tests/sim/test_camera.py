@@ -119,3 +119,20 @@ def test_custom_resolution_and_bad_backend() -> None:
     assert world.render().rgb.shape == (24, 32, 3)
     with pytest.raises(ConfigError, match="backend"):
         CameraConfig(backend="vulkan")
+
+
+def test_depth_noise_grows_with_distance_and_dropout_blanks_pixels() -> None:
+    model = mujoco.MjModel.from_xml_string(_BOX_XML.format(x=3.5, y=0.0))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    clean = RGBDCamera(model, CameraConfig()).render(data).depth_m
+    noisy_cam = RGBDCamera(model, CameraConfig(depth_noise=0.01, depth_dropout=0.1, noise_seed=3))
+    frames = np.stack([noisy_cam.render(data).depth_m for _ in range(20)])
+    kept = frames > 0
+    assert kept[:, clean > 0].mean() == pytest.approx(0.9, abs=0.03)
+    assert not kept[:, clean == 0].any()  # sky stays invalid
+    face = np.broadcast_to(np.abs(clean - 3.0) < 1e-3, frames.shape) & kept
+    err = frames[face] - 3.0
+    assert abs(err.mean()) < 0.01 and err.std() == pytest.approx(0.01 * 9.0, rel=0.15)
+    again = RGBDCamera(model, CameraConfig(depth_noise=0.01, depth_dropout=0.1, noise_seed=3)).render(data)
+    np.testing.assert_array_equal(again.depth_m, frames[0])

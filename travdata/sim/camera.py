@@ -68,6 +68,12 @@ class CameraConfig:
     """``ray`` (GL-free, fast) or ``gl`` (mujoco.Renderer)."""
     camera: str = "head_camera"
     """Name of the MJCF camera to render from (its fovy sets the field of view)."""
+    depth_noise: float = 0.0
+    """Stereo-like depth noise: Gaussian with std ``depth_noise * z**2`` metres (0.005 is RealSense-like)."""
+    depth_dropout: float = 0.0
+    """Fraction of valid depth pixels randomly set invalid (0) per frame."""
+    noise_seed: int = 0
+    """Seeds the depth noise and dropout, so noisy runs repeat."""
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
@@ -76,6 +82,10 @@ class CameraConfig:
             raise ConfigError(f"camera size {self.width}x{self.height} must be positive")
         if self.max_depth_m <= 0:
             raise ConfigError(f"camera max_depth_m {self.max_depth_m} must be positive")
+        if self.depth_noise < 0 or not 0 <= self.depth_dropout < 1:
+            raise ConfigError(
+                f"camera depth_noise {self.depth_noise} must be >= 0 and depth_dropout {self.depth_dropout} in [0, 1)"
+            )
 
 
 DEFAULT_CAMERA = CameraConfig()
@@ -127,6 +137,7 @@ class RGBDCamera:
         self._dist = np.zeros(n, dtype=np.float64)
         self._normal = np.zeros(n * 3, dtype=np.float64)
         self._geom_rgb = self._geom_colours(model)
+        self._rng = np.random.default_rng(config.noise_seed)
         self._renderer = None
         if config.backend == "gl":
             _ensure_headless_gl()
@@ -141,10 +152,17 @@ class RGBDCamera:
         return np.vstack([rgb, SKY_RGB])  # last row: no hit
 
     def render(self, data: object) -> RGBDFrame:
-        """The current view as an RGBDFrame."""
-        if self._renderer is not None:
-            return self._render_gl(data)
-        return self._render_ray(data)
+        """The current view as an RGBDFrame (with the configured depth noise and dropout, if any)."""
+        frame = self._render_gl(data) if self._renderer is not None else self._render_ray(data)
+        cfg = self.config
+        if cfg.depth_noise == 0 and cfg.depth_dropout == 0:
+            return frame
+        depth = frame.depth_m
+        valid = depth > 0
+        noisy = depth + (cfg.depth_noise * depth * depth * self._rng.standard_normal(depth.shape)).astype(np.float32)
+        noisy = np.clip(noisy, 1e-3, cfg.max_depth_m)
+        drop = self._rng.random(depth.shape) < cfg.depth_dropout
+        return RGBDFrame(rgb=frame.rgb, depth_m=np.where(valid & ~drop, noisy, 0.0).astype(np.float32))
 
     def _render_ray(self, data: object) -> RGBDFrame:
         import mujoco
