@@ -175,7 +175,7 @@ class _Recorder:
         """/odom, /joint_states, /locomotion/state and /ground_truth for the current tick (50 Hz)."""
         world, d, w = self.world, self.world.data, self.w
         stamp = self.stamp_ns()
-        pos = d.qpos[0:3]
+        pos = world.base_position()
         lin, ang = world.base_twist_body()
         pose = w.msg(
             "geometry_msgs/msg/PoseWithCovariance",

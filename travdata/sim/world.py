@@ -155,6 +155,7 @@ class World:
         self.is_obstacle_geom = np.array([n.startswith("obs_") for n in names], dtype=bool)
         self._geom_code: list[int] = (self.is_robot_geom.astype(int) + 2 * self.is_obstacle_geom.astype(int)).tolist()
         self._ground = GroundMap(scene)
+        self._rot9 = np.zeros(9)
         self._nsub = round(self.controller.control_dt_s / m.opt.timestep)
         self.goals = np.asarray(scene.goals, dtype=float)
         self.truth: StepTruth | None = None
@@ -199,10 +200,18 @@ class World:
         """Linear velocity of the trunk (vx, vy, vz) in the world frame, m/s."""
         return self.data.qvel[self._vadr : self._vadr + 3].copy()
 
+    def base_rotation(self) -> np.ndarray:
+        """Trunk rotation matrix (3, 3), body to world, from the current qpos (not the pre-step kinematics)."""
+        mujoco.mju_quat2Mat(self._rot9, self.data.qpos[self._qadr + 3 : self._qadr + 7])
+        return self._rot9.reshape(3, 3).copy()
+
+    def base_position(self) -> np.ndarray:
+        """Trunk centre (x, y, z) in the world frame, metres."""
+        return self.data.qpos[self._qadr : self._qadr + 3].copy()
+
     def base_twist_body(self) -> tuple[np.ndarray, np.ndarray]:
         """(linear, angular) velocity of the trunk in its own frame, m/s and rad/s."""
-        rot = self.data.xmat[self._trunk].reshape(3, 3)
-        lin = rot.T @ self.data.qvel[self._vadr : self._vadr + 3]
+        lin = self.base_rotation().T @ self.data.qvel[self._vadr : self._vadr + 3]
         ang = self.data.qvel[self._vadr + 3 : self._vadr + 6].copy()  # free joint: already body frame
         return lin, ang
 
@@ -299,7 +308,7 @@ class World:
         return self.truth
 
     def _truth(self, collided: bool, arrived: bool, xy: np.ndarray, friction: float, on_pool: bool) -> StepTruth:
-        up_z = float(self.data.xmat[self._trunk][8])
+        up_z = float(self.base_rotation()[2, 2])
         fallen = float(self.data.qpos[self._qadr + 2]) < FALL_HEIGHT_M or up_z < FALL_UPRIGHT
         return StepTruth(
             time_s=self.time_s,
