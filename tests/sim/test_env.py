@@ -115,3 +115,10 @@ def test_pluggable_encoders_replace_frames_with_embeddings() -> None:
     obs, _ = env.reset(seed=0)
     assert obs["depth"].shape == (4, 4) and obs["rgb"].shape == (1, 4)
     assert env.observation_space.contains(obs)
+
+
+def test_passes_gymnasiums_env_checker() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    env = PlannerEnv(PlannerEnvConfig(scene="sparse", camera=CameraConfig(width=16, height=12)))
+    check_env(env, skip_render_check=True)  # raises on API violations, incl. non-deterministic resets
