@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 
 @dataclass(frozen=True)
@@ -28,9 +28,11 @@ class TopicInfo:
         return (self.count - 1) / ((self.last_ns - self.first_ns) * 1e-9)
 
 
-@dataclass(frozen=True)
-class LogMessage:
-    """One message in log-time order; `decode()` deserialises it on demand (cheap to skip)."""
+class LogMessage(NamedTuple):
+    """One message in log-time order; `decode()` deserialises it on demand (cheap to skip).
+
+    A NamedTuple rather than a frozen dataclass: one is built per message, and this is measurably cheaper.
+    """
 
     topic: str
     msgtype: str
@@ -38,11 +40,11 @@ class LogMessage:
     source: Path
     """The file the message came from, for error messages."""
     size_bytes: int
-    _deserialize: Callable[[], Any]
+    deserialize: Callable[[], Any]
 
     def decode(self) -> Any:
         """The deserialised ROS message object (attribute access, ROS field names)."""
-        return self._deserialize()
+        return self.deserialize()
 
 
 class LogReader(Protocol):

@@ -1,4 +1,9 @@
-"""Log backend on the mcap library: plain .mcap files with ros1msg or ros2msg schemas."""
+"""Log backend on the mcap library: plain .mcap files with ros1msg or ros2msg schemas.
+
+Records are read with mcap (CRC-checked). Each channel is deserialised by the faster library for its message
+size, as measured by bench/readers.py: rosbags' deserialisers for small messages (odometry, IMU, joints),
+mcap-ros1/ros2-support's for large ones (images), whose byte arrays are sliced rather than copied.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +20,9 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from travdata.errors import CorruptLogError, TravdataError
 from travdata.io.log_types import LogMessage, TopicInfo, ros2_type_name
 from travdata.io.timefmt import format_time_ns
+
+LARGE_MESSAGE_BYTES = 4096
+"""Channels whose first message is at least this big are deserialised by mcap-ros*-support, others by rosbags."""
 
 
 def mcap_schema_encodings(path: Path) -> set[str]:
@@ -89,7 +97,10 @@ class McapLogReader:
         """Messages on `topics` in log-time order across files."""
         wanted = list(topics)
         iterators = [self._file_messages(i, wanted, decode) for i in range(len(self.paths))]
-        yield from heapq.merge(*iterators, key=lambda m: m.log_time_ns)
+        if len(iterators) == 1:
+            yield from iterators[0]
+        else:
+            yield from heapq.merge(*iterators, key=lambda m: m.log_time_ns)
 
     def _file_messages(self, index: int, topics: list[str], decode: bool) -> Iterator[LogMessage]:
         path, stream = self.paths[index], self._streams[index]
@@ -98,6 +109,7 @@ class McapLogReader:
         ros2 = Ros2DecoderFactory()
         ros1 = Ros1DecoderFactory()
         decoders: dict[int, Any] = {}
+        typestore = self._typestore()
         last_ok_ns: int | None = None
         iterator = reader.iter_messages(topics=topics, log_time_order=True)
         while True:
@@ -113,9 +125,12 @@ class McapLogReader:
             last_ok_ns = message.log_time
             decoder = decoders.get(channel.id)
             if decoder is None and decode:
-                decoder = ros2.decoder_for(channel.message_encoding, schema) or ros1.decoder_for(
-                    channel.message_encoding, schema
-                )
+                if len(message.data) < LARGE_MESSAGE_BYTES and schema is not None:
+                    decoder = _rosbags_decoder(typestore, channel.message_encoding, schema)
+                if decoder is None:
+                    decoder = ros2.decoder_for(channel.message_encoding, schema) or ros1.decoder_for(
+                        channel.message_encoding, schema
+                    )
                 if decoder is None:
                     raise CorruptLogError(
                         f"{path}: topic {channel.topic}: no decoder for message encoding "
@@ -129,9 +144,25 @@ class McapLogReader:
                 log_time_ns=message.log_time,
                 source=path,
                 size_bytes=len(message.data),
-                _deserialize=_McapDeserializer(decoder, message.data, path, channel.topic, message.log_time,
+                deserialize=_McapDeserializer(decoder, message.data, path, channel.topic, message.log_time,
                                                schema.name if schema else "unknown"),
             )
+
+    def _typestore(self):  # noqa: ANN202
+        """A rosbags typestore with every schema of these files registered (built once, on first use)."""
+        if getattr(self, "_store", None) is None:
+            from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+            store = get_typestore(Stores.EMPTY)
+            for summary in self._summaries:
+                for schema in summary.schemas.values():
+                    if schema.encoding in ("ros1msg", "ros2msg"):
+                        try:
+                            store.register(get_types_from_msg(schema.data.decode(), ros2_type_name(schema.name)))
+                        except Exception:  # noqa: BLE001 - a schema rosbags cannot parse falls back to mcap's decoder
+                            continue
+            self._store = store
+        return self._store
 
     def close(self) -> None:
         """Close all files."""
@@ -144,6 +175,18 @@ class McapLogReader:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _rosbags_decoder(typestore, encoding: str, schema) -> Any:  # noqa: ANN001
+    """A rosbags deserialiser for one channel, or None when its type did not register."""
+    msgtype = ros2_type_name(schema.name)
+    if msgtype not in typestore.types:
+        return None
+    if encoding == "cdr":
+        return lambda data: typestore.deserialize_cdr(data, msgtype)
+    if encoding == "ros1":
+        return lambda data: typestore.deserialize_ros1(data, msgtype)
+    return None
 
 
 class _McapDeserializer:

@@ -75,10 +75,9 @@ def group_logs(paths: Sequence[Path]) -> list[LogFiles]:
 def open_log(log: LogFiles) -> LogReader:
     """A reader for `log`, choosing the faster backend per case.
 
-    ROS1 bags and rosbag2 folders go through rosbags (fast on small messages, handles both serialisations).
-    Plain MCAP files with ros1msg schemas go through mcap + mcap-ros1-support (rosbags reads only ROS2 MCAP);
-    plain ROS2 MCAP files go through rosbags' MCAP storage, which deserialises CDR faster than mcap-ros2-support
-    (see bench/readers.py).
+    ROS1 bags and rosbag2 folders go through rosbags. Plain MCAP files (ros1msg or ros2msg) go through the mcap
+    reader, which deserialises small messages with rosbags and large ones with mcap-ros*-support: on a plain
+    ROS2 MCAP that beats either library alone (bench/readers.py).
     """
     from travdata.io.rosbags_reader import RosbagsLogReader
 
@@ -93,10 +92,12 @@ def open_log(log: LogFiles) -> LogReader:
         encodings |= mcap_schema_encodings(f)
     if not encodings:
         raise CorruptLogError(f"{log.files[0]}: MCAP file has no channels with schemas (empty log?)")
-    if encodings == {"ros2msg"} or encodings == {"ros2msg", "ros2idl"}:
-        return RosbagsLogReader(log.files, "MCAP (ros2msg)")
+    if encodings == {"ros2msg"}:
+        return McapLogReader(log.files, "MCAP (ros2msg)")
     if encodings == {"ros1msg"}:
         return McapLogReader(log.files, "MCAP (ros1msg)")
+    if "ros2idl" in encodings and encodings <= {"ros2msg", "ros2idl"}:
+        return RosbagsLogReader(log.files, "MCAP (ros2idl)")
     raise CorruptLogError(
         f"{log.files[0]}: MCAP schema encodings {sorted(encodings)} are not supported; travdata reads ros1msg "
         "and ros2msg"

@@ -94,7 +94,7 @@ class RosbagsLogReader:
                 log_time_ns=t_ns,
                 source=source,
                 size_bytes=len(raw),
-                _deserialize=_Deserializer(deserialize, raw, conn.msgtype, source, conn.topic, t_ns),
+                deserialize=_Deserializer(deserialize, raw, conn.msgtype, source, conn.topic, t_ns),
             )
 
     def close(self) -> None:
