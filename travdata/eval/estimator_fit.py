@@ -57,6 +57,8 @@ class EstimatorFitConfig:
     dropout: float = 0.1
     """Dropout rate before V_terrain's output layer."""
     epochs: int = 30
+    lr: float = 1e-3
+    """Adam learning rate of both fits."""
     passes: int = 20
     """n stored in the file."""
     gamma: float | None = None
@@ -89,7 +91,7 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
 
     spec = default_spec()
     track = TrackSpec()
-    report: dict = {"config": _jsonable(asdict(config))}
+    report: dict = {"config": _jsonable(asdict(config)), "command": reproduce_command(config)}
     base = RolloutConfig(n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed)
     if config.method == "tracking":
         est = EstimatorFile(method="tracking", track=track, passes=config.passes, provenance=report)
@@ -103,7 +105,7 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     critic, gamma, critic_info = _critic(config)
     report["critic"] = critic_info
     report["gamma"] = gamma
-    train_cfg = TrainConfig(epochs=config.epochs, seed=config.seed)
+    train_cfg = TrainConfig(epochs=config.epochs, lr=config.lr, seed=config.seed)
 
     flat = _rollouts(base, frictions=(config.flat_friction,), seed=config.seed)
     flat_ret = flat.discounted_returns(gamma, values=_values(critic, flat.critic_obs))
@@ -124,27 +126,27 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
 
     from travdata.label.mc_dropout import mc_dropout
 
-    sig_seen = mc_dropout(v_terrain.net, terrain.critic_obs[hold], "closed_form").std
-    third = max(3, config.episodes // 3)
-    unseen_cfg = RolloutConfig(n_episodes=third, episode_s=config.episode_s, seed=config.seed + 7)
-    unseen_mu = _rollouts(unseen_cfg, frictions=(config.unseen_friction,), seed=config.seed + 7)
+    third = max(4, config.episodes // 3)
+    test_cfg = RolloutConfig(n_episodes=third, episode_s=config.episode_s, seed=config.seed + 5)
+    test = _rollouts(test_cfg, config.terrain_frictions, seed=config.seed + 5, friction_switch_prob=0.0)
+    report["test"] = _test_report(critic, v_flat.net, v_terrain.net, test, gamma)
+    sig_seen = mc_dropout(v_terrain.net, test.critic_obs, "closed_form").std
+    unseen_mu = _rollouts(test_cfg, (config.unseen_friction,), seed=config.seed + 7)
     pushes = _rollouts(
-        unseen_cfg,
-        frictions=((config.terrain_frictions[0]),),
+        test_cfg,
+        (config.terrain_frictions[0],),
         seed=config.seed + 8,
         push_prob_per_s=config.push_prob_per_s,
         push_speed_m_s=config.push_speed_m_s,
     )
-    sigma = {"seen_holdout": _summary(sig_seen)}
+    sigma = {"seen_test": _summary(sig_seen)}
     for name, data in (("unseen_friction", unseen_mu), ("pushes", pushes)):
         sigma[name] = _summary(mc_dropout(v_terrain.net, data.critic_obs, "closed_form").std)
-        sigma[name]["ratio_to_seen_mean"] = sigma[name]["mean"] / max(sigma["seen_holdout"]["mean"], 1e-12)
+        sigma[name]["ratio_to_seen_mean"] = sigma[name]["mean"] / max(sigma["seen_test"]["mean"], 1e-12)
     report["sigma"] = sigma
     b = config.a / max(config.sigma_zero_factor * float(np.quantile(sig_seen, 0.95)), 1e-9)
     gains = Gains(config.a, b)
     report["gains"] = {"a": gains.a, "b": gains.b}
-    report["t_value_holdout"] = _t_value_by_friction(v_flat.net, v_terrain.net, terrain, hold)
-
     report = _jsonable(report)
     est = EstimatorFile(
         method="value",
@@ -160,6 +162,15 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
         provenance=report,
     )
     return EstimatorFitResult(est.save(out), est, est.provenance)
+
+
+def reproduce_command(config: EstimatorFitConfig) -> str:
+    """The `travdata estimator fit` command line that rebuilds an estimator from `config`'s CLI fields."""
+    return (
+        f"travdata estimator fit --method {config.method} --critic {config.critic} --episodes {config.episodes} "
+        f"--episode-s {config.episode_s} --dropout {config.dropout} --epochs {config.epochs} "
+        f"--passes {config.passes} --seed {config.seed} --out FILE"
+    )
 
 
 def _rollouts(base, frictions, seed: int, **overrides):
@@ -180,8 +191,9 @@ def _critic(config: EstimatorFitConfig):
         from travdata.sim.rollout import RolloutConfig
 
         cfg = CriticFitConfig(
-            rollout=RolloutConfig(n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed + 3,
-                                  push_prob_per_s=0.1),
+            rollout=RolloutConfig(
+                n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed + 3, push_prob_per_s=0.1
+            ),
             epochs=config.epochs,
             seed=config.seed,
         )
@@ -222,8 +234,9 @@ def _fit_sysid(spec, track, terrain, config: EstimatorFitConfig, report: dict) -
     model = fit_sysid(signal[train], terrain.friction[train], terrain.episode[train], CONTROL_HZ)
     pred = model.friction(signal[hold], terrain.episode[hold], CONTROL_HZ)
     report["sysid"] = {"r2_holdout": r2_score(pred, terrain.friction[hold]), "steps": terrain.n_steps}
-    return EstimatorFile(method="sysid", track=track, critic_input=spec, sysid=model, passes=config.passes,
-                         provenance=_jsonable(report))
+    return EstimatorFile(
+        method="sysid", track=track, critic_input=spec, sysid=model, passes=config.passes, provenance=_jsonable(report)
+    )
 
 
 def _values(net, obs: np.ndarray) -> np.ndarray:
@@ -232,14 +245,27 @@ def _values(net, obs: np.ndarray) -> np.ndarray:
     return plain_forward(net, obs)
 
 
-def _t_value_by_friction(v_flat, v_terrain, data, hold) -> dict:
+def _test_report(critic, v_flat, v_terrain, data, gamma: float) -> dict:
+    """Fit and separation on fresh terrain episodes without friction switches (grass-like vs pool-like)."""
     from travdata.label.mc_dropout import plain_forward
 
-    t_value = plain_forward(v_flat, data.command[hold]) - plain_forward(v_terrain, data.critic_obs[hold])
-    mu = data.friction[hold]
-    out = {}
-    for name, mask in (("friction_ge_0.5", mu >= 0.5), ("friction_lt_0.3", mu < 0.3)):
-        out[name] = float(t_value[mask].mean()) if mask.any() else float("nan")
+    ret = data.discounted_returns(gamma, values=plain_forward(critic, data.critic_obs))
+    v_t = plain_forward(v_terrain, data.critic_obs)
+    t_value = plain_forward(v_flat, data.command) - v_t
+    t_track = np.linalg.norm(data.command[:, :2] - data.velocity[:, :2], axis=1)
+    out: dict = {
+        "steps": data.n_steps,
+        "r2_v_terrain": r2_score(v_t, ret),
+        "r2_critic": r2_score(plain_forward(critic, data.critic_obs), ret),
+    }
+    for name, mask in (("friction_ge_0.5", data.friction >= 0.5), ("friction_lt_0.3", data.friction < 0.3)):
+        if mask.any():
+            out[name] = {
+                "return": float(ret[mask].mean()),
+                "v_terrain": float(v_t[mask].mean()),
+                "t_value": float(t_value[mask].mean()),
+                "t_track": float(t_track[mask].mean()),
+            }
     return out
 
 
@@ -258,4 +284,4 @@ def _jsonable(obj):
     return obj
 
 
-__all__ = ["EstimatorFitConfig", "EstimatorFitResult", "fit_estimator"]
+__all__ = ["EstimatorFitConfig", "EstimatorFitResult", "fit_estimator", "reproduce_command"]
