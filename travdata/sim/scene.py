@@ -282,7 +282,7 @@ class ScenePreset:
 PRESETS: dict[str, ScenePreset] = {
     "train": ScenePreset(default_seed=0, arena_half_m=12.0, n_pools=8, n_obstacles=28),
     "sparse": ScenePreset(default_seed=1, arena_half_m=10.0, n_pools=6, n_obstacles=10),
-    "dense": ScenePreset(default_seed=2, arena_half_m=10.0, n_pools=6, n_obstacles=40),
+    "dense": ScenePreset(default_seed=2, arena_half_m=10.0, n_pools=6, n_obstacles=55),
     "unseen": ScenePreset(default_seed=3, arena_half_m=10.0, n_pools=6, n_obstacles=10, n_walls=6, n_humans=8),
 }
 """The paper's four scenes; seeds are defaults, any seed gives a different but equally built scene."""
