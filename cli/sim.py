@@ -20,17 +20,14 @@ app = typer.Typer(
 def track(
     friction: Annotated[
         list[float] | None,
-        typer.Option(
-            "--friction", help="Ground friction(s) to test; repeat the option. Default: 1.0 and 0.15."
-        ),
+        typer.Option("--friction", help="Ground friction(s) to test; repeat the option. Default: 1.0 and 0.15."),
     ] = None,
-    seconds: float = typer.Option(
-        4.0, "--seconds", help="Seconds each command is held (the first 1 s is ignored)."
+    seconds: float = typer.Option(4.0, "--seconds", help="Seconds each command is held (the first 1 s is ignored)."),
+    walk_seconds: float = typer.Option(
+        15.0, "--walk-seconds", help="Seconds of each planner-like random-walk trial (0 skips them)."
     ),
     per_command: bool = typer.Option(False, "--per-command", help="Also print one row per command."),
-    json_out: Annotated[
-        Path | None, typer.Option("--json", help="Write the full report to this JSON file.")
-    ] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Write the full report to this JSON file.")] = None,
 ) -> None:
     """Measure the trot controller's velocity tracking over the command range on flat and slippery ground."""
     import json
@@ -38,22 +35,23 @@ def track(
     from rich.console import Console
     from rich.table import Table
 
-    from travdata.sim.tracking import DEFAULT_COMMANDS, tracking_report
+    from travdata.sim.tracking import DEFAULT_COMMANDS, random_walk_report, tracking_report
 
-    report = tracking_report(DEFAULT_COMMANDS, friction or [1.0, 0.15], seconds=seconds)
-    table = Table(title=f"trot tracking, {len(DEFAULT_COMMANDS)} commands x {seconds:g} s each")
-    for col in (
-        "friction",
-        "lin RMSE m/s",
-        "worst m/s",
-        "yaw RMSE rad/s",
-        "shake rad/s",
-        "slip m/s",
-        "falls",
-    ):
+    frictions = friction or [1.0, 0.15]
+    report = tracking_report(DEFAULT_COMMANDS, frictions, seconds=seconds)
+    walks = random_walk_report(frictions, seconds=walk_seconds) if walk_seconds > 0 else {}
+    table = Table(
+        title=f"trot tracking: {len(DEFAULT_COMMANDS)} held commands x {seconds:g} s from standing"
+        + (f"; 3 planner-like random walks x {walk_seconds:g} s" if walks else "")
+    )
+    table.caption = "lin RMSE, worst, slip: m/s; yaw RMSE, shake (roll/pitch rate): rad/s"
+    for col in ("trial", "friction", "lin RMSE", "worst", "yaw RMSE", "shake", "slip", "falls"):
         table.add_column(col, justify="right")
-    for mu, (summary, _) in report.items():
+    rows = [("held", mu, summary) for mu, (summary, _) in report.items()]
+    rows += [("walk", mu, summary) for mu, (summary, _) in walks.items()]
+    for kind, mu, summary in rows:
         table.add_row(
+            kind,
             f"{mu:g}",
             f"{summary.lin_rmse_m_s:.3f}",
             f"{summary.worst_lin_rmse_m_s:.3f}",
@@ -65,12 +63,12 @@ def track(
     console = Console()
     console.print(table)
     if per_command:
-        rows = Table(title="per command")
+        detail = Table(title="per held command")
         for col in ("friction", "vx", "vy", "yaw", "lin RMSE", "yaw RMSE", "shake", "fell"):
-            rows.add_column(col, justify="right")
+            detail.add_column(col, justify="right")
         for mu, (_, results) in report.items():
             for r in results:
-                rows.add_row(
+                detail.add_row(
                     f"{mu:g}",
                     *(f"{c:+.2f}" for c in r.command),
                     f"{r.lin_rmse_m_s:.3f}",
@@ -78,12 +76,16 @@ def track(
                     f"{r.shake_rad_s:.3f}",
                     "yes" if r.fell else "no",
                 )
-        console.print(rows)
+        console.print(detail)
     if json_out is not None:
         payload = {
-            str(mu): {"summary": s.to_dict(), "results": [r.to_dict() for r in rs]}
-            for mu, (s, rs) in report.items()
+            str(mu): {"summary": s.to_dict(), "results": [r.to_dict() for r in rs]} for mu, (s, rs) in report.items()
         }
+        for mu, (summary, results) in walks.items():
+            payload[str(mu)]["random_walk"] = {
+                "summary": summary.to_dict(),
+                "results": [r.to_dict() for r in results],
+            }
         json_out.write_text(json.dumps(payload, indent=2) + "\n")
 
 
@@ -180,7 +182,12 @@ def record_cmd(
 
     spec = load_scene_spec(spec_file) if spec_file else generate_scene(scene, scene_seed, goal_index)
     summary = record(
-        out, scene=spec, demonstrator=demonstrator, seconds=seconds, fmt=fmt, seed=seed,
+        out,
+        scene=spec,
+        demonstrator=demonstrator,
+        seconds=seconds,
+        fmt=fmt,
+        seed=seed,
         camera=CameraConfig(width=width, height=height, backend=backend),
     )
     total = sum(summary.messages.values())

@@ -9,7 +9,7 @@ import pytest
 from travdata.errors import ConfigError
 from travdata.sim import robot as R
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW, TrotConfig, TrotController, clamp_command, leg_ik
-from travdata.sim.tracking import track_command
+from travdata.sim.tracking import track_command, track_random_walk
 
 FLAT_RMSE_LIMIT_M_S = 0.1
 """Issue target; measured 0.024-0.085 m/s per command (pooled 0.048) with `travdata sim track`."""
@@ -76,3 +76,12 @@ def test_slippery_ground_degrades_tracking(friction: float, command: tuple[float
     assert slippery.lin_rmse_m_s > FLAT_RMSE_LIMIT_M_S
     assert slippery.shake_rad_s > 2.0 * flat.shake_rad_s
     assert slippery.slip_m_s > 2.0 * flat.slip_m_s
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_slippery_ground_degrades_planner_like_driving(seed: int) -> None:
+    flat = track_random_walk(1.0, seconds=15.0, seed=seed)
+    slippery = track_random_walk(0.1, seconds=15.0, seed=seed)
+    assert not flat.fell and flat.lin_rmse_m_s < FLAT_RMSE_LIMIT_M_S
+    assert slippery.lin_rmse_m_s > 1.3 * flat.lin_rmse_m_s  # measured 2.2x (seed 0), 1.8x (seed 1)
+    assert slippery.shake_rad_s > 2.0 * flat.shake_rad_s  # measured 4x, 2.5x

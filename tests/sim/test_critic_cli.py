@@ -27,7 +27,20 @@ def test_fit_critic_writes_a_loadable_critic_with_its_recipe(tmp_path) -> None:
 
 def test_track_reports_flat_and_slippery_ground(tmp_path) -> None:
     report = tmp_path / "track.json"
-    args = ["sim", "track", "--friction", "1.0", "--friction", "0.1", "--seconds", "2", "--json", str(report)]
+    args = [
+        "sim",
+        "track",
+        "--friction",
+        "1.0",
+        "--friction",
+        "0.1",
+        "--seconds",
+        "2",
+        "--walk-seconds",
+        "4",
+        "--json",
+        str(report),
+    ]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     data = json.loads(report.read_text())
@@ -35,6 +48,7 @@ def test_track_reports_flat_and_slippery_ground(tmp_path) -> None:
     flat, slippery = data["1.0"]["summary"], data["0.1"]["summary"]
     assert flat["n_commands"] == len(data["1.0"]["results"]) >= 10
     assert slippery["lin_rmse_m_s"] > flat["lin_rmse_m_s"]
+    assert data["0.1"]["random_walk"]["summary"]["n_commands"] == 3
     assert "lin RMSE" in result.output
 
 
