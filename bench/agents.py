@@ -135,6 +135,7 @@ def main() -> None:
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--utd", type=int, default=20, help="RLPD's UTD ratio (paper profile: 20)")
     parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile variants")
+    parser.add_argument("--learners", default="RLPD,RLPD+DroQ,SAC,SAC+BC,BC", help="comma-separated subset")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dev = args.device
@@ -150,7 +151,13 @@ def main() -> None:
         "SAC+BC": sac_bc(**common),
         "BC": BCConfig(**common),
     }
+    wanted = args.learners.split(",")
+    unknown = sorted(set(wanted) - set(configs))
+    if unknown:
+        parser.error(f"unknown learners {unknown}; choose from {sorted(configs)}")
     for name, cfg in configs.items():
+        if name not in wanted:
+            continue
         sampler = sampler_for(cfg, dev)
         utd = getattr(cfg, "utd_ratio", 1)
         batches = [sampler.sample_updates(cfg.batch_size, utd) for _ in range(4)]

@@ -61,12 +61,25 @@ class EnsembleLayerNorm(nn.Module):
         return torch.addcmul(bias, F.layer_norm(x, x.shape[-1:], eps=self.eps), weight)
 
 
+DROPOUT_RESOLUTION = 32768
+"""Dropout rates are rounded to a multiple of 1 / DROPOUT_RESOLUTION (0.01 becomes 328 / 32768)."""
+
+
 def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None) -> torch.Tensor:
-    """Inverted dropout whose mask comes from `generator`, so runs and resumed runs repeat exactly."""
+    """Inverted dropout whose mask comes from `generator`, so runs and resumed runs repeat exactly.
+
+    The mask is cut from 64-bit random words, four 15-bit uniform lanes per word: on CPU this is about
+    4x cheaper than one float from torch.rand per element, which otherwise costs as much as the layer's
+    matrix multiply (DroQ's critics are dropout-bound without it; see bench/agents.py).
+    """
     if p <= 0.0:
         return x
-    keep = torch.rand(x.shape, generator=generator, dtype=x.dtype, device=x.device) >= p
-    return x * keep / (1.0 - p)
+    n = x.numel()
+    words = torch.empty((n + 3) // 4, dtype=torch.int64, device=x.device).random_(generator=generator)
+    lanes = words.view(torch.int16)[:n].view(x.shape) & 0x7FFF
+    threshold = round(p * DROPOUT_RESOLUTION)
+    keep = lanes >= threshold
+    return torch.where(keep, x * (DROPOUT_RESOLUTION / (DROPOUT_RESOLUTION - threshold)), 0.0)
 
 
 class EnsembleCritic(nn.Module):
@@ -171,6 +184,7 @@ __all__ = [
     "EnsembleLinear",
     "TanhGaussianActor",
     "Temperature",
+    "DROPOUT_RESOLUTION",
     "mlp",
     "seeded_dropout",
 ]
