@@ -179,12 +179,12 @@ class Temperature(nn.Module):
 
 
 __all__ = [
+    "DROPOUT_RESOLUTION",
     "EnsembleCritic",
     "EnsembleLayerNorm",
     "EnsembleLinear",
     "TanhGaussianActor",
     "Temperature",
-    "DROPOUT_RESOLUTION",
     "mlp",
     "seeded_dropout",
 ]
