@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import typer
-
-from travdata import __version__
 from travdata.cli import benchmark, convert, estimator, quickstart, relabel, sim
 from travdata.cli.errors import run_guarded, set_debug
+
+from travdata import __version__
 
 app = typer.Typer(
     name="travdata",

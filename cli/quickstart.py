@@ -21,6 +21,7 @@ def quickstart(
     quickest way to see what the converter does. Files: OUT/train_human.mcap, OUT/dataset/, OUT/scene.png.
     """
     from travdata.cli.convert import convert_logs_command
+
     from travdata.sim.camera import CameraConfig
     from travdata.sim.record import record
     from travdata.sim.scene import generate_scene

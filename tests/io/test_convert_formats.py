@@ -89,7 +89,7 @@ def test_depth_within_quantisation_step(converted) -> None:
 
     step = read_provenance(out)["depth"]["step_m"]
     for i in (0, len(dataset) // 2, len(dataset) - 1):
-        k = int(round(t[i] * SPEC.camera_hz))
+        k = round(t[i] * SPEC.camera_hz)
         got = dataset[i][F.DEPTH].numpy()[0]
         want_mm = depth_image_mm(k, SPEC.height, SPEC.width).astype(np.float64)
         valid = want_mm > 0
@@ -101,7 +101,7 @@ def test_colour_within_codec_tolerance(converted) -> None:
     _fmt, out, _result, dataset = converted
     t = frame_times_s(out, dataset)
     for i in (0, len(dataset) - 1):
-        k = int(round(t[i] * SPEC.camera_hz))
+        k = round(t[i] * SPEC.camera_hz)
         got = dataset[i][F.RGB].numpy().transpose(1, 2, 0) * 255.0
         want = color_image(k, SPEC.height, SPEC.width).astype(np.float64)
         assert np.abs(got - want).mean() < 6.0

@@ -49,6 +49,6 @@ def test_logs_with_different_optional_topics_are_refused(tmp_path: Path) -> None
 
     with_imu = sample_log(tmp_path, "mcap", SPEC, name="a")
     without_imu = sample_log(tmp_path, "mcap", SPEC, name="b", edit=lambda tp, t, m: None if tp == "/imu/data" else m)
-    with pytest.raises(TravdataError, match="observation.imu"):
+    with pytest.raises(TravdataError, match=r"observation\.imu"):
         convert([with_imu, without_imu], tmp_path / "out")
     assert not (tmp_path / "out").exists()

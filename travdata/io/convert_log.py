@@ -96,7 +96,7 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     )
 
 
-def depth_encoder_config(max_m: float):  # noqa: ANN201 - lerobot's DepthEncoderConfig, imported lazily
+def depth_encoder_config(max_m: float):
     """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265."""
     from lerobot.configs.video import DepthEncoderConfig
 
@@ -191,7 +191,8 @@ class _ImageFrames:
         try:
             image = self._decoders[role](msg.decode())
         except DecodeError as exc:
-            raise CorruptLogError(f"{msg.source}: topic {msg.topic} at {format_time_ns(msg.log_time_ns)}: {exc}") from exc
+            where = f"{msg.source}: topic {msg.topic} at {format_time_ns(msg.log_time_ns)}"
+            raise CorruptLogError(f"{where}: {exc}") from exc
         expected = self._plan.roles[role].image_shape
         if tuple(image.shape) != expected:
             raise CorruptLogError(

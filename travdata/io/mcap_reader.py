@@ -70,7 +70,8 @@ class McapLogReader:
             per_channel_last: dict[int, int] = {}
             for index in summary.chunk_indexes:
                 for channel_id in index.message_index_offsets:
-                    per_channel_first[channel_id] = min(per_channel_first.get(channel_id, 2**63), index.message_start_time)
+                    start = index.message_start_time
+                    per_channel_first[channel_id] = min(per_channel_first.get(channel_id, start), start)
                     per_channel_last[channel_id] = max(per_channel_last.get(channel_id, 0), index.message_end_time)
             for channel_id, channel in summary.channels.items():
                 schema = summary.schemas.get(channel.schema_id)
@@ -148,7 +149,7 @@ class McapLogReader:
                                                schema.name if schema else "unknown"),
             )
 
-    def _typestore(self):  # noqa: ANN202
+    def _typestore(self):
         """A rosbags typestore with every schema of these files registered (built once, on first use)."""
         if getattr(self, "_store", None) is None:
             from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -159,7 +160,7 @@ class McapLogReader:
                     if schema.encoding in ("ros1msg", "ros2msg"):
                         try:
                             store.register(get_types_from_msg(schema.data.decode(), ros2_type_name(schema.name)))
-                        except Exception:  # noqa: BLE001 - a schema rosbags cannot parse falls back to mcap's decoder
+                        except Exception:
                             continue
             self._store = store
         return self._store
@@ -177,7 +178,7 @@ class McapLogReader:
         self.close()
 
 
-def _rosbags_decoder(typestore, encoding: str, schema) -> Any:  # noqa: ANN001
+def _rosbags_decoder(typestore, encoding: str, schema) -> Any:
     """A rosbags deserialiser for one channel, or None when its type did not register."""
     msgtype = ros2_type_name(schema.name)
     if msgtype not in typestore.types:
@@ -192,7 +193,7 @@ def _rosbags_decoder(typestore, encoding: str, schema) -> Any:  # noqa: ANN001
 class _McapDeserializer:
     __slots__ = ("_data", "_decoder", "_msgtype", "_path", "_t_ns", "_topic")
 
-    def __init__(self, decoder, data: bytes, path: Path, topic: str, t_ns: int, msgtype: str) -> None:  # noqa: ANN001
+    def __init__(self, decoder, data: bytes, path: Path, topic: str, t_ns: int, msgtype: str) -> None:
         self._decoder, self._data, self._path = decoder, data, path
         self._topic, self._t_ns, self._msgtype = topic, t_ns, msgtype
 
