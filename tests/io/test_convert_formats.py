@@ -123,7 +123,10 @@ def test_provenance_records_sources_mapping_and_version(converted) -> None:
     from travdata.io.convert_many import read_provenance
 
     _fmt, out, _result, _dataset = converted
+    from travdata.schemas import validate
+
     meta = read_provenance(out)
+    validate(meta, "conversion_meta", str(out))
     assert meta["travdata_version"] == __version__
     assert meta["mapping"]["name"] == "go1"
     assert meta["logs"][0]["files"][0].endswith(("log.bag", "log.mcap", "log"))
