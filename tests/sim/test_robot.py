@@ -31,9 +31,7 @@ def test_coarser_timestep_is_rejected() -> None:
 
 
 def test_joints_are_hinges_in_legged_gym_order(model: mujoco.MjModel) -> None:
-    hinge_names = [
-        model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE
-    ]
+    hinge_names = [model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
     assert hinge_names == list(R.JOINT_NAMES)
     assert [n.split("_")[0] for n in R.JOINT_NAMES[::3]] == ["FR", "FL", "RR", "RL"]
 
@@ -78,9 +76,7 @@ def test_floor_friction_wins_over_the_feet() -> None:
         mujoco.mj_step(model, data)
     feet = {model.geom(g).id for g in R.FOOT_GEOMS}
     mus = [
-        data.contact.friction[i, 0]
-        for i in range(data.ncon)
-        if {data.contact.geom1[i], data.contact.geom2[i]} & feet
+        data.contact.friction[i, 0] for i in range(data.ncon) if {data.contact.geom1[i], data.contact.geom2[i]} & feet
     ]
     assert mus and np.allclose(mus, 0.12)
 

@@ -28,9 +28,7 @@ JOINT_NAMES = tuple(f"{leg}_{part}_joint" for leg in LEGS for part in ("hip", "t
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEGS)
 """Names of the four spherical foot geoms."""
 
-DEFAULT_JOINT_POS = np.array(
-    [-0.1, 0.8, -1.5, 0.1, 0.8, -1.5, -0.1, 1.0, -1.5, 0.1, 1.0, -1.5], dtype=np.float64
-)
+DEFAULT_JOINT_POS = np.array([-0.1, 0.8, -1.5, 0.1, 0.8, -1.5, -0.1, 1.0, -1.5, 0.1, 1.0, -1.5], dtype=np.float64)
 """Standing pose in rad, JOINT_NAMES order (legged_gym's Go1 defaults)."""
 DEFAULT_JOINT_POS.setflags(write=False)
 
@@ -206,9 +204,7 @@ def robot_parts(
     <texture name="robot_grid" type="2d" builtin="checker" width="256" height="256"
              rgb1="0.35 0.55 0.3" rgb2="0.3 0.5 0.27"/>
     <material name="robot_floor" texture="robot_grid" texrepeat="8 8" reflectance="0"/>"""
-    return RobotParts(
-        option=option, default=default, asset=asset, body=body, actuator=actuator, sensor=sensor
-    )
+    return RobotParts(option=option, default=default, asset=asset, body=body, actuator=actuator, sensor=sensor)
 
 
 def robot_mjcf(
@@ -309,10 +305,7 @@ def actuator_indices(model: object) -> np.ndarray:
     import mujoco
 
     return np.array(
-        [
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n.removesuffix("_joint"))
-            for n in JOINT_NAMES
-        ],
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n.removesuffix("_joint")) for n in JOINT_NAMES],
         dtype=np.int64,
     )
 

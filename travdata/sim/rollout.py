@@ -169,9 +169,7 @@ def collect_locomotion_rollouts(config: RolloutConfig | None = None) -> Locomoti
                 data.qvel[state.base_dof : state.base_dof + 2] += cfg.push_speed_m_s * np.array(
                     [np.cos(angle), np.sin(angle)]
                 )
-            frames.append(
-                state.state_features(data, command, controller.joint_targets, controller.gait_phase)
-            )
+            frames.append(state.state_features(data, command, controller.joint_targets, controller.gait_phase))
             controller.step(data, command)
             v = state.body_velocity(data)
             w = state.body_angular_velocity(data)
