@@ -43,9 +43,7 @@ def main() -> None:
         "plain forward (floor)": lambda: plain_forward(net, x, args.batch),
         f"naive n={args.passes}": lambda: mc_dropout(net, x, "naive", args.passes, batch_size=args.batch),
         f"trunk-once n={args.passes}": lambda: mc_dropout(net, x, "trunk_once", args.passes, batch_size=args.batch),
-        f"trunk-shared n={args.passes}": lambda: mc_dropout(
-            net, x, "trunk_shared", args.passes, batch_size=args.batch
-        ),
+        f"trunk-shared n={args.passes}": lambda: mc_dropout(net, x, "trunk_shared", args.passes, batch_size=args.batch),
         "closed form (n -> inf)": lambda: mc_dropout(net, x, "closed_form", batch_size=args.batch),
     }
     for fn in runs.values():  # warm-up
@@ -55,8 +53,10 @@ def main() -> None:
         for name, fn in runs.items():
             best[name] = min(best[name], _time(fn))
     floor = best["plain forward (floor)"]
-    print(f"critic 47-{'-'.join(map(str, args.hidden))}-1, p={args.dropout}, {args.frames} frames, "
-          f"{args.threads} thread(s), torch {torch.__version__}")
+    print(
+        f"critic 47-{'-'.join(map(str, args.hidden))}-1, p={args.dropout}, {args.frames} frames, "
+        f"{args.threads} thread(s), torch {torch.__version__}"
+    )
     print(f"{'mode':<26}{'frames/s':>12}{'x floor':>10}")
     for name, seconds in best.items():
         print(f"{name:<26}{args.frames / seconds:>12.0f}{seconds / floor:>10.2f}")

@@ -27,7 +27,9 @@ def inspect_cmd(
 
 @app.command("import")
 def import_cmd(
-    critic: Path = typer.Argument(..., help="rsl_rl / legged_gym / Isaac Lab .pt, TorchScript, or .safetensors critic."),
+    critic: Path = typer.Argument(
+        ..., help="rsl_rl / legged_gym / Isaac Lab .pt, TorchScript, or .safetensors critic."
+    ),
     out: Path = typer.Option(..., "--out", "-o", help="Estimator file to write (.safetensors)."),
     flat_from: str = typer.Option(
         ..., "--flat-from", help="Estimator file (or 'builtin') whose V_flat, spec, gains and T_track to reuse."
@@ -69,8 +71,14 @@ def fit_cmd(
     from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
 
     cfg = EstimatorFitConfig(
-        method=method, critic=critic, episodes=episodes, episode_s=episode_s, dropout=dropout, epochs=epochs,
-        passes=passes, seed=seed,
+        method=method,
+        critic=critic,
+        episodes=episodes,
+        episode_s=episode_s,
+        dropout=dropout,
+        epochs=epochs,
+        passes=passes,
+        seed=seed,
     )
     result = fit_estimator(cfg, out)
     text = json.dumps(result.report, indent=2, sort_keys=True)

@@ -81,9 +81,7 @@ def synthetic_frames(n: int, rng: np.random.Generator, pool: np.ndarray) -> dict
     }
 
 
-def make_dataset(
-    root: Path, episodes: int = 2, frames: int = 24, seed: int = 0, with_video: bool = True
-) -> Path:
+def make_dataset(root: Path, episodes: int = 2, frames: int = 24, seed: int = 0, with_video: bool = True) -> Path:
     """Write a LeRobot v3.0 dataset with LeRobot's own writer; pool frames are the second half of each episode."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import torch
 from label_builders import value_estimator
+from travdata.cli.app import app
 from typer.testing import CliRunner
 
-from travdata.cli.app import app
 from travdata.label.estimator_file import load_estimator
 from travdata.label.mc_dropout import plain_forward
 
@@ -21,8 +21,19 @@ def _run(*args):
 
 def test_rewards_then_plot_write_a_dataset_and_two_pngs(dataset_root, estimator_path, tmp_path):
     out = tmp_path / "relabelled"
-    result = _run("relabel", "rewards", dataset_root, "--estimator", estimator_path, "--out", out,
-                  "--w-terrain", "0.25", "--inference", "closed_form")
+    result = _run(
+        "relabel",
+        "rewards",
+        dataset_root,
+        "--estimator",
+        estimator_path,
+        "--out",
+        out,
+        "--w-terrain",
+        "0.25",
+        "--inference",
+        "closed_form",
+    )
     assert result.exit_code == 0, result.output
     assert "mean T" in result.output and (out / "meta" / "info.json").is_file()
     record = (out / "meta" / "travdata_relabel.json").read_text()
@@ -70,9 +81,21 @@ def test_missing_features_exit_2_with_one_line_naming_them(tmp_path):
 
     replace(spec_needs_more, track=TrackSpec(measured="observation.odometry.twist")).save(est)
     proc = subprocess.run(
-        [sys.executable, "-m", "travdata.cli.app", "relabel", "rewards", str(root), "-e", str(est), "-o",
-         str(tmp_path / "out")],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "travdata.cli.app",
+            "relabel",
+            "rewards",
+            str(root),
+            "-e",
+            str(est),
+            "-o",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2, proc.stderr
     assert "missing feature 'observation.odometry.twist'" in proc.stderr

@@ -30,9 +30,7 @@ class EmpiricalNorm(nn.Module):
 class ActorCritic(nn.Module):
     """Shaped like rsl_rl's ActorCritic: `actor` and `critic` Sequentials of Linear + ELU, a `std` parameter."""
 
-    def __init__(
-        self, obs: int = 47, hidden=(64, 32, 16), actions: int = 12, critic_norm: bool = False
-    ) -> None:
+    def __init__(self, obs: int = 47, hidden=(64, 32, 16), actions: int = 12, critic_norm: bool = False) -> None:
         super().__init__()
 
         def mlp(out):
@@ -66,9 +64,7 @@ def _probe() -> torch.Tensor:
 def _assert_same(net, reference) -> None:
     x = _probe()
     with torch.no_grad():
-        np.testing.assert_allclose(
-            net.eval()(x).numpy(), reference(x).reshape(-1).numpy(), rtol=1e-5, atol=1e-5
-        )
+        np.testing.assert_allclose(net.eval()(x).numpy(), reference(x).reshape(-1).numpy(), rtol=1e-5, atol=1e-5)
 
 
 def _save_runner_checkpoint(model: ActorCritic, path, separate_norm: bool = False) -> None:

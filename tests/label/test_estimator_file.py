@@ -73,9 +73,7 @@ def test_a_bare_critic_is_not_an_estimator(tmp_path):
 
 def test_spec_that_does_not_match_the_critic_is_refused():
     spec = default_critic_spec(STAND[:6])  # a 6-joint spec builds 29 values, the critic reads 47
-    with pytest.raises(
-        EstimatorError, match="V_terrain expects 47 inputs but the critic input spec builds 29"
-    ):
+    with pytest.raises(EstimatorError, match="V_terrain expects 47 inputs but the critic input spec builds 29"):
         EstimatorFile(
             method="value",
             critic_input=spec,

@@ -50,17 +50,13 @@ def test_trunk_modes_and_naive_agree_in_distribution_with_different_seeds(mode):
     se = np.sqrt(2.0) * once.std / np.sqrt(n)
     np.testing.assert_array_less(np.abs(once.mean - naive.mean), 5 * se)
     np.testing.assert_array_less(np.abs(once.std - naive.std), 5 * 1.5 * se)
-    assert not np.allclose(once.mean, naive.mean, rtol=0, atol=1e-9), (
-        "different seeds must draw different masks"
-    )
+    assert not np.allclose(once.mean, naive.mean, rtol=0, atol=1e-9), "different seeds must draw different masks"
 
 
 def test_closed_form_mean_is_the_plain_forward_pass():
     net = mlp_init((10, 24, 1), dropout_p=0.25, seed=4)
     x = _inputs(50, 10)
-    np.testing.assert_allclose(
-        mc_dropout(net, x, "closed_form").mean, plain_forward(net, x), rtol=1e-5, atol=1e-6
-    )
+    np.testing.assert_allclose(mc_dropout(net, x, "closed_form").mean, plain_forward(net, x), rtol=1e-5, atol=1e-6)
 
 
 def test_closed_form_variance_formula_against_enumerated_masks():

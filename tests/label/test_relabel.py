@@ -56,9 +56,7 @@ def test_reward_equals_its_formula_from_the_datasets_own_columns(relabelled):
     np.testing.assert_allclose(c["reward.fov"], vel[:, 0], rtol=1e-6)
     np.testing.assert_allclose(c["reward.terrain"], r_terrain, rtol=1e-6)
     np.testing.assert_allclose(c["next.reward"], expected, rtol=1e-5, atol=1e-5)
-    assert (dist < 0.5).any(), (
-        "the synthetic goals must produce some arrivals for the check to mean something"
-    )
+    assert (dist < 0.5).any(), "the synthetic goals must produce some arrivals for the check to mean something"
 
 
 def test_cost_is_composed_from_the_written_parts_and_w1_is_in_unit_interval(relabelled):
@@ -119,13 +117,9 @@ def test_input_dataset_is_left_untouched(relabelled, dataset_root):
 def test_relabelling_again_replaces_old_labels(relabelled, tmp_path):
     report, _, est_path = relabelled
     out = tmp_path / "again"
-    relabel_dataset(
-        report.out, out, load_estimator(est_path), RelabelSettings(weights=RewardWeights(terrain=0.0))
-    )
+    relabel_dataset(report.out, out, load_estimator(est_path), RelabelSettings(weights=RewardWeights(terrain=0.0)))
     c = _columns(_load(out))
-    np.testing.assert_allclose(
-        c["next.reward"], 0.2 * c["reward.goal"] + 0.02 * c["reward.fov"], rtol=1e-5, atol=1e-5
-    )
+    np.testing.assert_allclose(c["next.reward"], 0.2 * c["reward.goal"] + 0.02 * c["reward.fov"], rtol=1e-5, atol=1e-5)
 
 
 def test_missing_critic_features_fail_and_leave_no_output(tmp_path):
@@ -142,9 +136,7 @@ def test_missing_critic_features_fail_and_leave_no_output(tmp_path):
     est = tmp_path / "est.safetensors"
     value_estimator().save(est)
     out = tmp_path / "out"
-    with pytest.raises(
-        FeatureSpecError, match=r"missing feature 'observation.joints.position'.*\n.*joints.velocity"
-    ):
+    with pytest.raises(FeatureSpecError, match=r"missing feature 'observation.joints.position'.*\n.*joints.velocity"):
         relabel_dataset(src, out, load_estimator(est))
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".out")] == []
@@ -168,7 +160,7 @@ def test_failure_while_writing_removes_the_temporary_folder(tmp_path, monkeypatc
 @pytest.mark.parametrize("where", ["same", "inside", "exists"])
 def test_output_must_be_new_and_outside_the_input(dataset_root, estimator_path, tmp_path, where):
     out = {"same": dataset_root, "inside": dataset_root / "sub", "exists": tmp_path}[where]
-    with pytest.raises(TravdataError, match="already exists|must not be the input"):
+    with pytest.raises(TravdataError, match=r"already exists|must not be the input"):
         relabel_dataset(dataset_root, out, load_estimator(estimator_path))
 
 

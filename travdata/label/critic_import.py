@@ -86,9 +86,7 @@ def _from_checkpoint(path: Path, activation: str, eps: float) -> ValueNet:
         prefix = "mlp." if any(k.startswith("mlp.") for k in state) else ""
         return critic_from_state_dict(state, prefix, activation, _normalizer(state, "obs_normalizer.", eps))
     if any(str(k).startswith("critic.") for k in ckpt):
-        return critic_from_state_dict(
-            ckpt, "critic.", activation, _normalizer(ckpt, "critic_obs_normalizer.", eps)
-        )
+        return critic_from_state_dict(ckpt, "critic.", activation, _normalizer(ckpt, "critic_obs_normalizer.", eps))
     raise EstimatorError(
         f"{path}: no critic found; expected 'model_state_dict' with 'critic.<i>.weight' layers (legged_gym, "
         f"rsl_rl, Isaac Lab), found keys {sorted(map(str, ckpt))[:10]}"

@@ -63,9 +63,7 @@ class EstimatorFile:
         if self.method not in METHODS:
             raise EstimatorError(f"unknown estimator method {self.method!r}; expected one of {METHODS}")
         if self.inference not in INFERENCE_MODES:
-            raise EstimatorError(
-                f"unknown inference mode {self.inference!r}; expected one of {INFERENCE_MODES}"
-            )
+            raise EstimatorError(f"unknown inference mode {self.inference!r}; expected one of {INFERENCE_MODES}")
         if self.passes < 2:
             raise EstimatorError(f"passes must be at least 2, got {self.passes}")
         if self.method in ("value", "sysid") and self.critic_input is None:
@@ -161,9 +159,7 @@ def resolve_estimator_path(name: str | Path) -> Path:
         return path
     path = Path(name)
     if not path.is_file():
-        raise EstimatorError(
-            f"estimator file {path} does not exist; pass a .safetensors estimator or 'builtin'"
-        )
+        raise EstimatorError(f"estimator file {path} does not exist; pass a .safetensors estimator or 'builtin'")
     return path
 
 
@@ -266,9 +262,7 @@ def _net_from_parts(name: str, head: Mapping | None, tensors: Mapping[str, np.nd
         layers.append((torch.from_numpy(np.array(w, np.float32)), torch.from_numpy(np.array(b, np.float32))))
     extra = [k for k in tensors if k.startswith(f"{name}.layers.") and int(k.split(".")[2]) >= len(layers)]
     if extra:
-        raise EstimatorError(
-            f"{where}: {name} has weights the header does not list: {', '.join(sorted(extra))}"
-        )
+        raise EstimatorError(f"{where}: {name} has weights the header does not list: {', '.join(sorted(extra))}")
     normalizer = None
     if head.get("normalizer"):
         normalizer = Normalizer(

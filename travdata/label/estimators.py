@@ -40,9 +40,7 @@ class Estimator(Protocol):
         ...
 
 
-def check_features(
-    requirements: Mapping[str, int], available: Mapping[str, tuple[int, ...]], where: str
-) -> None:
+def check_features(requirements: Mapping[str, int], available: Mapping[str, tuple[int, ...]], where: str) -> None:
     """Raise FeatureSpecError listing every missing feature and every shape mismatch at once.
 
     `available` maps feature names to their per-frame shapes (as in a LeRobot dataset's meta.features).

@@ -83,7 +83,7 @@ def split_episodes(episode: np.ndarray, holdout: float, seed: int) -> tuple[np.n
     ep = np.asarray(episode).reshape(-1)
     ids = np.unique(ep)
     rng = np.random.default_rng(seed)
-    n_hold = int(round(holdout * len(ids))) if len(ids) > 1 else 0
+    n_hold = round(holdout * len(ids)) if len(ids) > 1 else 0
     held = rng.choice(ids, size=n_hold, replace=False) if n_hold else np.array([], ids.dtype)
     hold_mask = np.isin(ep, held)
     return ~hold_mask, hold_mask
@@ -117,9 +117,7 @@ def fine_tune_v_terrain(
         raise EstimatorError(f"V_terrain needs a dropout rate in (0, 1), got {dropout_p}")
     x = np.asarray(obs, np.float32)
     if x.ndim != 2 or x.shape[1] != critic.input_size:
-        raise EstimatorError(
-            f"the critic expects inputs (N, {critic.input_size}), the rollouts give {x.shape}"
-        )
+        raise EstimatorError(f"the critic expects inputs (N, {critic.input_size}), the rollouts give {x.shape}")
     return _regress(critic.with_dropout(dropout_p), x, returns, episode, config)
 
 

@@ -61,9 +61,7 @@ def mc_dropout(
         raise EstimatorError(f"MC dropout needs at least 2 passes for a standard deviation, got {passes}")
     xt = torch.as_tensor(x, dtype=torch.float32)
     if xt.ndim != 2 or xt.shape[1] != net.input_size:
-        raise EstimatorError(
-            f"V_terrain expects inputs of shape (N, {net.input_size}), found {tuple(xt.shape)}"
-        )
+        raise EstimatorError(f"V_terrain expects inputs of shape (N, {net.input_size}), found {tuple(xt.shape)}")
     means, stds = [], []
     with torch.no_grad(), torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)

@@ -10,6 +10,7 @@ with probability 1 - p and scaled by 1 / (1 - p); with dropout off the trunk fea
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -142,15 +143,13 @@ class ValueNet(nn.Module):
         return ValueNet(self.linear_layers(), self.activation, p, self.normalizer())
 
 
-def mlp_init(
-    sizes: Sequence[int], activation: str = "elu", dropout_p: float = 0.0, seed: int = 0
-) -> ValueNet:
+def mlp_init(sizes: Sequence[int], activation: str = "elu", dropout_p: float = 0.0, seed: int = 0) -> ValueNet:
     """A freshly initialised ValueNet with layer widths `sizes` = (in, hidden..., 1), torch's default init."""
     if len(sizes) < 2 or sizes[-1] != 1:
         raise EstimatorError(f"layer sizes must run from the input width to 1, got {list(sizes)}")
     gen = torch.Generator().manual_seed(seed)
     layers = []
-    for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True):
+    for n_in, n_out in itertools.pairwise(sizes):
         bound = 1.0 / n_in**0.5
         w = (torch.rand(n_out, n_in, generator=gen) * 2 - 1) * bound
         b = (torch.rand(n_out, generator=gen) * 2 - 1) * bound
@@ -158,9 +157,7 @@ def mlp_init(
     return ValueNet(layers, activation, dropout_p)
 
 
-def layers_from_state_dict(
-    state: Mapping[str, torch.Tensor], prefix: str
-) -> list[tuple[torch.Tensor, torch.Tensor]]:
+def layers_from_state_dict(state: Mapping[str, torch.Tensor], prefix: str) -> list[tuple[torch.Tensor, torch.Tensor]]:
     """Linear layers `<prefix><i>.weight` / `<prefix><i>.bias` of a Sequential's state dict, ordered by i.
 
     Raises EstimatorError naming the prefix and the keys found when there are none or a bias is missing.
@@ -181,9 +178,7 @@ def layers_from_state_dict(
         if b_key not in state:
             raise EstimatorError(f"layer {prefix}{i} has a weight but no bias ({b_key} missing)")
         if w.ndim != 2:
-            raise EstimatorError(
-                f"{prefix}{i}.weight has shape {tuple(w.shape)}; only Linear layers are supported"
-            )
+            raise EstimatorError(f"{prefix}{i}.weight has shape {tuple(w.shape)}; only Linear layers are supported")
         layers.append((w.detach().float(), state[b_key].detach().float()))
     return layers
 

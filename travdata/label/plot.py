@@ -33,16 +33,12 @@ def plot_relabelled(dataset_root: str | Path, out_dir: str | Path, episode: int 
     dataset = open_dataset(dataset_root)
     missing = [n for n in NEEDED if n not in dataset.meta.features]
     if missing:
-        raise FeatureSpecError(
-            f"{dataset_root} lacks {', '.join(missing)}; run `travdata relabel rewards` on it first"
-        )
+        raise FeatureSpecError(f"{dataset_root} lacks {', '.join(missing)}; run `travdata relabel rewards` on it first")
     cols, ep = read_columns(dataset, list(NEEDED))
     if episode is not None:
         keep = ep == episode
         if not keep.any():
-            raise FeatureSpecError(
-                f"{dataset_root} has no episode {episode} (episodes: {sorted(set(ep.tolist()))})"
-            )
+            raise FeatureSpecError(f"{dataset_root} has no episode {episode} (episodes: {sorted(set(ep.tolist()))})")
         cols = {k: v[keep] for k, v in cols.items()}
         ep = ep[keep]
     cost = cols["traversability.cost"].reshape(-1)

@@ -18,7 +18,7 @@ import subprocess
 import time
 import uuid
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +49,7 @@ RECORD_FILE = "meta/travdata_relabel.json"
 class RelabelSettings:
     """Overrides of the estimator file's inference settings and the reward weights."""
 
-    weights: RewardWeights = RewardWeights()
+    weights: RewardWeights = field(default_factory=RewardWeights)
     inference: str | None = None
     """naive | trunk_once | closed_form; None uses the estimator file's."""
     passes: int | None = None
@@ -109,15 +109,11 @@ def relabel_dataset(
     try:
         try:
             if remove:  # LeRobot refuses to add a feature that exists: drop the old labels in a first copy
-                dataset = modify_features(
-                    dataset, remove_features=remove, output_dir=stage, repo_id="local/stage"
-                )
+                dataset = modify_features(dataset, remove_features=remove, output_dir=stage, repo_id="local/stage")
             new = modify_features(dataset, add_features=add, output_dir=tmp, repo_id=f"local/{out.name}")
             recompute_stats(new)
         except ValueError as exc:
-            raise TravdataError(
-                f"LeRobot refused to write the relabelled copy of {src} into {tmp}: {exc}"
-            ) from exc
+            raise TravdataError(f"LeRobot refused to write the relabelled copy of {src} into {tmp}: {exc}") from exc
         record = _record(src, estimator, est, settings, trav, values)
         (tmp / RECORD_FILE).write_text(json.dumps(record, indent=2, sort_keys=True))
         tmp.rename(out)
@@ -134,9 +130,7 @@ def open_dataset(root: str | Path):
 
     root = Path(root)
     if not (root / "meta" / "info.json").is_file():
-        raise TravdataError(
-            f"{root} is not a LeRobot dataset (no meta/info.json); pass the dataset's root folder"
-        )
+        raise TravdataError(f"{root} is not a LeRobot dataset (no meta/info.json); pass the dataset's root folder")
     return LeRobotDataset(repo_id=f"local/{root.name}", root=root, download_videos=False)
 
 

@@ -110,9 +110,7 @@ def history_features(signal: np.ndarray, episode: np.ndarray, window: int) -> np
     x = np.asarray(signal, np.float64)
     ep = np.asarray(episode).reshape(-1)
     if x.ndim != 2 or x.shape[0] != ep.shape[0]:
-        raise EstimatorError(
-            f"history signal must be (N, S) with N episode ids, got {x.shape} and {ep.shape}"
-        )
+        raise EstimatorError(f"history signal must be (N, S) with N episode ids, got {x.shape} and {ep.shape}")
     n = x.shape[0]
     idx = np.arange(n)
     starts = np.ones(n, dtype=bool)
@@ -142,9 +140,7 @@ def fit_sysid(
     feats = history_features(signal, episode, window_frames(window_s, fps))
     mu = np.asarray(friction, np.float64).reshape(-1)
     if mu.shape[0] != feats.shape[0]:
-        raise EstimatorError(
-            f"SysID fit: {feats.shape[0]} frames of signal but {mu.shape[0]} friction values"
-        )
+        raise EstimatorError(f"SysID fit: {feats.shape[0]} frames of signal but {mu.shape[0]} friction values")
     f_mean = feats.mean(0)
     f_std = feats.std(0)
     constant = f_std < 1e-6  # e.g. a command held fixed in every rollout: no information, and z would explode
