@@ -10,7 +10,9 @@ first tick at or after each 1/15 s; stamps are always the true simulation time o
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import subprocess
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from travdata import __version__
 from travdata.errors import ConfigError
 from travdata.io.log_writer import LogWriter
 from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
@@ -72,6 +75,17 @@ class RecordSummary:
     fallen: bool = False
     trajectory_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     """Base (x, y) at 50 Hz, for `travdata sim view`."""
+
+
+def _git_commit() -> str:
+    """The travdata checkout's commit, or "" outside a git checkout (installed package)."""
+    try:
+        result = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False, cwd=Path(__file__).parent
+        )
+    except OSError:
+        return ""
+    return result.stdout.strip() if result.returncode == 0 else ""
 
 
 def _check_path(out: Path, fmt: str) -> None:
@@ -345,7 +359,9 @@ def record(
                 "seed": seed,
                 "format": fmt,
                 "seconds": world.time_s,
-                "camera": {"width": camera.width, "height": camera.height, "backend": camera.backend},
+                "camera": dataclasses.asdict(camera),
+                "travdata_version": __version__,
+                "git_commit": _git_commit(),
             },
             indent=1,
         )
