@@ -103,35 +103,46 @@ def sampler_for(config, device: str) -> MixedSampler:
     return MixedSampler(bufs[0], bufs[1] if ratio < 1 else None, ratio, seed=0, device=device)
 
 
-def time_updates(update: Callable, batches: list, steps_per_call: int, seconds: float, device: str) -> float:
-    """Critic (or BC) gradient steps per second over a window of `seconds`."""
+def time_updates(
+    update: Callable, batches: list, steps_per_call: int, seconds: float, device: str
+) -> tuple[float, float]:
+    """Gradient steps per wall-clock second and per CPU second of this process, over `seconds`.
+
+    On a shared machine the CPU-time rate is the steadier figure: time slices lost to other jobs do not
+    count against it (with one thread it is the single-core rate).
+    """
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
     sync()
-    calls, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds or calls == 0:
+    calls, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
+    while time.perf_counter() - wall0 < seconds or calls == 0:
         update(batches[calls % len(batches)])
         calls += 1
     sync()
-    return calls * steps_per_call / (time.perf_counter() - start)
+    steps = calls * steps_per_call
+    return steps / (time.perf_counter() - wall0), steps / (time.process_time() - cpu0)
 
 
-def interleaved(variants: dict[str, Callable], batches: list, steps: int, seconds: float, rounds: int, device: str):
-    """Median updates/s of each variant, timed in alternating rounds so machine load hits all alike."""
+def interleaved(
+    variants: dict[str, Callable], batches: list, steps: int, seconds: float, rounds: int, device: str
+) -> dict[str, tuple[float, float]]:
+    """Median (wall, CPU) rates of each variant, timed in alternating rounds so load hits all alike."""
     for update in variants.values():  # warm-up (and, for compiled variants, compilation)
         update(batches[0])
         update(batches[1])
-    results: dict[str, list[float]] = {name: [] for name in variants}
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in variants}
     for _ in range(rounds):
         for name, update in variants.items():
             results[name].append(time_updates(update, batches, steps, seconds / rounds, device))
-    return {name: float(np.median(v)) for name, v in results.items()}
+    return {
+        name: (float(np.median([w for w, _ in v])), float(np.median([c for _, c in v]))) for name, v in results.items()
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--seconds", type=float, default=6.0, help="timing window per variant")
-    parser.add_argument("--rounds", type=int, default=3, help="alternating timing rounds per variant")
+    parser.add_argument("--seconds", type=float, default=12.0, help="timing window per variant")
+    parser.add_argument("--rounds", type=int, default=6, help="alternating timing rounds per variant")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--utd", type=int, default=20, help="RLPD's UTD ratio (paper profile: 20)")
     parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile variants")
@@ -167,11 +178,14 @@ def main() -> None:
         if not args.no_compile and isinstance(cfg, SACConfig) and cfg.critic_dropout == 0.0:
             variants["compiled"] = make_learner(cfg, OBS_DIM, ACTION_DIM, dev, compile_networks=True).update
         r = interleaved(variants, batches, utd, args.seconds, args.rounds, dev)
-        line = f"{name:10s} ours {r['ours']:7.1f} upd/s"
+        (ow, oc) = r["ours"]
+        line = f"{name:10s} ours {ow:7.1f} upd/s ({oc:7.1f} per CPU-s)"
         if "straightforward" in r:
-            line += f" | straightforward {r['straightforward']:7.1f} upd/s ({r['ours'] / r['straightforward']:.2f}x)"
+            bw, bc = r["straightforward"]
+            line += f" | straightforward {bw:7.1f} ({bc:7.1f}) -> ours {ow / bw:.2f}x wall, {oc / bc:.2f}x CPU"
         if "compiled" in r:
-            line += f" | ours+torch.compile {r['compiled']:7.1f} upd/s ({r['compiled'] / r['ours']:.2f}x of eager)"
+            cw, cc = r["compiled"]
+            line += f" | ours+torch.compile {cw:7.1f} ({cc:7.1f}) -> {cw / ow:.2f}x wall, {cc / oc:.2f}x CPU of eager"
         print(line, flush=True)
 
 

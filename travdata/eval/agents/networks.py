@@ -155,6 +155,13 @@ class TanhGaussianActor(nn.Module):
 
     def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterised sample (B, action_dim) and its log-probability (B,) under the squashed law."""
+        action, logp, _ = self.sample_and_mode(obs, generator)
+        return action, logp
+
+    def sample_and_mode(
+        self, obs: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """`sample` plus the mode tanh(mean) from the same forward pass (SAC + BC needs both)."""
         mean, log_std = self._mean_log_std(obs)
         std = log_std.exp()
         eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
@@ -163,7 +170,7 @@ class TanhGaussianActor(nn.Module):
         gauss_logp = (-0.5 * eps.pow(2) - log_std - 0.5 * math.log(2.0 * math.pi)).sum(-1)
         # log(1 - tanh(x)^2) written stably as 2 * (log 2 - x - softplus(-2x)).
         squash = (2.0 * (math.log(2.0) - pre - F.softplus(-2.0 * pre))).sum(-1)
-        return action, gauss_logp - squash
+        return action, gauss_logp - squash, torch.tanh(mean)
 
 
 class Temperature(nn.Module):

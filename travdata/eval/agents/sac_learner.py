@@ -126,14 +126,14 @@ class SACLearner:
             feat = self._features(mb.obs)  # the actor does not train the encoder (DrQ convention)
         self.critic.requires_grad_(False)
         try:
-            action, logp = self.actor.sample(feat, self.generator)
+            action, logp, mode = self.actor.sample_and_mode(feat, self.generator)
             q = self.critic(feat, action, None, self.generator).mean(dim=0)
             alpha = self.temperature().detach()
             loss = (alpha * logp - q).mean()
             metrics = {"losses/actor": loss.detach(), "train/entropy": -logp.detach().mean()}
             if cfg.bc_weight > 0.0:
                 scale = cfg.bc_weight / q.abs().mean().detach().clamp(min=1e-6)
-                err = (self.actor.mode(feat) - mb.action).pow(2).mean(dim=-1)
+                err = (mode - mb.action).pow(2).mean(dim=-1)
                 bc = (err * mb.offline).sum() / mb.offline.sum().clamp(min=1.0)
                 loss = scale * loss + bc
                 metrics["losses/bc"] = bc.detach()
