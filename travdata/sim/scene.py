@@ -331,6 +331,8 @@ def generate_scene(name: str, seed: int | None = None, goal_index: int = 0) -> S
             if not pool.contains(np.array([start[:2]]), _START_CLEAR_M)[0]:
                 pools.append(pool)
                 break
+        else:
+            raise ConfigError(f"scene {name!r} seed {seed}: no room for pool {len(pools)}; try another seed")
 
     kinds = [str(k) for k in rng.choice(preset.kinds, size=preset.n_obstacles)]
     kinds += ["wall"] * preset.n_walls + ["human"] * preset.n_humans
@@ -350,6 +352,10 @@ def generate_scene(name: str, seed: int | None = None, goal_index: int = 0) -> S
                 continue
             obstacles.append(obstacle)
             break
+        else:
+            raise ConfigError(
+                f"scene {name!r} seed {seed}: no room for obstacle {len(obstacles)} ({kind}); try another seed"
+            )
 
     layout = SceneSpec(name, seed, GOAL_SEEDS[goal_index], half, start, ((0.0, 0.0),), tuple(pools), tuple(obstacles))
     goal_rng = np.random.default_rng([GOAL_SEEDS[goal_index], SCENE_NAMES.index(name)])
