@@ -141,6 +141,8 @@ class RGBDCamera:
         self._renderer = None
         if config.backend == "gl":
             _ensure_headless_gl()
+            glob = model.vis.global_
+            glob.offwidth, glob.offheight = max(glob.offwidth, w), max(glob.offheight, h)  # room for the image
             self._renderer = mujoco.Renderer(model, h, w)
 
     @staticmethod
