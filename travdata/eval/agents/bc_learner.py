@@ -37,6 +37,11 @@ class BCLearner:
         self.steps = 0
 
     @property
+    def minibatches(self) -> int:
+        """Minibatches per `update` batch (the UTD ratio)."""
+        return 1
+
+    @property
     def batch_rows(self) -> int:
         """Rows `update` expects."""
         return self.config.batch_size

@@ -81,21 +81,14 @@ def run_online(
         if term or trunc:
             obs, _ = env.reset()
         if step > config.start_steps:
-            metrics = learner.update(sampler.sample_updates(_minibatch(learner), _utd(learner)))
+            metrics = learner.update(
+                sampler.sample_updates(learner.batch_rows // learner.minibatches, learner.minibatches)
+            )
         if step % every == 0 or step == config.total_steps:
             policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
             result = evaluate(eval_env, policy, config.eval_episodes, seed=10_000 + config.seed)
             curve.append({"charts/env_steps": float(step), **result, **metrics})
     return curve
-
-
-def _utd(learner: Learner) -> int:
-    config = getattr(learner, "config", None)
-    return int(getattr(config, "utd_ratio", 1))
-
-
-def _minibatch(learner: Learner) -> int:
-    return learner.batch_rows // _utd(learner)
 
 
 __all__ = ["LoopConfig", "evaluate", "run_online", "to_env_action"]

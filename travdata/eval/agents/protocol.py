@@ -24,6 +24,11 @@ class Learner(Protocol):
         """Rows one `update` consumes (batch size x UTD ratio)."""
         ...
 
+    @property
+    def minibatches(self) -> int:
+        """How many equal minibatches a batch of `batch_rows` holds (the UTD ratio; 1 for BC)."""
+        ...
+
     def update(self, batch: Batch) -> dict[str, float]:
         """One learner step; metric names start with `losses/` or `train/`."""
         ...

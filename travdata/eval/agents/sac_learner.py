@@ -86,6 +86,11 @@ class SACLearner:
         return names if self.encoder is None else (*names, "encoder")
 
     @property
+    def minibatches(self) -> int:
+        """Minibatches per `update` batch (the UTD ratio)."""
+        return self.config.utd_ratio
+
+    @property
     def batch_rows(self) -> int:
         """Rows `update` expects: utd_ratio minibatches of batch_size."""
         return self.config.batch_size * self.config.utd_ratio
