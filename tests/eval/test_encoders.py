@@ -120,3 +120,14 @@ def test_frames_read_back_from_a_lerobot_video_dataset(tmp_path: Path) -> None:
     back = read_frames("travdata/frames", tmp_path / "ds", key)
     assert back.shape == frames.shape and back.dtype == np.uint8
     assert np.abs(back.astype(int) - frames.astype(int)).mean() < 12  # lossy video codec
+
+
+def test_frozen_encoder_plugs_into_the_planner_environment() -> None:
+    from travdata.sim.planner_env import FrameEncoder
+
+    torch.manual_seed(0)
+    enc = FrozenEncoder(ConvEncoder(DEPTH_SPEC))
+    assert isinstance(enc, FrameEncoder)
+    stack = np.random.default_rng(0).uniform(0.2, 5.0, (3, 24, 24)).astype(np.float32)
+    out = enc(stack)
+    assert out.dtype == np.float32 and out.shape == enc.output_shape(stack.shape) == (24,)
