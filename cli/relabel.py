@@ -16,7 +16,11 @@ app = typer.Typer(
 def rewards_cmd(
     dataset: Path = typer.Argument(..., help="Input LeRobot dataset folder (never modified)."),
     estimator: str = typer.Option(
-        ..., "--estimator", "-e", help="Estimator file (.safetensors), or 'builtin' for the simulated robot's."
+        ...,
+        "--estimator",
+        "-e",
+        help="Estimator file (.safetensors), 'builtin' (the simulated robot's), or the baselines "
+        "'builtin:sysid' / 'builtin:tracking'.",
     ),
     out: Path = typer.Option(..., "--out", "-o", help="New dataset folder to write (must not exist)."),
     w_goal: float = typer.Option(0.2, help="Weight of r_goal in next.reward."),

@@ -96,12 +96,14 @@ def test_missing_and_misshapen_features_are_all_reported_with_shapes():
     assert "'locomotion.joint_targets': expected 12 values per frame, found shape (8,)" in text
 
 
-def test_builtin_is_refused_clearly_when_not_shipped_or_loads(monkeypatch):
-    from travdata.label import estimator_file
+@pytest.mark.parametrize(
+    ("name", "method"), [("builtin", "value"), ("builtin:sysid", "sysid"), ("builtin:tracking", "tracking")]
+)
+def test_builtin_estimators_load_with_their_method(name, method):
+    loaded = load_estimator(name)
+    assert loaded.estimator.method == method and loaded.path.parent.name == "assets"
 
-    try:
-        loaded = load_estimator("builtin")
-    except EstimatorError as exc:
-        assert "travdata estimator fit" in str(exc)
-    else:
-        assert loaded.path.name == estimator_file.BUILTIN_FILE
+
+def test_unknown_builtin_names_the_choices():
+    with pytest.raises(EstimatorError, match="builtin:sysid"):
+        load_estimator("builtin:magic")

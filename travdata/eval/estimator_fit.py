@@ -227,16 +227,34 @@ def _recipe_gamma(path: Path) -> float:
 
 
 def _fit_sysid(spec, track, terrain, config: EstimatorFitConfig, report: dict) -> EstimatorFile:
-    cols = dict(terrain.columns)
-    cols[F.VELOCITY] = terrain.velocity
-    signal = sysid_signal(spec, track, cols)
-    train, hold = split_episodes(terrain.episode, 0.2, config.seed)
-    model = fit_sysid(signal[train], terrain.friction[train], terrain.episode[train], CONTROL_HZ)
-    pred = model.friction(signal[hold], terrain.episode[hold], CONTROL_HZ)
-    report["sysid"] = {"r2_holdout": r2_score(pred, terrain.friction[hold]), "steps": terrain.n_steps}
+    from travdata.sim.rollout import RolloutConfig
+
+    model = fit_sysid(_sysid_signal(spec, track, terrain), terrain.friction, terrain.episode, CONTROL_HZ)
+    test_cfg = RolloutConfig(n_episodes=max(4, config.episodes // 3), episode_s=config.episode_s)
+    test = _rollouts(test_cfg, config.terrain_frictions, seed=config.seed + 5, friction_switch_prob=0.0)
+    pred = model.friction(_sysid_signal(spec, track, test), test.episode, CONTROL_HZ)
+    cost = model.cost(pred)
+    report["sysid"] = {
+        "train_steps": terrain.n_steps,
+        "test_steps": test.n_steps,
+        "r2_friction_test": r2_score(pred, test.friction),
+        "cost_test_friction_ge_0.5": float(cost[test.friction >= 0.5].mean()),
+        "cost_test_friction_lt_0.3": float(cost[test.friction < 0.3].mean()),
+    }
     return EstimatorFile(
-        method="sysid", track=track, critic_input=spec, sysid=model, passes=config.passes, provenance=_jsonable(report)
+        method="sysid",
+        track=track,
+        critic_input=spec,
+        sysid=model,
+        passes=config.passes,
+        provenance=_jsonable(report),
     )
+
+
+def _sysid_signal(spec, track, data) -> np.ndarray:
+    cols = dict(data.columns)
+    cols[F.VELOCITY] = data.velocity
+    return sysid_signal(spec, track, cols)
 
 
 def _values(net, obs: np.ndarray) -> np.ndarray:

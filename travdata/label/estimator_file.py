@@ -37,6 +37,9 @@ INFERENCE_MODES = ("naive", "trunk_once", "trunk_shared", "closed_form")
 BUILTIN = "builtin"
 """The name `--estimator builtin` resolves: the estimator shipped for the simulated robot."""
 BUILTIN_FILE = "estimator.safetensors"
+BUILTIN_FILES = {"value": BUILTIN_FILE, "sysid": "sysid.safetensors", "tracking": "tracking.safetensors"}
+"""Shipped estimators under travdata/label/assets, by method."""
+BUILTIN_NAMES = ("builtin", "builtin:value", "builtin:sysid", "builtin:tracking")
 
 
 @dataclass(frozen=True)
@@ -148,9 +151,15 @@ class LoadedEstimator:
 
 
 def resolve_estimator_path(name: str | Path) -> Path:
-    """The file a `--estimator` value names: a path, or `builtin` for the shipped estimator."""
-    if str(name) == BUILTIN:
-        path = Path(str(files("travdata.label").joinpath("assets", BUILTIN_FILE)))
+    """The file a `--estimator` value names: a path, `builtin` (the paper's estimator for the simulated robot),
+    or `builtin:<method>` for a shipped baseline (`builtin:sysid`, `builtin:tracking`; `builtin:value` = builtin).
+    """
+    text = str(name)
+    if text == BUILTIN or text.startswith(f"{BUILTIN}:"):
+        method = text.partition(":")[2] or "value"
+        if method not in BUILTIN_FILES:
+            raise EstimatorError(f"unknown built-in estimator {text!r}; choose one of {sorted(BUILTIN_NAMES)}")
+        path = Path(str(files("travdata.label").joinpath("assets", BUILTIN_FILES[method])))
         if not path.is_file():
             raise EstimatorError(
                 f"no built-in estimator is shipped at {path}; fit one with `travdata estimator fit --out FILE` "
@@ -276,6 +285,8 @@ def _net_from_parts(name: str, head: Mapping | None, tensors: Mapping[str, np.nd
 
 __all__ = [
     "BUILTIN",
+    "BUILTIN_FILES",
+    "BUILTIN_NAMES",
     "FORMAT",
     "FORMAT_VERSION",
     "HEADER_KEY",
