@@ -47,9 +47,10 @@ class SACLearner:
         observations to the features the actor and critics see; it is trained by the critic loss only and
         saved with the checkpoint. Without it, observations are used as they are (frozen embeddings).
 
-        `compile_networks` wraps the critic, target critic and actor trunk in torch.compile: about 10-25%
-        more updates/s on CPU at the paper's sizes (bench/agents.py) after roughly a minute of compilation,
-        so it pays off only for long runs. Results match eager mode up to floating-point rounding.
+        `compile_networks` wraps the critic, target critic and actor trunk in torch.compile. Measured on
+        CPU at the paper's sizes (bench/agents.py): 1.16x the updates/s for RLPD's 10 critics but 0.8x for
+        SAC's 2, after about a minute of compiling; so it is off by default and worth it only for long RLPD
+        runs. Results match eager mode up to floating-point rounding.
         """
         self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
         self.generator = torch.Generator(device=device).manual_seed(config.seed)
