@@ -203,3 +203,10 @@ def test_checkpoint_with_unknown_config_field_is_rejected(tmp_path: Path) -> Non
     (tmp_path / "ckpt" / "state.json").write_text(json.dumps(state))
     with pytest.raises(ConfigError, match="num_qz"):
         load_learner(tmp_path / "ckpt")
+
+
+@pytest.mark.parametrize("field", ["backup_entropy", "critic_layer_norm"])
+def test_switches_change_the_update(field: str) -> None:
+    base = rlpd(**TINY)
+    (a, sa), (b, sb) = make(base), make(SACConfig(**{**base.__dict__, field: not getattr(base, field)}))
+    assert a.update(sa.sample(a.batch_rows))["losses/critic"] != b.update(sb.sample(b.batch_rows))["losses/critic"]
