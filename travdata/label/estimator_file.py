@@ -17,6 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from travdata.io import features as F
 from travdata.io.critic_obs import CriticInputSpec
 from travdata.label.compose import Gains, TrackSpec
 from travdata.label.sysid import SysIdModel
+
+if TYPE_CHECKING:  # torch stays out of this module until a network is actually loaded
+    from travdata.label.network import ValueNet
 
 FORMAT = "travdata.estimator"
 FORMAT_VERSION = 1
@@ -51,8 +55,8 @@ class EstimatorFile:
     critic_input: CriticInputSpec | None = None
     command_feature: str = F.ACTION
     """The feature V_flat(g) reads as its command g (3 values: vx, vy, yaw rate)."""
-    v_flat: object | None = None
-    v_terrain: object | None = None
+    v_flat: ValueNet | None = None
+    v_terrain: ValueNet | None = None
     gains: Gains = field(default_factory=Gains)
     passes: int = 20
     inference: str = "trunk_once"
