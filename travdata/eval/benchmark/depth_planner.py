@@ -1,0 +1,113 @@
+"""Stage 2: train the depth-only planner with travdata's SAC (its CNN learns from the critic loss).
+
+Rewards r_goal, r_FoV and r_collision (no terrain term), as the paper's depth planner. The result is two
+artifacts: the learner checkpoint (actor, critics and the image trunk) and the frozen depth encoder
+phi_depth (a safetensors file) that every later planner embeds depth frames with.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from travdata.eval.benchmark.adapters import FlatPlannerEnv, flatten_observation
+from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, env_config
+from travdata.eval.benchmark.profile import BenchmarkProfile
+
+PLANNER_DIR = "planner"
+"""Learner checkpoint folder inside the stage folder."""
+DEPTH_ENCODER_FILE = "depth_encoder.safetensors"
+"""The frozen phi_depth artifact inside the stage folder."""
+MAX_DEPTH_M = 6.0
+"""Depth beyond this reads as this far to the encoder."""
+
+
+def depth_spec(profile: BenchmarkProfile):
+    """The depth encoder's EncoderSpec for `profile`."""
+    from travdata.eval.encoders import EncoderSpec
+
+    return EncoderSpec("depth", profile.image_size, profile.embed_dim, profile.channels, MAX_DEPTH_M)
+
+
+def stage_key(profile: BenchmarkProfile, seed: int) -> dict[str, Any]:
+    """Everything Stage 2's result depends on."""
+    p = profile.to_dict()
+    fields = (
+        "camera_width",
+        "camera_height",
+        "frames",
+        "image_size",
+        "embed_dim",
+        "channels",
+        "max_delta",
+        "train_episode_s",
+        "depth_steps",
+        "depth_start_steps",
+        "depth_batch",
+        "hidden",
+        "curve_points",
+        "curve_episode_s",
+    )
+    return {"stage": "depth_planner", "version": 1, "seed": seed, **{k: p[k] for k in fields}}
+
+
+def train_depth_planner(
+    out: Path, profile: BenchmarkProfile, seed: int, on_step: Callable[[], None] | None = None
+) -> dict[str, Any]:
+    """Train the depth planner online in the training scene; write its artifacts into `out`.
+
+    Returns the learning curve (one dict per evaluation) for the stage marker.
+    """
+    import torch
+
+    from travdata.eval.agents import LoopConfig, MixedSampler, ReplayBuffer, run_online, sac
+    from travdata.eval.agents.offline import PLANNER_STATE_DIM
+    from travdata.eval.agents.sac_learner import SACLearner
+    from travdata.eval.encoders import ImageStateEncoder, save_encoder
+    from travdata.sim.planner_env import PlannerEnv
+
+    torch.manual_seed(seed)
+    trunk = ImageStateEncoder(depth_spec(profile), profile.frames, PLANNER_STATE_DIM)
+    cfg = env_config(profile, TRAIN_SCENE, terrain=False)
+    env = FlatPlannerEnv(PlannerEnv(cfg), depth_trunk=trunk, goal_indices=TRAIN_GOALS, on_step=on_step)
+    eval_cfg = env_config(profile, TRAIN_SCENE, terrain=False, episode_s=profile.curve_episode_s)
+    eval_env = FlatPlannerEnv(PlannerEnv(eval_cfg), depth_trunk=trunk, goal_indices=(0,))
+    config = sac(hidden_dims=profile.hidden, batch_size=profile.depth_batch, seed=seed)
+    learner = SACLearner(trunk.obs_dim, 3, config, encoder=trunk)
+    online = ReplayBuffer(trunk.obs_dim, 3, profile.depth_steps)
+    sampler = MixedSampler(None, online, 0.0, seed)
+    loop = LoopConfig(
+        total_steps=profile.depth_steps,
+        start_steps=profile.depth_start_steps,
+        eval_every=max(1, profile.depth_steps // profile.curve_points),
+        eval_episodes=1,
+        seed=seed,
+    )
+    curve = run_online(env, eval_env, learner, online, sampler, loop)
+    learner.save(out / PLANNER_DIR)
+    assert learner.encoder is not None
+    digest = save_encoder(out / DEPTH_ENCODER_FILE, learner.encoder.conv)
+    env.close()
+    eval_env.close()
+    return {"curve": curve, "depth_encoder_digest": digest}
+
+
+class DepthPlannerPolicy:
+    """The trained depth planner as a `PlannerPolicy` for recording: observation dict -> command change."""
+
+    def __init__(self, stage_dir: Path, profile: BenchmarkProfile) -> None:
+        from travdata.eval.agents import load_learner
+
+        self.learner = load_learner(Path(stage_dir) / PLANNER_DIR)
+        self.trunk = self.learner.encoder  # type: ignore[attr-defined]
+        self.max_delta = np.asarray(profile.max_delta, np.float32)
+
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        flat = flatten_observation(dict(observation), self.max_delta, True, False, self.trunk)
+        return self.learner.act(flat, deterministic=True) * self.max_delta
+
+
+__all__ = ["DEPTH_ENCODER_FILE", "PLANNER_DIR", "DepthPlannerPolicy", "depth_spec", "stage_key", "train_depth_planner"]

@@ -1,0 +1,291 @@
+"""Stage 3: record offline data with both demonstrators, convert it, relabel it, embed its frames.
+
+Every step goes through the path a real user's data takes: `travdata.sim.record.record` writes ROS2 MCAP
+logs (what `travdata sim record` does), `travdata.io.convert_many.convert_logs` turns them into a LeRobot
+dataset (`travdata convert logs`), `travdata.label.relabel.relabel_dataset` adds traversability and rewards
+(`travdata relabel rewards`). Each product is its own content-addressed stage, so the estimator study
+relabels one converted dataset three times and the data study converts subsets of the same logs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from travdata.errors import ConfigError
+from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, camera, cycle, env_config
+from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.eval.benchmark.store import StageStore
+from travdata.io import features as F
+
+SOURCES = {"mixed": ("human", "depth"), "human": ("human",), "depth": ("depth",)}
+"""Offline data sources of the data study -> demonstrators whose logs they hold."""
+ESTIMATORS = ("ours", "tracking", "sysid")
+"""Estimators of the estimator study."""
+DATASET = "dataset"
+"""Dataset folder inside a convert / relabel stage folder."""
+REPO_ID = "local/benchmark"
+
+
+def log_plan(profile: BenchmarkProfile) -> list[dict[str, Any]]:
+    """Which logs Stage 3 records: demonstrator, goal sequence and noise seed of each."""
+    plan = []
+    for demo, n in (("human", profile.human_logs), ("depth", profile.depth_logs)):
+        for i, goal in enumerate(cycle(TRAIN_GOALS, n)):
+            plan.append({"demonstrator": demo, "goal_index": goal, "seed": i, "name": f"{demo}_{i:02d}.mcap"})
+    return plan
+
+
+def record_logs(
+    out: Path, profile: BenchmarkProfile, depth_stage: Path, on_log: Callable[[], None] | None = None
+) -> dict[str, Any]:
+    """Record every log of `log_plan` into `out` (ROS2 MCAP); returns per-log summaries."""
+    from travdata.eval.benchmark.depth_planner import DepthPlannerPolicy
+    from travdata.sim.demonstrators import PolicyDemonstrator, make_demonstrator
+    from travdata.sim.record import record
+    from travdata.sim.scene import generate_scene
+
+    policy = DepthPlannerPolicy(depth_stage, profile)
+    summaries = []
+    for entry in log_plan(profile):
+        demo = (
+            make_demonstrator("human")
+            if entry["demonstrator"] == "human"
+            else PolicyDemonstrator(policy, profile.max_delta)
+        )
+        s = record(
+            out / entry["name"],
+            scene=generate_scene(TRAIN_SCENE, None, entry["goal_index"]),
+            demonstrator=demo,
+            seconds=profile.log_s,
+            seed=entry["seed"],
+            camera=camera(profile),
+            planner_config=env_config(profile, TRAIN_SCENE),
+        )
+        summaries.append(
+            {
+                **entry,
+                "seconds": s.seconds,
+                "goals_reached": s.goals_reached,
+                "pool_time_s": s.pool_time_s,
+                "collisions": s.collision_count,
+                "path_length_m": s.path_length_m,
+                "fallen": s.fallen,
+            }
+        )
+        if on_log is not None:
+            on_log()
+    return {"logs": summaries}
+
+
+def convert(out: Path, logs_dir: Path, source: str, profile: BenchmarkProfile) -> dict[str, Any]:
+    """Convert the logs of `source` (see SOURCES) into one LeRobot dataset at out/DATASET (5 fps)."""
+    from travdata.io.convert_log import ConvertOptions
+    from travdata.io.convert_many import convert_logs, quiet_encoders
+    from travdata.io.mapping import load_mapping
+    from travdata.io.open_log import group_logs
+
+    if source not in SOURCES:
+        raise ConfigError(f"unknown offline data source {source!r}; choose one of {sorted(SOURCES)}")
+    paths = [logs_dir / e["name"] for e in log_plan(profile) if e["demonstrator"] in SOURCES[source]]
+    quiet_encoders()
+    result = convert_logs(
+        group_logs(paths), out / DATASET, load_mapping("go1"), ConvertOptions(fps=5.0), workers=1, executor="inline"
+    )
+    return {
+        "frames": sum(s.frames for s in result.summaries),
+        "episodes": sum(s.episodes for s in result.summaries),
+        "logs": [p.name for p in paths],
+    }
+
+
+def make_estimator_file(out: Path, name: str, profile: BenchmarkProfile) -> dict[str, Any]:
+    """The estimator file of study arm `name`: ours (the shipped one), tracking, or a fitted SysID."""
+    import shutil
+
+    from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
+    from travdata.label.estimator_file import load_estimator
+
+    target = out / "estimator.safetensors"
+    if name == "ours":
+        loaded = load_estimator("builtin")
+        shutil.copyfile(loaded.path, target)
+        return {"method": "value", "sha256": loaded.sha256}
+    if name not in ESTIMATORS:
+        raise ConfigError(f"unknown estimator {name!r}; choose one of {ESTIMATORS}")
+    episodes = 6 if profile.name != "paper" else 24
+    result = fit_estimator(EstimatorFitConfig(method=name, episodes=episodes, episode_s=6.0), target)
+    return {"method": name, "sha256": result.sha256, "report": result.report}
+
+
+def relabel(out: Path, dataset_dir: Path, estimator_file: Path) -> dict[str, Any]:
+    """Relabel the dataset with the estimator file into out/DATASET (the `travdata relabel rewards` path)."""
+    from travdata.label.estimator_file import load_estimator
+    from travdata.label.relabel import relabel_dataset
+
+    report = relabel_dataset(dataset_dir / DATASET, out / DATASET, load_estimator(estimator_file))
+    return {"frames": report.frames, "episodes": report.episodes, "summary": report.record["summary"]}
+
+
+def read_frames(root: Path) -> tuple[np.ndarray, np.ndarray]:
+    """All (depth metres (N, H, W) float32, colour (N, H, W, 3) uint8) frames of a dataset, dataset order."""
+    import torch
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    ds = LeRobotDataset(REPO_ID, root=root, depth_output_unit="m")
+    depth, rgb = [], []
+    for i in range(len(ds)):
+        item = ds[i]
+        d = item[F.DEPTH]
+        c = item[F.RGB]
+        d = d.numpy() if isinstance(d, torch.Tensor) else np.asarray(d)
+        c = c.numpy() if isinstance(c, torch.Tensor) else np.asarray(c)
+        depth.append(d.reshape(d.shape[-2], d.shape[-1]).astype(np.float32))
+        c = np.moveaxis(c, 0, -1) if c.shape[0] == 3 else c
+        rgb.append(np.clip(np.rint(c * 255.0), 0, 255).astype(np.uint8) if c.dtype != np.uint8 else c)
+    return np.stack(depth), np.stack(rgb)
+
+
+def train_colour(out: Path, dataset_dir: Path, profile: BenchmarkProfile, seed: int = 0) -> dict[str, Any]:
+    """Self-supervised colour encoder (autoencoder) on the dataset's colour frames -> out/rgb_encoder."""
+    from travdata.eval.encoders import AutoencoderConfig, EncoderSpec, save_encoder, train_colour_encoder
+
+    _, rgb = read_frames(dataset_dir / DATASET)
+    spec = EncoderSpec("rgb", profile.image_size, profile.embed_dim, profile.channels)
+    module, losses = train_colour_encoder(
+        rgb, spec, AutoencoderConfig(steps=profile.colour_steps, batch_size=32, seed=seed)
+    )
+    digest = save_encoder(out / "rgb_encoder.safetensors", module)
+    return {"digest": digest, "loss_first": losses[0], "loss_last": losses[-1], "frames": len(rgb)}
+
+
+def embed(out: Path, relabelled_dir: Path, depth_encoder: Path, rgb_encoder: Path) -> dict[str, Any]:
+    """Per-frame depth and colour embeddings of a relabelled dataset -> out/embeddings.npz."""
+    from travdata.eval.benchmark.adapters import FarAsMax
+    from travdata.eval.encoders import load_encoder
+
+    depth, rgb = read_frames(relabelled_dir / DATASET)
+    d = FarAsMax(load_encoder(depth_encoder)).embed(depth)
+    c = load_encoder(rgb_encoder).embed(rgb)
+    np.savez(out / "embeddings.npz", depth=d, rgb=c)
+    return {"frames": len(d)}
+
+
+class OfflineData:
+    """Builds (and reuses) every Stage-3 product in a StageStore."""
+
+    def __init__(self, store: StageStore, profile: BenchmarkProfile, depth_key: dict, depth_dir: Path) -> None:
+        self.store, self.profile, self.depth_key, self.depth_dir = store, profile, depth_key, depth_dir
+        p = profile.to_dict()
+        self.logs_key = {
+            "stage": "logs",
+            "version": 1,
+            "depth": depth_key,
+            **{
+                k: p[k]
+                for k in ("human_logs", "depth_logs", "log_s", "camera_width", "camera_height", "frames", "max_delta")
+            },
+        }
+
+    def logs(self, on_log: Callable[[], None] | None = None) -> Path:
+        return self.store.run(
+            "logs", self.logs_key, lambda out: record_logs(out, self.profile, self.depth_dir, on_log)
+        )[0]
+
+    def dataset_key(self, source: str) -> dict:
+        return {"stage": "dataset", "version": 1, "logs": self.logs_key, "source": source}
+
+    def dataset(self, source: str) -> Path:
+        logs = self.logs()
+        return self.store.run(
+            "dataset", self.dataset_key(source), lambda out: convert(out, logs, source, self.profile)
+        )[0]
+
+    def estimator_key(self, name: str) -> dict:
+        return {"stage": "estimator", "version": 1, "name": name, "paper": self.profile.name == "paper"}
+
+    def estimator(self, name: str) -> Path:
+        out = self.store.run(
+            "estimator", self.estimator_key(name), lambda o: make_estimator_file(o, name, self.profile)
+        )[0]
+        return out / "estimator.safetensors"
+
+    def relabelled_key(self, source: str, estimator: str) -> dict:
+        return {
+            "stage": "relabel",
+            "version": 1,
+            "dataset": self.dataset_key(source),
+            "estimator": self.estimator_key(estimator),
+        }
+
+    def relabelled(self, source: str, estimator: str) -> Path:
+        ds, est = self.dataset(source), self.estimator(estimator)
+        return self.store.run("relabel", self.relabelled_key(source, estimator), lambda out: relabel(out, ds, est))[0]
+
+    def colour_key(self) -> dict:
+        p = self.profile.to_dict()
+        return {
+            "stage": "rgb_encoder",
+            "version": 1,
+            "dataset": self.dataset_key("mixed"),
+            **{k: p[k] for k in ("image_size", "embed_dim", "channels", "colour_steps")},
+        }
+
+    def colour_encoder(self) -> Path:
+        ds = self.dataset("mixed")
+        out = self.store.run("rgb_encoder", self.colour_key(), lambda o: train_colour(o, ds, self.profile))[0]
+        return out / "rgb_encoder.safetensors"
+
+    def depth_encoder(self) -> Path:
+        from travdata.eval.benchmark.depth_planner import DEPTH_ENCODER_FILE
+
+        return self.depth_dir / DEPTH_ENCODER_FILE
+
+    def embeddings_key(self, source: str, estimator: str) -> dict:
+        return {
+            "stage": "embeddings",
+            "version": 1,
+            "relabelled": self.relabelled_key(source, estimator),
+            "rgb": self.colour_key(),
+            "depth": self.depth_key,
+        }
+
+    def embeddings(self, source: str, estimator: str) -> Path:
+        rel, rgb = self.relabelled(source, estimator), self.colour_encoder()
+        out = self.store.run(
+            "embeddings", self.embeddings_key(source, estimator), lambda o: embed(o, rel, self.depth_encoder(), rgb)
+        )[0]
+        return out / "embeddings.npz"
+
+    def prepare(self, source: str, estimator: str) -> dict[str, str]:
+        """Everything a Stage-4 run of this data cell needs, as paths (JSON-ready, for worker processes)."""
+        return {
+            "relabelled": str(self.relabelled(source, estimator) / DATASET),
+            "embeddings": str(self.embeddings(source, estimator)),
+            "depth_encoder": str(self.depth_encoder()),
+            "rgb_encoder": str(self.colour_encoder()),
+            "estimator_file": str(self.estimator(estimator)),
+        }
+
+
+def stacked(per_frame: np.ndarray, episode: np.ndarray, frame: np.ndarray, k: int) -> np.ndarray:
+    """History stacks (N, k * E) of per-frame embeddings (N, E): frames t-k+1..t of the same episode.
+
+    Frames before an episode's start repeat its first frame, as the env fills its history at reset.
+    """
+    order = np.lexsort((frame, episode))
+    pos = np.empty(len(order), dtype=np.int64)
+    pos[order] = np.arange(len(order))
+    out = []
+    for lag in range(k - 1, -1, -1):
+        src = np.maximum(np.asarray(frame) - lag, 0)
+        # row of (episode, src) = the row whose sorted position is pos - (frame - src)
+        idx = order[pos - (np.asarray(frame) - src)]
+        out.append(per_frame[idx])
+    return np.concatenate(out, axis=1).astype(np.float32)
+
+
+__all__ = ["DATASET", "ESTIMATORS", "SOURCES", "OfflineData", "log_plan", "read_frames", "stacked"]

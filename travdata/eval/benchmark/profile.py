@@ -1,0 +1,162 @@
+"""Benchmark profiles: every budget of the four stages in one frozen dataclass (tiny, quick, paper).
+
+A profile is part of every stage's content address, so changing a budget retrains what depends on it and
+nothing else. `paper` follows the paper's numbers where it gives them (about 2,500 offline transitions,
+4,500 online planner steps, UTD 20, 20 goals per test scene); `quick` fits 2 CPU cores in minutes and
+`tiny` is the CI smoke budget. Budgets are in planner steps (5 Hz) unless the name says seconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from travdata.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class BenchmarkProfile:
+    """Budgets and sizes of one benchmark run; see PROFILES."""
+
+    name: str
+    """Profile name (recorded in results)."""
+    camera_width: int = 64
+    """Head camera width, pixels (simulated and recorded)."""
+    camera_height: int = 48
+    """Head camera height, pixels."""
+    frames: int = 2
+    """Frames of history per modality in the planner observation (the paper's m + 1 = n + 1)."""
+    image_size: int = 32
+    """Encoders resize frames to image_size x image_size."""
+    embed_dim: int = 16
+    """Embedding length of one frame (depth and colour encoders alike)."""
+    channels: tuple[int, ...] = (8, 16, 32)
+    """Conv widths of both encoders."""
+    max_delta: tuple[float, float, float] = (0.2, 0.15, 0.4)
+    """Largest command change per planner step (vx, vy, yaw rate); planner actions are this times [-1, 1]."""
+    train_episode_s: float = 30.0
+    """Episode length of online training in the training scene, simulated seconds."""
+    # Stage 2: the depth-only planner.
+    depth_steps: int = 600
+    """Online planner steps of the depth planner's SAC."""
+    depth_start_steps: int = 100
+    """Uniform-random warm-up steps of the depth planner."""
+    depth_batch: int = 64
+    """Minibatch size of the depth planner (its CNN trains on every minibatch)."""
+    # Stage 3: offline data.
+    human_logs: int = 2
+    """Recorded logs of the human stand-in (each a different goal sequence)."""
+    depth_logs: int = 2
+    """Recorded logs of the depth planner."""
+    log_s: float = 40.0
+    """Simulated seconds per recorded log (5 frames per second after conversion)."""
+    colour_steps: int = 150
+    """Autoencoder steps of the self-supervised colour encoder."""
+    # Stage 4: the compared learners.
+    online_steps: int = 400
+    """Online planner steps of every method that learns online (the same budget for all)."""
+    start_steps: int = 50
+    """Warm-up steps before updates (random actions for SAC; RLPD and SAC + BC act from the start)."""
+    utd: int = 1
+    """Critic updates per environment step (paper: 20)."""
+    batch: int = 128
+    """Minibatch size of one critic update."""
+    hidden: tuple[int, ...] = (128, 128)
+    """Hidden widths of actors and critics."""
+    bc_steps: int = 400
+    """Gradient steps of BC (offline only)."""
+    curve_points: int = 3
+    """Evaluations along training (the learning curve)."""
+    curve_episode_s: float = 15.0
+    """Length of one learning-curve evaluation episode in the training scene."""
+    # Evaluation.
+    eval_goals: int = 2
+    """Goals per test scene; each is one episode from the start pose (paper: 20)."""
+    goal_timeout_s: float = 25.0
+    """An episode that has not reached its goal after this long counts as a failure."""
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name in ("frames", "depth_steps", "online_steps", "bc_steps", "eval_goals", "curve_points", "batch"):
+            if getattr(self, name) < 1:
+                problems.append(f"{name}={getattr(self, name)} must be >= 1")
+        if self.human_logs < 1 or self.depth_logs < 1:
+            problems.append("human_logs and depth_logs must be >= 1 (the data study needs both sources)")
+        if self.image_size % (2 ** len(self.channels)):
+            problems.append(f"image_size={self.image_size} must be a multiple of {2 ** len(self.channels)}")
+        if problems:
+            raise ConfigError(f"invalid benchmark profile {self.name!r}: " + "; ".join(problems))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields (tuples as lists)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
+
+    def with_overrides(self, **overrides: Any) -> BenchmarkProfile:
+        """A copy with some fields changed (unknown names are refused)."""
+        known = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ConfigError(f"unknown profile fields {unknown}; known: {sorted(known)}")
+        return dataclasses.replace(self, **overrides)
+
+
+PROFILES: dict[str, BenchmarkProfile] = {
+    "tiny": BenchmarkProfile(
+        name="tiny",
+        depth_steps=40,
+        depth_start_steps=20,
+        depth_batch=16,
+        human_logs=1,
+        depth_logs=1,
+        log_s=8.0,
+        colour_steps=10,
+        online_steps=30,
+        start_steps=10,
+        batch=32,
+        hidden=(32, 32),
+        bc_steps=30,
+        curve_points=1,
+        curve_episode_s=2.0,
+        eval_goals=1,
+        goal_timeout_s=3.0,
+        train_episode_s=6.0,
+    ),
+    "quick": BenchmarkProfile(name="quick"),
+    "paper": BenchmarkProfile(
+        name="paper",
+        frames=4,
+        image_size=64,
+        embed_dim=32,
+        channels=(16, 32, 64),
+        train_episode_s=60.0,
+        depth_steps=20_000,
+        depth_start_steps=1000,
+        depth_batch=256,
+        human_logs=5,
+        depth_logs=5,
+        log_s=50.0,
+        colour_steps=2000,
+        online_steps=4500,
+        start_steps=0,
+        utd=20,
+        batch=256,
+        hidden=(256, 256),
+        bc_steps=20_000,
+        curve_points=9,
+        curve_episode_s=40.0,
+        eval_goals=20,
+        goal_timeout_s=60.0,
+    ),
+}
+"""The shipped profiles: `tiny` (CI), `quick` (2 CPU cores, minutes) and `paper` (the paper's budgets)."""
+
+
+def get_profile(name: str) -> BenchmarkProfile:
+    """The profile called `name`."""
+    if name not in PROFILES:
+        raise ConfigError(f"unknown profile {name!r}; choose one of {sorted(PROFILES)}")
+    return PROFILES[name]
+
+
+__all__ = ["PROFILES", "BenchmarkProfile", "get_profile"]

@@ -1,0 +1,229 @@
+"""`run_benchmark`: Stage 2, Stage 3 and the Stage-4 runs of the chosen studies, resumable, with progress.
+
+Shared stages are built once in the driver (content-addressed under OUT/stages); the runs (cell x seed)
+go to the executor; each finished run leaves OUT/runs/<run id>/result.json, which a rerun reuses. At the
+end OUT/results.json, OUT/report.md and the PNGs are written from every run result of the chosen studies.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.eval.benchmark.runs import RESULT_FILE, run_budget
+from travdata.eval.benchmark.store import StageStore, digest
+from travdata.eval.benchmark.studies import Cell, expand, study_cells
+
+RESULTS_FILE = "results.json"
+REPORT_FILE = "report.md"
+RESULTS_FORMAT = "travdata.benchmark_results/1"
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """One `travdata benchmark methods` invocation."""
+
+    out: Path
+    """Output folder (stages, runs, results.json, report.md, PNGs)."""
+    profile: BenchmarkProfile
+    study: str = "methods"
+    """methods | estimator | inputs | data | all."""
+    seeds: int = 1
+    """Learner seeds per cell (0 .. seeds-1)."""
+    executor: str = "process"
+    """process (local pool) | ray | inline."""
+    workers: int = 2
+    """Parallel runs."""
+    ray_address: str | None = None
+    stage_seed: int = 0
+    """Seed of the depth planner and the recordings (shared by all runs)."""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
+    except OSError:
+        return None
+    return out.stdout.strip() or None
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("travdata")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, Any]:
+    """Run (or resume) the benchmark; returns the results document (also written to OUT/results.json).
+
+    `progress` is an optional rich.progress.Progress to draw bars on.
+    """
+    from travdata.eval.benchmark import depth_planner as D
+    from travdata.eval.benchmark.executors import execute
+    from travdata.eval.benchmark.offline_data import OfflineData
+    from travdata.eval.benchmark.report import write_report
+
+    t0 = time.perf_counter()
+    profile = config.profile
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    store = StageStore(out / "stages")
+    bars = _Bars(progress)
+
+    # Stage 2: the depth planner.
+    depth_key = D.stage_key(profile, config.stage_seed)
+    task = bars.add(
+        "stage 2: depth planner",
+        profile.depth_steps + profile.curve_points * round(profile.curve_episode_s * 5),
+        done=store.done("depth_planner", depth_key),
+    )
+    depth_dir, depth_marker = store.run(
+        "depth_planner", depth_key, lambda o: D.train_depth_planner(o, profile, config.stage_seed, task.step)
+    )
+    task.finish()
+
+    # Stage 3: record, convert, relabel, embed (once per data cell).
+    cells = [(c, s) for study in expand(config.study) for c in study_cells(study) for s in range(config.seeds)]
+    data = OfflineData(store, profile, depth_key, depth_dir)
+    task = bars.add(
+        "stage 3: record logs", profile.human_logs + profile.depth_logs, done=store.done("logs", data.logs_key)
+    )
+    data.logs(task.step)
+    task.finish()
+    needed = sorted({(c.source, c.estimator) for c, _ in cells})
+    task = bars.add("stage 3: convert, relabel, embed", len(needed))
+    prepared = {}
+    for source, est in needed:
+        prepared[(source, est)] = data.prepare(source, est)
+        task.step()
+    task.finish()
+
+    # Stage 4: the runs.
+    runs: dict[str, dict[str, Any]] = {}
+    membership: dict[str, list[dict[str, str]]] = {}
+    for cell, seed in cells:
+        spec = _run_spec(
+            cell,
+            seed,
+            profile,
+            prepared[(cell.source, cell.estimator)],
+            data.embeddings_key(cell.source, cell.estimator),
+        )
+        runs.setdefault(spec["run_id"], spec)
+        membership.setdefault(spec["run_id"], []).append({"study": cell.study, "arm": cell.arm})
+    results: dict[str, dict[str, Any]] = {}
+    jobs = []
+    for run_id, spec in runs.items():
+        path = out / "runs" / run_id / RESULT_FILE
+        if path.exists():
+            results[run_id] = json.loads(path.read_text())
+        else:
+            jobs.append((spec, str(path.parent)))
+    overall = bars.add(f"stage 4: runs ({len(results)} reused)", len(runs), completed=len(results))
+    run_tasks = {spec["run_id"]: bars.add(f"  {spec['run_id'][:-11]}", run_budget(spec, profile)) for spec, _ in jobs}
+
+    def on_progress(run_id: str, completed: int, total: int) -> None:
+        run_tasks[run_id].update(completed, total)
+
+    def on_done(result: dict[str, Any]) -> None:
+        results[result["run_id"]] = result
+        run_tasks[result["run_id"]].finish()
+        overall.step()
+
+    execute(jobs, config.executor, config.workers, on_progress, on_done, config.ray_address)
+
+    doc = {
+        "format": RESULTS_FORMAT,
+        "travdata_version": _version(),
+        "git_commit": _git_commit(),
+        "created_unix_s": time.time(),
+        "study": config.study,
+        "seeds": config.seeds,
+        "executor": config.executor,
+        "profile": profile.to_dict(),
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        },
+        "wall_s": time.perf_counter() - t0,
+        "stages": {
+            "depth_planner": {
+                "path": str(depth_dir),
+                "seconds": depth_marker["seconds"],
+                "curve": depth_marker["extra"]["curve"],
+            },
+            "logs": store.info("logs", data.logs_key)["extra"]["logs"],
+        },
+        "runs": [{**results[rid], "cells": membership[rid]} for rid in runs],
+    }
+    from travdata.schemas import validate
+
+    validate(doc, "benchmark_results", f"{out / RESULTS_FILE}")
+    (out / RESULTS_FILE).write_text(json.dumps(doc))
+    write_report(doc, out)
+    return doc
+
+
+def _run_spec(
+    cell: Cell, seed: int, profile: BenchmarkProfile, paths: dict[str, str], upstream: dict[str, Any]
+) -> dict[str, Any]:
+    factors = cell.factors()
+    p = profile.to_dict()
+    key = {"version": 1, **factors, "seed": seed, "upstream": upstream, "profile": {k: p[k] for k in p if k != "name"}}
+    run_id = (
+        f"{factors['method']}-{factors['inputs']}-{factors['source']}-{factors['estimator']}-s{seed}-{digest(key)[:10]}"
+    )
+    return {"run_id": run_id, **factors, "seed": seed, "profile": p, **paths}
+
+
+class _Task:
+    def __init__(self, bars: _Bars, task_id: Any) -> None:
+        self.bars, self.task_id = bars, task_id
+
+    def step(self, n: int = 1) -> None:
+        if self.bars.progress is not None:
+            self.bars.progress.advance(self.task_id, n)
+
+    def update(self, completed: int, total: int) -> None:
+        if self.bars.progress is not None:
+            self.bars.progress.update(self.task_id, completed=completed, total=total)
+
+    def finish(self) -> None:
+        if self.bars.progress is not None:
+            total = self.bars.progress.tasks[self.task_id].total or 0
+            self.bars.progress.update(self.task_id, completed=total)
+
+
+class _Bars:
+    """Progress bars on an optional rich Progress (a no-op without one)."""
+
+    def __init__(self, progress: Any) -> None:
+        self.progress = progress
+
+    def add(self, label: str, total: int, done: bool = False, completed: int = 0) -> _Task:
+        if self.progress is None:
+            return _Task(self, None)
+        task_id = self.progress.add_task(label, total=total, completed=total if done else completed)
+        return _Task(self, task_id)
+
+
+__all__ = ["REPORT_FILE", "RESULTS_FILE", "RESULTS_FORMAT", "BenchmarkConfig", "run_benchmark"]

@@ -1,0 +1,190 @@
+"""Stage 4: train one compared method on one study cell and seed, then score it on the test scenes.
+
+A run is a JSON-ready spec (method, inputs, data source, estimator, seed, profile, and the Stage-2/3
+artifact paths) and `run_job(spec, run_dir, queue)` is a top-level function, so runs go to a process pool
+or to Ray unchanged. Online methods (RLPD, SAC, SAC + BC) share `run_online` and the same online budget
+in the training scene with r_terrain from the same estimator that relabelled the offline data; BC trains
+on the offline (observation, action) pairs only.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from travdata.errors import ConfigError
+from travdata.eval.benchmark.profile import BenchmarkProfile
+
+METHODS = ("rlpd", "sac", "sac_bc", "bc")
+"""The compared learners (the paper's Ours = RLPD, vanilla SAC, SAC with BC loss, BC)."""
+INPUTS = {"rgbd": (True, True), "depth": (True, False), "rgb": (False, True)}
+"""Inputs arm -> (uses depth embeddings, uses colour embeddings)."""
+RESULT_FILE = "result.json"
+
+
+def learner_config(method: str, profile: BenchmarkProfile, seed: int):
+    """The learner config of `method` at the profile's sizes (RLPD with DroQ critics as in the paper)."""
+    from travdata.eval.agents import BCConfig, rlpd, sac, sac_bc
+
+    common = {"hidden_dims": profile.hidden, "batch_size": profile.batch, "seed": seed}
+    if method == "rlpd":
+        return rlpd(utd_ratio=profile.utd, critic_dropout=0.01, **common)
+    if method == "sac":
+        return sac(utd_ratio=profile.utd, **common)
+    if method == "sac_bc":
+        return sac_bc(utd_ratio=profile.utd, **common)
+    if method == "bc":
+        return BCConfig(**common)
+    raise ConfigError(f"unknown method {method!r}; choose one of {METHODS}")
+
+
+def offline_arrays(spec: dict[str, Any], profile: BenchmarkProfile):
+    """The offline replay buffer of the run's cell (embeddings stacked like the env's frame history)."""
+    from travdata.eval.agents import PlannerActionBounds, offline_buffer, read_planner_columns
+    from travdata.eval.benchmark.offline_data import REPO_ID, stacked
+
+    columns = read_planner_columns(REPO_ID, Path(spec["relabelled"]))
+    emb = np.load(spec["embeddings"])
+    use_depth, use_rgb = INPUTS[spec["inputs"]]
+    parts = []
+    if use_depth:
+        parts.append(stacked(emb["depth"], columns.episode_index, columns.frame_index, profile.frames))
+    if use_rgb:
+        parts.append(stacked(emb["rgb"], columns.episode_index, columns.frame_index, profile.frames))
+    return offline_buffer(columns, PlannerActionBounds(tuple(profile.max_delta)), np.concatenate(parts, axis=1))
+
+
+def _encoders(spec: dict[str, Any]) -> dict[str, Any]:
+    from travdata.eval.benchmark.adapters import embed_env_encoders
+    from travdata.eval.encoders import load_encoder
+
+    use_rgb = INPUTS[spec["inputs"]][1]
+    rgb = load_encoder(Path(spec["rgb_encoder"])) if use_rgb else None
+    return embed_env_encoders(load_encoder(Path(spec["depth_encoder"])), rgb)
+
+
+class _Progress:
+    """Sends (run id, completed, total) to the driver's queue at most every few steps."""
+
+    def __init__(self, run_id: str, total: int, queue: Any) -> None:
+        self.run_id, self.total, self.queue, self.done = run_id, total, queue, 0
+
+    def step(self, n: int = 1) -> None:
+        self.done += n
+        if self.queue is not None and (self.done % 10 == 0 or self.done >= self.total):
+            self.queue.put((self.run_id, self.done, self.total))
+
+
+def run_budget(spec: dict[str, Any], profile: BenchmarkProfile) -> int:
+    """Progress units of a run: environment steps (training + curve + evaluation) or BC gradient steps."""
+    from travdata.eval.benchmark.envs import TEST_SCENES
+
+    eval_steps = len(TEST_SCENES) * profile.eval_goals * round(profile.goal_timeout_s * 5)
+    curve = profile.curve_points * round(profile.curve_episode_s * 5)
+    train = profile.bc_steps if spec["method"] == "bc" else profile.online_steps
+    return train + curve + eval_steps
+
+
+def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, Any]:
+    """Train and evaluate one run; writes run_dir/result.json (and the learner checkpoint) and returns it."""
+    import torch
+
+    from travdata.eval.agents import LoopConfig, MixedSampler, ReplayBuffer, evaluate, make_learner, run_online
+    from travdata.eval.benchmark.adapters import FlatPlannerEnv, OnlineTerrainCost
+    from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, env_config
+    from travdata.eval.benchmark.evaluation import evaluate_planner
+    from travdata.label.estimator_file import load_estimator
+    from travdata.sim.planner_env import PlannerEnv
+
+    torch.set_num_threads(1)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    t0 = time.perf_counter()
+    run_dir_p = Path(run_dir)
+    run_dir_p.mkdir(parents=True, exist_ok=True)
+    profile = BenchmarkProfile(**_profile_fields(spec["profile"]))
+    method, seed = spec["method"], int(spec["seed"])
+    use_depth, use_rgb = INPUTS[spec["inputs"]]
+    progress = _Progress(spec["run_id"], run_budget(spec, profile), queue)
+    offline = offline_arrays(spec, profile)
+    encoders = _encoders(spec)
+    config = learner_config(method, profile, seed)
+    learner = make_learner(config, offline.obs_dim, 3)
+    cost = OnlineTerrainCost(load_estimator(Path(spec["estimator_file"])).estimator)
+    curve_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb, episode_s=profile.curve_episode_s)
+    eval_env = FlatPlannerEnv(
+        PlannerEnv(curve_cfg, terrain_cost=cost, **encoders),
+        use_depth=use_depth,
+        use_rgb=use_rgb,
+        on_step=progress.step,
+    )
+    if method == "bc":
+        sampler = MixedSampler(offline, None, 1.0, seed)
+        curve = []
+        every = max(1, profile.bc_steps // profile.curve_points)
+        metrics: dict[str, float] = {}
+        for step in range(1, profile.bc_steps + 1):
+            metrics = learner.update(sampler.sample(profile.batch))
+            progress.step()
+            if step % every == 0 or step == profile.bc_steps:
+                policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
+                result = evaluate(eval_env, policy, 1, seed=10_000 + seed)
+                curve.append({"charts/env_steps": 0.0, "charts/updates": float(step), **result, **metrics})
+    else:
+        train_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb)
+        env = FlatPlannerEnv(
+            PlannerEnv(train_cfg, terrain_cost=cost, **encoders),
+            use_depth=use_depth,
+            use_rgb=use_rgb,
+            goal_indices=TRAIN_GOALS,
+            on_step=progress.step,
+        )
+        online = ReplayBuffer(offline.obs_dim, 3, profile.online_steps)
+        sampler = MixedSampler(offline if config.offline_ratio > 0 else None, online, config.offline_ratio, seed)
+        loop = LoopConfig(
+            total_steps=profile.online_steps,
+            start_steps=profile.start_steps,
+            eval_every=max(1, profile.online_steps // profile.curve_points),
+            eval_episodes=1,
+            seed=seed,
+        )
+        curve = run_online(env, eval_env, learner, online, sampler, loop)
+        env.close()
+    eval_env.close()
+    learner.save(run_dir_p / "learner")
+    act = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
+    scenes = evaluate_planner(
+        act, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
+    )
+    result = {
+        "run_id": spec["run_id"],
+        "spec": {k: v for k, v in spec.items() if k != "profile"},
+        "learner_config": _config_dict(config),
+        "offline_transitions": len(offline),
+        "curve": [{k: float(v) for k, v in point.items()} for point in curve],
+        "scenes": scenes,
+        "seconds": time.perf_counter() - t0,
+    }
+    tmp = run_dir_p / (RESULT_FILE + ".tmp")
+    tmp.write_text(json.dumps(result))
+    tmp.replace(run_dir_p / RESULT_FILE)
+    if queue is not None:
+        queue.put((spec["run_id"], progress.total, progress.total))
+    return result
+
+
+def _profile_fields(data: dict[str, Any]) -> dict[str, Any]:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+
+
+def _config_dict(config: Any) -> dict[str, Any]:
+    from travdata.eval.agents.config import config_to_dict
+
+    return config_to_dict(config)
+
+
+__all__ = ["INPUTS", "METHODS", "RESULT_FILE", "learner_config", "offline_arrays", "run_budget", "run_job"]
