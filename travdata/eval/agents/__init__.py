@@ -9,6 +9,8 @@ from travdata.eval.agents.offline import (
     PlannerActionBounds,
     PlannerColumns,
     build_transitions,
+    flatten_planner_obs,
+    history_embeddings,
     offline_buffer,
     read_planner_columns,
 )
@@ -30,6 +32,8 @@ __all__ = [
     "SACLearner",
     "build_transitions",
     "evaluate",
+    "flatten_planner_obs",
+    "history_embeddings",
     "load_learner",
     "make_learner",
     "offline_buffer",

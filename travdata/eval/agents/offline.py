@@ -10,6 +10,7 @@ episode boundary. The builder takes plain numpy columns so it is testable withou
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,8 +36,8 @@ PLANNER_STATE_DIM = 8
 class PlannerActionBounds:
     """Per-step bound on the change of command: the planner's action space is [-max_delta, max_delta]."""
 
-    max_delta: tuple[float, float, float] = (0.1, 0.1, 0.2)
-    """Largest change per planner step of (vx m/s, vy m/s, yaw rate rad/s); at 5 Hz 0.1 m/s is 0.5 m/s^2."""
+    max_delta: tuple[float, float, float] = (0.2, 0.15, 0.4)
+    """Largest change per planner step of (vx m/s, vy m/s, yaw rate rad/s); travdata.sim's planner default."""
 
     def __post_init__(self) -> None:
         if len(self.max_delta) != 3 or min(self.max_delta) <= 0.0:
@@ -102,6 +103,46 @@ def _episode_runs(episode_index: np.ndarray) -> list[np.ndarray]:
     """Row positions of each episode (input already sorted by episode then frame)."""
     starts = np.flatnonzero(np.diff(episode_index, prepend=episode_index[:1] - 1))
     return np.split(np.arange(len(episode_index)), starts[1:])
+
+
+def history_embeddings(
+    per_frame: np.ndarray, episode_index: np.ndarray, frame_index: np.ndarray, history: int
+) -> np.ndarray:
+    """Stack each frame's embedding with those of the `history - 1` frames before it in its episode.
+
+    per_frame (N, E) -> (N, history * E), oldest first, newest last; before an episode's first frame the
+    first frame repeats, as travdata.sim's ObservationBuilder fills its history at reset. Rows keep the
+    input order.
+    """
+    if history < 1:
+        raise FeatureSpecError(f"history must be >= 1, got {history}")
+    order = np.lexsort((frame_index, episode_index))
+    out = np.empty((len(per_frame), history * per_frame.shape[1]), np.float32)
+    for run in _episode_runs(episode_index[order]):
+        rows = order[run]
+        emb = per_frame[rows]
+        for lag in range(history):
+            src = np.maximum(np.arange(len(rows)) - (history - 1 - lag), 0)
+            out[rows, lag * per_frame.shape[1] : (lag + 1) * per_frame.shape[1]] = emb[src]
+    return out
+
+
+def flatten_planner_obs(obs: Mapping[str, np.ndarray], bounds: PlannerActionBounds) -> np.ndarray:
+    """travdata.sim's planner observation dict -> the flat vector the offline buffer stores.
+
+    Layout: [depth embedding, rgb embedding (if present), velocity, previous action scaled into [-1, 1]
+    by `bounds`, goal vector in the body frame], the same as `build_transitions` with embeddings given as
+    [depth | rgb] per row.
+    """
+    parts = [np.asarray(obs["depth"], np.float32).reshape(-1)]
+    if "rgb" in obs:
+        parts.append(np.asarray(obs["rgb"], np.float32).reshape(-1))
+    parts += [
+        np.asarray(obs["velocity"], np.float32),
+        bounds.to_unit(np.asarray(obs["prev_action"], np.float32)),
+        np.asarray(obs["goal"], np.float32),
+    ]
+    return np.concatenate(parts)
 
 
 def build_transitions(
@@ -204,7 +245,9 @@ __all__ = [
     "PlannerActionBounds",
     "PlannerColumns",
     "build_transitions",
+    "flatten_planner_obs",
     "goal_in_body_frame",
+    "history_embeddings",
     "offline_buffer",
     "read_planner_columns",
 ]
