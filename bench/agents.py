@@ -26,7 +26,17 @@ import numpy as np
 import torch
 from torch import nn
 
-from travdata.eval.agents import BCConfig, MixedSampler, ReplayBuffer, SACConfig, make_learner, rlpd, sac, sac_bc
+from travdata.eval.agents import (
+    BCConfig,
+    MixedSampler,
+    ReplayBuffer,
+    SACConfig,
+    make_learner,
+    rlpd,
+    rlpd_droq,
+    sac,
+    sac_bc,
+)
 from travdata.eval.agents.networks import TanhGaussianActor
 
 OBS_DIM, ACTION_DIM, HIDDEN, BATCH = 72, 3, (256, 256), 256
@@ -157,7 +167,7 @@ def main() -> None:
     common = {"hidden_dims": HIDDEN, "batch_size": BATCH}
     configs = {
         "RLPD": rlpd(utd_ratio=args.utd, **common),
-        "RLPD+DroQ": rlpd(utd_ratio=args.utd, critic_dropout=0.01, **common),
+        "RLPD+DroQ": rlpd_droq(utd_ratio=args.utd, **common),
         "SAC": sac(**common),
         "SAC+BC": sac_bc(**common),
         "BC": BCConfig(**common),

@@ -20,6 +20,7 @@ from travdata.eval.agents import (
     load_learner,
     make_learner,
     rlpd,
+    rlpd_droq,
     sac,
     sac_bc,
 )
@@ -114,6 +115,8 @@ def test_variant_defaults_follow_the_methods() -> None:
     assert (r.actor_lr, r.tau, r.gamma, r.init_temperature, r.target_entropy_scale) == (3e-4, 0.005, 0.99, 1.0, 0.5)
     assert (s.num_qs, s.offline_ratio, s.target_entropy_scale, s.bc_weight) == (2, 0.0, 1.0, 0.0)
     assert (b.offline_ratio, b.bc_weight) == (0.5, 2.5)
+    d = rlpd_droq()
+    assert (d.utd_ratio, d.critic_dropout, d.critic_layer_norm, d.num_qs) == (20, 0.01, True, 10)
 
 
 def test_bc_term_is_computed_on_offline_rows_only() -> None:

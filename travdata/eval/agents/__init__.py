@@ -2,7 +2,7 @@
 
 from travdata.eval.agents.bc_learner import BCLearner
 from travdata.eval.agents.buffers import Batch, MixedSampler, ReplayBuffer
-from travdata.eval.agents.config import BCConfig, SACConfig, rlpd, sac, sac_bc
+from travdata.eval.agents.config import BCConfig, SACConfig, rlpd, rlpd_droq, sac, sac_bc
 from travdata.eval.agents.errors import CheckpointError
 from travdata.eval.agents.loop import LoopConfig, evaluate, run_online
 from travdata.eval.agents.offline import (
@@ -39,6 +39,7 @@ __all__ = [
     "offline_buffer",
     "read_planner_columns",
     "rlpd",
+    "rlpd_droq",
     "run_online",
     "sac",
     "sac_bc",

@@ -98,6 +98,11 @@ def rlpd(**overrides: Any) -> SACConfig:
     return SACConfig(**overrides)
 
 
+def rlpd_droq(**overrides: Any) -> SACConfig:
+    """The paper's planner learner: RLPD with DroQ critics (dropout 0.01 + LayerNorm) at UTD 20."""
+    return SACConfig(**({"utd_ratio": 20, "critic_dropout": 0.01} | overrides))
+
+
 def sac(**overrides: Any) -> SACConfig:
     """Vanilla SAC: two critics, both in the target, no LayerNorm, target entropy -|A|, no offline data."""
     base = {
@@ -147,4 +152,4 @@ def config_from_dict(data: dict[str, Any], where: str) -> SACConfig | BCConfig:
     return cls(**fields)
 
 
-__all__ = ["BCConfig", "SACConfig", "config_from_dict", "config_to_dict", "rlpd", "sac", "sac_bc"]
+__all__ = ["BCConfig", "SACConfig", "config_from_dict", "config_to_dict", "rlpd", "rlpd_droq", "sac", "sac_bc"]
