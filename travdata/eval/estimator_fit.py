@@ -141,8 +141,11 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     )
     sigma = {"seen_test": _summary(sig_seen)}
     for name, data in (("unseen_friction", unseen_mu), ("pushes", pushes)):
-        sigma[name] = _summary(mc_dropout(v_terrain.net, data.critic_obs, "closed_form").std)
+        sig = mc_dropout(v_terrain.net, data.critic_obs, "closed_form").std
+        sigma[name] = _summary(sig)
         sigma[name]["ratio_to_seen_mean"] = sigma[name]["mean"] / max(sigma["seen_test"]["mean"], 1e-12)
+        if name == "pushes":
+            sigma[name].update(_after_push(sig, data, 0.5 * config.push_speed_m_s))
     report["sigma"] = sigma
     b = config.a / max(config.sigma_zero_factor * float(np.quantile(sig_seen, 0.95)), 1e-9)
     gains = Gains(config.a, b)
@@ -285,6 +288,27 @@ def _test_report(critic, v_flat, v_terrain, data, gamma: float) -> dict:
                 "t_track": float(t_track[mask].mean()),
             }
     return out
+
+
+def _after_push(sig: np.ndarray, data, jump_m_s: float, window_s: float = 0.5) -> dict:
+    """Mean sigma within window_s after each push vs on the other steps of the same rollouts.
+
+    The rollouts do not flag pushes, so a push is a step whose planar body velocity jumps by more than jump_m_s.
+    """
+    dv = np.r_[0.0, np.linalg.norm(np.diff(data.velocity[:, :2], axis=0), axis=1)]
+    same_episode = np.r_[False, data.episode[1:] == data.episode[:-1]]
+    starts = np.flatnonzero((dv > jump_m_s) & same_episode)
+    after = np.zeros(len(sig), dtype=bool)
+    for i in starts:
+        after[i : i + round(window_s * CONTROL_HZ)] = True
+    if not after.any() or after.all():
+        return {"pushes_detected": len(starts)}
+    return {
+        "pushes_detected": len(starts),
+        "mean_within_0.5s_after_push": float(sig[after].mean()),
+        "mean_other_steps": float(sig[~after].mean()),
+        "ratio_after_push": float(sig[after].mean() / max(sig[~after].mean(), 1e-12)),
+    }
 
 
 def _summary(x: np.ndarray) -> dict:
