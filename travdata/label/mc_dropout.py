@@ -1,6 +1,6 @@
 """Monte Carlo dropout inference of V_terrain: mean and standard deviation over dropout passes.
 
-Three ways to get the same figures (Algorithm 1, last block):
+Four ways to get the same figures (Algorithm 1, last block):
 
 * ``naive``: n full forward passes with dropout on, as the paper describes;
 * ``trunk_once``: the layers below the dropout are deterministic, so compute them once and resample only the
@@ -8,8 +8,11 @@ Three ways to get the same figures (Algorithm 1, last block):
   the same numbers (up to float rounding);
 * ``trunk_shared``: trunk-once with one set of n masks per chunk of frames, shared by the chunk's frames. Each
   frame's n values are still n independent dropout passes (the same per-frame distribution), but sampling
-  errors of frames in one chunk are correlated. It avoids drawing n x H Bernoulli numbers per frame, which
-  on a CPU costs more than the trunk itself (see bench/relabel.py);
+  errors of frames in one chunk are correlated (T and sigma may step at chunk boundaries). It avoids drawing
+  n x H Bernoulli numbers per frame, which on a CPU costs more than the trunk itself: on one core,
+  trunk_once runs at 4-5x the time of one plain pass, trunk_shared and closed_form at about 1x
+  (bench/relabel.py). A sampler drawing 8 units' mask pattern from one uniform was tried and measured
+  no faster (searchsorted and gathers dominate);
 * ``closed_form``: the limit n -> infinity. With inverted dropout y = b + sum_i w_i h_i m_i / (1 - p),
   m_i ~ Bernoulli(1 - p) independent, so E[y] = w.h + b and Var[y] = p / (1 - p) * sum_i (w_i h_i)^2.
 
