@@ -2,9 +2,78 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import typer
 
 app = typer.Typer(
     help="Train RLPD, SAC, SAC+BC and BC on the same data in MuJoCo scenes and report the paper's metrics.",
     no_args_is_help=True,
 )
+
+
+@app.callback()
+def _group() -> None:
+    """Benchmarks of the paper's simulation studies."""
+
+
+@app.command("methods")
+def methods_cmd(
+    study: str = typer.Option("methods", "--study", help="methods | estimator | inputs | data | all."),
+    seeds: int = typer.Option(1, "--seeds", min=1, help="Learner seeds per study arm (0..N-1)."),
+    profile: str = typer.Option(
+        "quick", "--profile", help="quick (2 CPU cores, minutes) | paper (the paper's budgets) | tiny (CI smoke)."
+    ),
+    out: Path = typer.Option(
+        Path("runs/benchmark"),
+        "--out",
+        "-o",
+        help="Output folder; rerunning with the same folder resumes and reuses finished stages and runs.",
+    ),
+    executor: str = typer.Option("process", "--executor", help="process (local pool) | ray | inline."),
+    workers: int = typer.Option(2, "--workers", min=1, help="Runs in parallel."),
+    ray_address: str | None = typer.Option(
+        None, "--ray-address", help="Ray cluster address (default: start a local Ray)."
+    ),
+    config: Path | None = typer.Option(
+        None, "--config", help="YAML file of profile overrides (schema: schemas/benchmark_config.schema.json)."
+    ),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Draw progress bars."),
+) -> None:
+    """Run the paper's pipeline end to end: depth planner, recorded/converted/relabelled data, learners, test scenes.
+
+    Writes OUT/results.json (schema benchmark_results), OUT/report.md (tables with the paper's figures and
+    orderings), learning-curve and trajectory PNGs. Stages and runs are content-addressed under OUT, so an
+    interrupted benchmark resumes and added seeds reuse everything else.
+    """
+    os.environ.setdefault("TQDM_DISABLE", "1")  # lerobot's per-file bars would bury ours
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark
+    from travdata.eval.benchmark.config_file import load_overrides
+    from travdata.eval.benchmark.studies import expand
+
+    expand(study)
+    prof = get_profile(profile)
+    if config is not None:
+        prof = prof.with_overrides(**load_overrides(config))
+    import torch
+
+    torch.set_num_threads(1)
+    cfg = BenchmarkConfig(
+        out=out, profile=prof, study=study, seeds=seeds, executor=executor, workers=workers, ray_address=ray_address
+    )
+    console = Console()
+    if progress:
+        columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        with Progress(*columns, console=console) as bars:
+            doc = run_benchmark(cfg, bars)
+    else:
+        doc = run_benchmark(cfg)
+    console.print(
+        f"{len(doc['runs'])} runs in {doc['wall_s'] / 60:.1f} min; wrote {out / 'results.json'}, "
+        f"{out / 'report.md'} and the PNGs"
+    )

@@ -82,7 +82,7 @@ def train_depth_planner(
     loop = LoopConfig(
         total_steps=profile.depth_steps,
         start_steps=profile.depth_start_steps,
-        eval_every=max(1, profile.depth_steps // profile.curve_points),
+        eval_every=-(-profile.depth_steps // profile.curve_points),
         eval_episodes=1,
         seed=seed,
     )

@@ -125,7 +125,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     if method == "bc":
         sampler = MixedSampler(offline, None, 1.0, seed)
         curve = []
-        every = max(1, profile.bc_steps // profile.curve_points)
+        every = -(-profile.bc_steps // profile.curve_points)
         metrics: dict[str, float] = {}
         for step in range(1, profile.bc_steps + 1):
             metrics = learner.update(sampler.sample(profile.batch))
@@ -148,7 +148,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         loop = LoopConfig(
             total_steps=profile.online_steps,
             start_steps=profile.start_steps,
-            eval_every=max(1, profile.online_steps // profile.curve_points),
+            eval_every=-(-profile.online_steps // profile.curve_points),
             eval_episodes=1,
             seed=seed,
         )

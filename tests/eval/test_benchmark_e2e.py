@@ -1,0 +1,102 @@
+"""`travdata benchmark methods` end to end on the tiny profile: real recording, conversion, relabelling,
+training and evaluation; then a resume that reuses everything, and a second study on the process pool."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from travdata.cli.app import app
+from travdata.schemas import validate
+from typer.testing import CliRunner
+
+from travdata.eval.benchmark.runner import RESULTS_FILE
+
+runner = CliRunner()
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def methods_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("bench")
+    args = [
+        "benchmark",
+        "methods",
+        "--study",
+        "methods",
+        "--profile",
+        "tiny",
+        "--seeds",
+        "1",
+        "--out",
+        str(out),
+        "--executor",
+        "inline",
+        "--no-progress",
+    ]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_results_follow_the_schema_and_cover_every_method(methods_run: Path) -> None:
+    doc = json.loads((methods_run / RESULTS_FILE).read_text())
+    validate(doc, "benchmark_results", "results.json")
+    assert sorted(r["spec"]["method"] for r in doc["runs"]) == ["bc", "rlpd", "sac", "sac_bc"]
+    for run in doc["runs"]:
+        assert set(run["scenes"]) == {"sparse", "dense", "unseen"}
+        assert run["offline_transitions"] > 10  # recorded, converted and relabelled frames, not a stub
+        assert all(len(ep["trajectory"]) > 2 for s in run["scenes"].values() for ep in s["episodes"])
+    assert doc["stages"]["depth_planner"]["curve"]
+
+
+def test_report_has_a_table_orderings_and_pictures(methods_run: Path) -> None:
+    text = (methods_run / "report.md").read_text()
+    assert "## Study: methods" in text and "| rlpd | dense |" in text and "reproduced" in text
+    for name in ("methods_curves.png", "methods_sparse_trajectories.png", "methods_unseen_trajectories.png"):
+        assert (methods_run / name).stat().st_size > 5000
+
+
+def test_rerun_resumes_without_training(methods_run: Path) -> None:
+    before = {p: p.stat().st_mtime_ns for p in (methods_run / "runs").glob("*/result.json")}
+    args = [
+        "benchmark",
+        "methods",
+        "--profile",
+        "tiny",
+        "--out",
+        str(methods_run),
+        "--executor",
+        "inline",
+        "--no-progress",
+    ]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    after = {p: p.stat().st_mtime_ns for p in (methods_run / "runs").glob("*/result.json")}
+    assert before == after and len(after) == 4
+
+
+def test_data_study_on_the_process_pool_reuses_the_shared_cell(methods_run: Path) -> None:
+    args = [
+        "benchmark",
+        "methods",
+        "--study",
+        "data",
+        "--profile",
+        "tiny",
+        "--out",
+        str(methods_run),
+        "--executor",
+        "process",
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    doc = json.loads((methods_run / RESULTS_FILE).read_text())
+    arms = {c["arm"]: r for r in doc["runs"] for c in r["cells"]}
+    assert set(arms) == {"mixed", "human", "depth"}
+    assert arms["human"]["offline_transitions"] < arms["mixed"]["offline_transitions"]
+    assert len(list((methods_run / "runs").glob("*/result.json"))) == 6  # mixed = the methods study's RLPD run

@@ -1,0 +1,141 @@
+"""Benchmark building blocks: content-addressed stages, history stacks, flat observations, online T, reports."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from travdata.errors import ConfigError
+from travdata.eval.agents import PlannerActionBounds, PlannerColumns, build_transitions
+from travdata.eval.benchmark.adapters import OnlineTerrainCost, far_as_max, flatten_observation
+from travdata.eval.benchmark.offline_data import stacked
+from travdata.eval.benchmark.paper import Ordering
+from travdata.eval.benchmark.profile import get_profile
+from travdata.eval.benchmark.report import check_ordering
+from travdata.eval.benchmark.store import MARKER, StageStore
+
+
+def test_stage_is_built_once_and_reused(tmp_path: Path) -> None:
+    store = StageStore(tmp_path)
+    calls = []
+
+    def build(out: Path) -> dict:
+        calls.append(out)
+        (out / "artifact.txt").write_text("x")
+        return {"n": 1}
+
+    first, marker = store.run("s", {"a": 1}, build)
+    again, _ = store.run("s", {"a": 1}, build)
+    assert first == again and len(calls) == 1 and marker["extra"] == {"n": 1}
+    assert (first / "artifact.txt").read_text() == "x"
+
+
+@pytest.mark.parametrize("other", [{"a": 2}, {"a": 1, "b": 0}])
+def test_stage_key_change_rebuilds(tmp_path: Path, other: dict) -> None:
+    store = StageStore(tmp_path)
+    a, _ = store.run("s", {"a": 1}, lambda out: None)
+    b, _ = store.run("s", other, lambda out: None)
+    assert a != b and (b / MARKER).exists()
+
+
+def test_interrupted_stage_is_not_taken_as_done(tmp_path: Path) -> None:
+    store = StageStore(tmp_path)
+
+    def crash(out: Path) -> None:
+        (out / "half.txt").write_text("half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        store.run("s", {"a": 1}, crash)
+    assert not store.done("s", {"a": 1})
+    path, _ = store.run("s", {"a": 1}, lambda out: None)
+    assert not (path / "half.txt").exists()
+
+
+def test_history_stack_repeats_the_first_frame_and_stays_in_its_episode() -> None:
+    per_frame = np.arange(10, dtype=np.float32)[:, None] * np.ones((1, 2), np.float32)  # row i -> (i, i)
+    episode = np.array([0, 0, 0, 0, 1, 1, 1, 1, 1, 1])
+    frame = np.array([0, 1, 2, 3, 0, 1, 2, 3, 4, 5])
+    out = stacked(per_frame, episode, frame, 3)
+    assert out.shape == (10, 6)
+    assert out[0].tolist() == [0, 0, 0, 0, 0, 0]  # frames -2, -1 repeat frame 0
+    assert out[3].tolist() == [1, 1, 2, 2, 3, 3]
+    assert out[4].tolist() == [4, 4, 4, 4, 4, 4]  # the second episode never reads the first
+    assert out[9].tolist() == [7, 7, 8, 8, 9, 9]
+
+
+def test_online_observation_has_the_offline_layout() -> None:
+    """The same state gives the same vector from the env path and from build_transitions."""
+    delta = (0.2, 0.15, 0.4)
+    emb = np.array([[0.5, -0.5], [0.25, 0.75]], np.float32)
+    cols = PlannerColumns(
+        velocity=np.array([[0.1, 0.0, 0.2], [0.3, 0.05, -0.1]]),
+        pose=np.array([[0.0, 0.0, 0.0], [0.1, 0.0, np.pi / 2]]),
+        goal=np.array([[2.0, 1.0], [2.0, 1.0]]),
+        command=np.array([[0.0, 0.0, 0.0], [0.1, 0.15, -0.2]]),
+        reward=np.zeros(2),
+        done=np.zeros(2, bool),
+        episode_index=np.zeros(2, int),
+        frame_index=np.arange(2),
+    )
+    t = build_transitions(cols, PlannerActionBounds(delta), emb)
+    obs_env = {
+        "depth": emb[1],
+        "velocity": cols.velocity[1],
+        "prev_action": cols.command[1] - cols.command[0],  # the env reports the applied physical change
+        "goal": np.array([1.0, -1.9]),  # goal (2, 1) from (0.1, 0) at yaw 90 degrees, in the body frame
+    }
+    flat = flatten_observation(obs_env, delta, use_depth=True, use_rgb=False)
+    np.testing.assert_allclose(flat, t["next_obs"][0], atol=1e-6)
+
+
+def test_far_depth_reads_as_maximum_range() -> None:
+    d = far_as_max(np.array([[0.0, 2.0, np.nan]]))
+    assert np.isinf(d[0, 0]) and d[0, 1] == 2.0 and np.isinf(d[0, 2])
+
+
+def test_online_tracking_cost_is_the_command_velocity_gap() -> None:
+    from travdata.label.compose import TrackSpec
+    from travdata.label.estimator_file import EstimatorFile
+    from travdata.sim.camera import CameraConfig
+    from travdata.sim.planner_env import PlannerEnv, PlannerEnvConfig
+
+    cost = OnlineTerrainCost(EstimatorFile(method="tracking", track=TrackSpec()))
+    env = PlannerEnv(PlannerEnvConfig(camera=CameraConfig(width=16, height=12), n_depth=1, n_rgb=0))
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.array([0.2, 0.0, 0.0], np.float32))
+        t = cost(env.world)
+        gap = np.linalg.norm(env.world.controller.command[:2] - env.world.body_velocity()[:2])
+        assert t == pytest.approx(gap, rel=1e-6)
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("better", "worse", "higher", "expected"),
+    [(1.0, 2.0, False, "yes"), (2.0, 1.0, False, "no"), (2.0, 1.0, True, "yes"), (1.0, 1.0, False, "tie")],
+)
+def test_ordering_verdict(better: float, worse: float, higher: bool, expected: str) -> None:
+    values = {"s": {"a": {"dense": {"m": [better]}}, "b": {"dense": {"m": [worse]}}}}
+    verdict, _ = check_ordering(Ordering("s", "dense", "m", "a", "b", higher), values)
+    assert verdict == expected
+
+
+def test_profile_overrides_refuse_unknown_fields() -> None:
+    with pytest.raises(ConfigError, match="unknown profile fields"):
+        get_profile("quick").with_overrides(online_stepz=3)
+
+
+def test_config_file_is_validated(tmp_path: Path) -> None:
+    from travdata.eval.benchmark.config_file import load_overrides
+
+    good = tmp_path / "good.yaml"
+    good.write_text("online_steps: 50\nhidden: [16, 16]\n")
+    assert load_overrides(good) == {"online_steps": 50, "hidden": (16, 16)}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(json.dumps({"online_step": 50}))
+    with pytest.raises(ConfigError, match="benchmark_config schema"):
+        load_overrides(bad)
