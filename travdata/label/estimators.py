@@ -60,7 +60,7 @@ def check_features(requirements: Mapping[str, int], available: Mapping[str, tupl
             f"{where} does not fit the estimator:\n  - "
             + "\n  - ".join(problems)
             + "\n(convert the logs with the topics that provide them, or use an estimator whose critic input "
-            "spec matches this dataset, e.g. --estimator with method 'tracking')"
+            "spec matches this dataset, or a baseline that needs only velocities: --estimator builtin:tracking)"
         )
 
 
