@@ -100,3 +100,13 @@ def test_missing_features_exit_2_with_one_line_naming_them(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert "missing feature 'observation.odometry.twist'" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_estimator_fit_command_writes_the_file_and_report(tmp_path):
+    out, report = tmp_path / "est.safetensors", tmp_path / "fit.json"
+    result = _run(
+        "estimator", "fit", "--method", "sysid", "--episodes", "3", "--episode-s", "2", "--out", out, "--report", report
+    )
+    assert result.exit_code == 0, result.output
+    assert load_estimator(out).estimator.method == "sysid"
+    assert '"r2_friction_test"' in report.read_text()
