@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 from travdata.eval.agents.buffers import MixedSampler, ReplayBuffer
+from travdata.eval.agents.offline import PLANNER_STATE_DIM, PlannerActionBounds, flatten_planner_obs
 from travdata.eval.agents.protocol import Learner
 
 
@@ -31,6 +32,25 @@ class LoopConfig:
     """Episodes per evaluation, deterministic actions."""
     seed: int = 0
     """Seed of the environment resets and of the warm-up actions."""
+
+
+class FlatPlannerObservation(gym.ObservationWrapper):
+    """travdata.sim's PlannerEnv with its Dict observation flattened to the offline buffer's layout.
+
+    Use it with frame encoders plugged into the env (embeddings, not raw frames). The planner bounds come
+    from the env's action space, so the previous action is scaled exactly as `build_transitions` scales it.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.bounds = PlannerActionBounds(tuple(float(h) for h in env.action_space.high))
+        spaces = env.observation_space.spaces
+        size = sum(int(np.prod(spaces[k].shape)) for k in ("depth", "rgb") if k in spaces) + PLANNER_STATE_DIM
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+
+    def observation(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """The flat vector [depth emb, rgb emb, velocity, previous action in [-1, 1], goal]."""
+        return flatten_planner_obs(observation, self.bounds)
 
 
 def to_env_action(action: np.ndarray, space: gym.spaces.Box) -> np.ndarray:
@@ -91,4 +111,4 @@ def run_online(
     return curve
 
 
-__all__ = ["LoopConfig", "evaluate", "run_online", "to_env_action"]
+__all__ = ["FlatPlannerObservation", "LoopConfig", "evaluate", "run_online", "to_env_action"]
