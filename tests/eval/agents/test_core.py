@@ -213,3 +213,15 @@ def test_switches_change_the_update(field: str) -> None:
     base = rlpd(**TINY)
     (a, sa), (b, sb) = make(base), make(SACConfig(**{**base.__dict__, field: not getattr(base, field)}))
     assert a.update(sa.sample(a.batch_rows))["losses/critic"] != b.update(sb.sample(b.batch_rows))["losses/critic"]
+
+
+@pytest.mark.parametrize("name", ["sac", "bc"])
+def test_checkpoint_missing_an_entry_is_a_checkpoint_error(name: str, tmp_path: Path) -> None:
+    learner, _ = make(CONFIGS[name])
+    learner.save(tmp_path / "ckpt")
+    state = json.loads((tmp_path / "ckpt" / "state.json").read_text())
+    assert state["travdata_version"] != ""
+    del state["obs_dim"]
+    (tmp_path / "ckpt" / "state.json").write_text(json.dumps(state))
+    with pytest.raises(CheckpointError, match="obs_dim"):
+        load_learner(tmp_path / "ckpt")

@@ -13,6 +13,7 @@ from travdata.eval.agents.checkpoint import (
     load_module,
     load_optimizer,
     optimizer_tensors,
+    reading,
     save_checkpoint,
 )
 from travdata.eval.agents.config import BCConfig, config_from_dict, config_to_dict
@@ -83,16 +84,17 @@ class BCLearner:
     def load(cls, path: Path, device: str = "cpu") -> BCLearner:
         """Rebuild a learner from `save`'s directory."""
         tensors, state = load_checkpoint(path)
-        if state.get("learner") != "BCLearner":
-            raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a BCLearner")
-        config = config_from_dict(state["config"], str(path))
-        if not isinstance(config, BCConfig):
-            raise CheckpointError(f"{path}: config kind {type(config).__name__} is not BCConfig")
-        learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device)
-        load_module(learner.actor, tensors, "actor", Path(path))
-        load_optimizer(learner.actor_opt, tensors, "actor_opt", state["optimizers"]["actor_opt"])
-        learner.generator.set_state(tensors["generator"])
-        learner.steps = int(state["steps"])
+        with reading(Path(path)):
+            if state.get("learner") != "BCLearner":
+                raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a BCLearner")
+            config = config_from_dict(state["config"], str(path))
+            if not isinstance(config, BCConfig):
+                raise CheckpointError(f"{path}: config kind {type(config).__name__} is not BCConfig")
+            learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device)
+            load_module(learner.actor, tensors, "actor", Path(path))
+            load_optimizer(learner.actor_opt, tensors, "actor_opt", state["optimizers"]["actor_opt"])
+            learner.generator.set_state(tensors["generator"])
+            learner.steps = int(state["steps"])
         return learner
 
 

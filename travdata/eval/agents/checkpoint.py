@@ -7,6 +7,9 @@ moments and the learner's random generator are saved too, so a resumed run conti
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +56,8 @@ def save_checkpoint(path: Path, tensors: dict[str, torch.Tensor], state: dict[st
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     save_file({k: v.detach().contiguous().cpu() for k, v in tensors.items()}, str(path / TENSORS_FILE))
-    (path / STATE_FILE).write_text(json.dumps({"format": FORMAT, **state}, indent=1))
+    meta = {"format": FORMAT, "travdata_version": travdata_version()}
+    (path / STATE_FILE).write_text(json.dumps(meta | state, indent=1))
 
 
 def load_checkpoint(path: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
@@ -70,6 +74,25 @@ def load_checkpoint(path: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"{path / STATE_FILE}: format tag is not '{FORMAT}'; not a travdata learner")
     return tensors, state
+
+
+@contextmanager
+def reading(path: Path) -> Iterator[None]:
+    """Turn a missing or malformed entry met while rebuilding a learner into a CheckpointError."""
+    try:
+        yield
+    except (KeyError, TypeError, ValueError, IndexError) as err:
+        raise CheckpointError(
+            f"{path}: checkpoint entry missing or malformed ({err!r}); re-save it with Learner.save"
+        ) from err
+
+
+def travdata_version() -> str:
+    """The installed travdata version, written into every checkpoint."""
+    try:
+        return metadata.version("travdata")
+    except metadata.PackageNotFoundError:
+        return "unknown"
 
 
 def load_module(module: torch.nn.Module, tensors: dict[str, torch.Tensor], prefix: str, where: Path) -> None:
@@ -89,5 +112,6 @@ __all__ = [
     "load_module",
     "load_optimizer",
     "optimizer_tensors",
+    "reading",
     "save_checkpoint",
 ]

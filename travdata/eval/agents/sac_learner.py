@@ -22,6 +22,7 @@ from travdata.eval.agents.checkpoint import (
     load_module,
     load_optimizer,
     optimizer_tensors,
+    reading,
     save_checkpoint,
 )
 from travdata.eval.agents.config import SACConfig, config_from_dict, config_to_dict
@@ -202,26 +203,27 @@ class SACLearner:
     def load(cls, path: Path, device: str = "cpu") -> SACLearner:
         """Rebuild a learner from `save`'s directory, optimiser and generator state included."""
         tensors, state = load_checkpoint(path)
-        if state.get("learner") != "SACLearner":
-            raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a SACLearner")
-        config = config_from_dict(state["config"], str(path))
-        if not isinstance(config, SACConfig):
-            raise CheckpointError(f"{path}: config kind {type(config).__name__} is not SACConfig")
-        encoder = None
-        if state.get("encoder") is not None:
-            from travdata.eval.encoders import ImageStateEncoder  # lazy: encoders imports this package
+        with reading(Path(path)):
+            if state.get("learner") != "SACLearner":
+                raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a SACLearner")
+            config = config_from_dict(state["config"], str(path))
+            if not isinstance(config, SACConfig):
+                raise CheckpointError(f"{path}: config kind {type(config).__name__} is not SACConfig")
+            encoder = None
+            if state.get("encoder") is not None:
+                from travdata.eval.encoders import ImageStateEncoder  # lazy: encoders imports this package
 
-            try:
-                encoder = ImageStateEncoder.from_description(state["encoder"])
-            except (KeyError, TypeError, ValueError) as err:
-                raise CheckpointError(f"{path}: encoder description does not fit ({err})") from err
-        learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device, encoder=encoder)
-        for name in learner._modules():
-            load_module(getattr(learner, name), tensors, name, Path(path))
-        for name in ("actor_opt", "critic_opt", "temperature_opt"):
-            load_optimizer(getattr(learner, name), tensors, name, state["optimizers"][name])
-        learner.generator.set_state(tensors["generator"])
-        learner.steps = int(state["steps"])
+                try:
+                    encoder = ImageStateEncoder.from_description(state["encoder"])
+                except (KeyError, TypeError, ValueError) as err:
+                    raise CheckpointError(f"{path}: encoder description does not fit ({err})") from err
+            learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device, encoder=encoder)
+            for name in learner._modules():
+                load_module(getattr(learner, name), tensors, name, Path(path))
+            for name in ("actor_opt", "critic_opt", "temperature_opt"):
+                load_optimizer(getattr(learner, name), tensors, name, state["optimizers"][name])
+            learner.generator.set_state(tensors["generator"])
+            learner.steps = int(state["steps"])
         return learner
 
 
