@@ -99,7 +99,11 @@ def rlpd(**overrides: Any) -> SACConfig:
 
 
 def rlpd_droq(**overrides: Any) -> SACConfig:
-    """The paper's planner learner: RLPD with DroQ critics (dropout 0.01 + LayerNorm) at UTD 20."""
+    """The paper's planner learner: RLPD with DroQ critics (dropout 0.01 + LayerNorm) at UTD 20.
+
+    The ensemble stays RLPD's 10 critics (2 in the target); DroQ on its own uses 2 critics, which is
+    `rlpd_droq(num_qs=2)`. The paper names both methods without saying which ensemble size it kept.
+    """
     return SACConfig(**({"utd_ratio": 20, "critic_dropout": 0.01} | overrides))
 
 
