@@ -54,7 +54,7 @@ def test_sac_solves_pendulum() -> None:
 
 @pytest.mark.slow
 def test_rlpd_solves_pendulum_online() -> None:
-    returns = train_pendulum(rlpd(utd_ratio=2, offline_ratio=0.0, **SMALL), 2250, 500, None, seed=0)
+    returns = train_pendulum(rlpd(utd_ratio=2, offline_ratio=0.0, **SMALL), 2000, 500, None, seed=0)
     assert returns[0] < -700
     assert max(returns) > -250, returns
 
