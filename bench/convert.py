@@ -33,7 +33,7 @@ def main() -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from rosbags.highlevel import AnyReader
 
-    from travdata.io.convert_log import ConvertOptions, depth_encoder_config
+    from travdata.io.convert_log import ConvertOptions, create_lossless_writer, depth_encoder_config
     from travdata.io.convert_many import convert_logs, quiet_encoders
     from travdata.io.dataset_features import DepthStorage
     from travdata.io.mapping import load_mapping
@@ -87,9 +87,8 @@ def main() -> None:
     enc_root = work / "encode_only"
     shutil.rmtree(enc_root, ignore_errors=True)
     t = time.perf_counter()
-    ds = LeRobotDataset.create("local/encode_only", fps=round(args.fps), features=feats, root=enc_root,
-                               use_videos=True, streaming_encoding=True,
-                               depth_encoder=depth_encoder_config(depth.max_m))
+    ds = create_lossless_writer(LeRobotDataset, "local/encode_only", fps=round(args.fps), features=feats,
+                                root=enc_root, depth_encoder=depth_encoder_config(depth.max_m))
     for i in range(frames):
         ds.add_frame({"observation.images.rgb": rgb[i], "observation.images.depth": dep[i], "task": "t"})
     ds.save_episode()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import logging
+import shutil
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -96,6 +98,38 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     )
 
 
+def create_lossless_writer(dataset_cls, repo_id: str, **kwargs):  # noqa: ANN001, ANN201
+    """LeRobotDataset.create with streaming video encoding that waits for the encoder instead of dropping frames.
+
+    LeRobot's streaming encoder is built for live recording: when its queue is full it drops the frame and
+    logs a warning. Converting a log is offline, so waiting is right; travdata replaces the encoder's feed with
+    a blocking one. If a future LeRobot changes those internals, it falls back to non-streaming encoding
+    (images first, then video at save_episode), which is slower but equally lossless.
+    """
+    dataset = dataset_cls.create(repo_id, use_videos=True, streaming_encoding=True, **kwargs)
+    encoder = getattr(getattr(dataset, "writer", None), "_streaming_encoder", None)
+    queues = getattr(encoder, "_frame_queues", None)
+    threads = getattr(encoder, "_threads", None)
+    if encoder is None and not dataset.meta.video_keys:
+        return dataset
+    if encoder is None or not isinstance(queues, dict) or not isinstance(threads, dict):
+        shutil.rmtree(kwargs["root"], ignore_errors=True)
+        return dataset_cls.create(repo_id, use_videos=True, streaming_encoding=False, **kwargs)
+    original_feed = encoder.feed_frame
+
+    def blocking_feed(video_key: str, image: np.ndarray) -> None:
+        frame_queue = queues.get(video_key)
+        while frame_queue is not None and frame_queue.full():
+            thread = threads.get(video_key)
+            if thread is not None and not thread.is_alive():
+                break  # let the original raise the encoder thread's error
+            time.sleep(0.002)
+        original_feed(video_key, image)
+
+    encoder.feed_frame = blocking_feed
+    return dataset
+
+
 def depth_encoder_config(max_m: float):
     """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265."""
     from lerobot.configs.video import DepthEncoderConfig
@@ -110,9 +144,9 @@ def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOption
 
     logging.getLogger("lerobot").setLevel(logging.WARNING)
     depth_video = options.depth.fmt == "video" and DEPTH in features
-    dataset = LeRobotDataset.create(
-        repo_id, fps=round(options.fps), features=features, root=out_dir, robot_type=options.robot_type,
-        use_videos=True, streaming_encoding=True,
+    dataset = create_lossless_writer(
+        LeRobotDataset, repo_id, fps=round(options.fps), features=features, root=out_dir,
+        robot_type=options.robot_type,
         depth_encoder=depth_encoder_config(options.depth.max_m) if depth_video else None,
     )
     frames = _frame_stream(reader, plan, on_message)
@@ -134,6 +168,9 @@ def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOption
                     frame[DEPTH] = depth[..., None]
                 dataset.add_frame(frame)
             dataset.save_episode()
+            dropped = getattr(getattr(dataset.writer, "_streaming_encoder", None), "_dropped_frames", None) or {}
+            if any(dropped.values()):
+                raise CorruptLogError(f"the video encoder dropped frames {dropped}; conversion aborted")
     finally:
         dataset.finalize()
 
