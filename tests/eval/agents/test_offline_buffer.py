@@ -57,6 +57,16 @@ def test_transition_count_and_episode_boundaries(lengths: list[int]) -> None:
     np.testing.assert_array_equal(np.flatnonzero(t["done"]), np.cumsum([k - 1 for k in lengths]) - 1)
 
 
+def test_reward_and_done_are_those_of_the_frame_the_action_leads_to() -> None:
+    """An arrival at frame 2 of 5: its reward (with the bonus) and done land on transition 1 (frame 1 -> 2)."""
+    cols = make_columns([5])
+    done = np.array([False, False, True, False, True])
+    cols = PlannerColumns(**{k: getattr(cols, k) for k in cols.__dataclass_fields__} | {"done": done})
+    t = build_transitions(cols, BOUNDS)
+    np.testing.assert_array_equal(t["reward"], cols.reward[1:])
+    np.testing.assert_array_equal(t["done"], [0.0, 1.0, 0.0, 1.0])
+
+
 def test_action_is_clamped_change_of_command_and_reappears_as_previous_action() -> None:
     cols = make_columns([6])
     t = build_transitions(cols, BOUNDS)
