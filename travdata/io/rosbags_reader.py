@@ -114,7 +114,7 @@ class _Deserializer:
 
     __slots__ = ("_func", "_msgtype", "_raw", "_source", "_t_ns", "_topic")
 
-    def __init__(self, func, raw: bytes, msgtype: str, source: Path, topic: str, t_ns: int) -> None:  # noqa: ANN001
+    def __init__(self, func, raw: bytes, msgtype: str, source: Path, topic: str, t_ns: int) -> None:
         self._func, self._raw, self._msgtype = func, raw, msgtype
         self._source, self._topic, self._t_ns = source, topic, t_ns
 
