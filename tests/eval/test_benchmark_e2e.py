@@ -100,3 +100,31 @@ def test_data_study_on_the_process_pool_reuses_the_shared_cell(methods_run: Path
     assert set(arms) == {"mixed", "human", "depth"}
     assert arms["human"]["offline_transitions"] < arms["mixed"]["offline_transitions"]
     assert len(list((methods_run / "runs").glob("*/result.json"))) == 6  # mixed = the methods study's RLPD run
+
+
+def test_inputs_study_on_a_local_ray_instance(methods_run: Path) -> None:
+    pytest.importorskip("ray", reason="the Ray executor needs `pip install travdata[ray]`")
+    args = [
+        "benchmark",
+        "methods",
+        "--study",
+        "inputs",
+        "--profile",
+        "tiny",
+        "--out",
+        str(methods_run),
+        "--executor",
+        "ray",
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    doc = json.loads((methods_run / RESULTS_FILE).read_text())
+    arms = {c["arm"]: r for r in doc["runs"] for c in r["cells"]}
+    assert set(arms) == {"rgbd", "depth", "rgb"}
+    dims = {arm: r["obs_dim"] for arm, r in arms.items()}
+    state = 8  # velocity, previous action, goal
+    assert dims["rgbd"] - state == (dims["depth"] - state) + (dims["rgb"] - state)
+    assert all(set(r["scenes"]) == {"sparse", "dense", "unseen"} for r in arms.values())
