@@ -39,6 +39,9 @@ def methods_cmd(
     config: Path | None = typer.Option(
         None, "--config", help="YAML file of profile overrides (schema: schemas/benchmark_config.schema.json)."
     ),
+    device: str = typer.Option(
+        "cpu", "--device", help="Torch device of the learners, e.g. cuda (the simulation stays on the CPU)."
+    ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Draw progress bars."),
 ) -> None:
     """Run the paper's pipeline end to end: depth planner, recorded/converted/relabelled data, learners, test scenes.

@@ -55,7 +55,7 @@ def stage_key(profile: BenchmarkProfile, seed: int) -> dict[str, Any]:
 
 
 def train_depth_planner(
-    out: Path, profile: BenchmarkProfile, seed: int, on_step: Callable[[], None] | None = None
+    out: Path, profile: BenchmarkProfile, seed: int, on_step: Callable[[], None] | None = None, device: str = "cpu"
 ) -> dict[str, Any]:
     """Train the depth planner online in the training scene; write its artifacts into `out`.
 
@@ -76,9 +76,9 @@ def train_depth_planner(
     eval_cfg = env_config(profile, TRAIN_SCENE, terrain=False, episode_s=profile.curve_episode_s)
     eval_env = FlatPlannerEnv(PlannerEnv(eval_cfg), depth_trunk=trunk, goal_indices=(0,))
     config = sac(hidden_dims=profile.hidden, batch_size=profile.depth_batch, seed=seed)
-    learner = SACLearner(trunk.obs_dim, 3, config, encoder=trunk)
+    learner = SACLearner(trunk.obs_dim, 3, config, device, encoder=trunk)
     online = ReplayBuffer(trunk.obs_dim, 3, profile.depth_steps)
-    sampler = MixedSampler(None, online, 0.0, seed)
+    sampler = MixedSampler(None, online, 0.0, seed, device=device)
     loop = LoopConfig(
         total_steps=profile.depth_steps,
         start_steps=profile.depth_start_steps,
@@ -101,7 +101,7 @@ class DepthPlannerPolicy:
     def __init__(self, stage_dir: Path, profile: BenchmarkProfile) -> None:
         from travdata.eval.agents import load_learner
 
-        self.learner = load_learner(Path(stage_dir) / PLANNER_DIR)
+        self.learner = load_learner(Path(stage_dir) / PLANNER_DIR)  # on the CPU: recording runs there
         self.trunk = self.learner.encoder  # type: ignore[attr-defined]
         self.max_delta = np.asarray(profile.max_delta, np.float32)
 

@@ -70,6 +70,7 @@ def markdown(doc: dict[str, Any]) -> str:
         "episodes with obstacles), success (goal reached in time). Paper figures are given where the paper "
         "states them in its text (its bar charts are not readable as numbers).",
     ]
+    lines += _stage_lines(doc)
     for study in values:
         lines += [
             "",
@@ -108,6 +109,39 @@ def markdown(doc: dict[str, Any]) -> str:
         lines += ["", f"![learning curves]({study}_curves.png)", ""]
         lines += [f"![{s}]({study}_{s}_trajectories.png)" for s in TEST_SCENES]
     return "\n".join(lines) + "\n"
+
+
+def _stage_lines(doc: dict[str, Any]) -> list[str]:
+    """What Stages 2 and 3 produced: the depth planner's curve and the recorded demonstrations."""
+    stages = doc["stages"]
+    curve = ", ".join(f"{pt['eval/return']:.1f}" for pt in stages["depth_planner"]["curve"])
+    lines = [
+        "",
+        "## Stages 2 and 3",
+        "",
+        f"Depth-only planner (SAC, r_goal + r_FoV + r_collision), evaluation return along training: {curve}.",
+        "",
+        "| log | demonstrator | seconds | goals reached | pool time (s) | collisions |",
+        "|---|---|---|---|---|---|",
+    ]
+    for log in stages["logs"]:
+        lines.append(
+            f"| {log['name']} | {log['demonstrator']} | {log['seconds']:.0f} | {log['goals_reached']} | "
+            f"{log['pool_time_s']:.1f} | {log['collisions']} |"
+        )
+    for cell, summary in stages.get("relabelled", {}).items():
+        lines.append("")
+        lines.append(
+            f"Relabelled `{cell}` (source/estimator): {summary['frames']} frames, mean T "
+            f"{summary['mean_cost']:.3f}, mean w1 {summary['mean_weight']:.2f}."
+        )
+    if doc["seeds"] < 3 or doc["profile"]["name"] != "paper":
+        lines += [
+            "",
+            f"Note: profile `{doc['profile']['name']}` with {doc['seeds']} seed(s) is far below the "
+            "paper's budgets; a '± 0.00' means one seed, and orderings at this scale are indicative only.",
+        ]
+    return lines
 
 
 def plot_curves(doc: dict[str, Any], study: str, out: Path) -> Path:

@@ -42,6 +42,8 @@ class BenchmarkConfig:
     workers: int = 2
     """Parallel runs."""
     ray_address: str | None = None
+    device: str = "cpu"
+    """Torch device of the learners (cuda where a GPU is available; simulation stays on the CPU)."""
     stage_seed: int = 0
     """Seed of the depth planner and the recordings (shared by all runs)."""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -96,7 +98,9 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         done=store.done("depth_planner", depth_key),
     )
     depth_dir, depth_marker = store.run(
-        "depth_planner", depth_key, lambda o: D.train_depth_planner(o, profile, config.stage_seed, task.step)
+        "depth_planner",
+        depth_key,
+        lambda o: D.train_depth_planner(o, profile, config.stage_seed, task.step, config.device),
     )
     task.finish()
 
@@ -127,6 +131,7 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
             prepared[(cell.source, cell.estimator)],
             data.embeddings_key(cell.source, cell.estimator),
         )
+        spec["device"] = config.device
         runs.setdefault(spec["run_id"], spec)
         membership.setdefault(spec["run_id"], []).append({"study": cell.study, "arm": cell.arm})
     results: dict[str, dict[str, Any]] = {}
@@ -158,6 +163,7 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         "study": config.study,
         "seeds": config.seeds,
         "executor": config.executor,
+        "device": config.device,
         "profile": profile.to_dict(),
         "machine": {
             "platform": platform.platform(),
@@ -172,6 +178,10 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
                 "curve": depth_marker["extra"]["curve"],
             },
             "logs": store.info("logs", data.logs_key)["extra"]["logs"],
+            "relabelled": {
+                f"{src}/{est}": store.info("relabel", data.relabelled_key(src, est))["extra"]["summary"]
+                for src, est in needed
+            },
         },
         "runs": [{**results[rid], "cells": membership[rid]} for rid in runs],
     }

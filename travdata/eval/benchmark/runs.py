@@ -113,7 +113,8 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     offline = offline_arrays(spec, profile)
     encoders = _encoders(spec)
     config = learner_config(method, profile, seed)
-    learner = make_learner(config, offline.obs_dim, 3)
+    device = spec.get("device", "cpu")
+    learner = make_learner(config, offline.obs_dim, 3, device=device)
     cost = OnlineTerrainCost(load_estimator(Path(spec["estimator_file"])).estimator)
     curve_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb, episode_s=profile.curve_episode_s)
     eval_env = FlatPlannerEnv(
@@ -123,7 +124,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         on_step=progress.step,
     )
     if method == "bc":
-        sampler = MixedSampler(offline, None, 1.0, seed)
+        sampler = MixedSampler(offline, None, 1.0, seed, device=device)
         curve = []
         every = -(-profile.bc_steps // profile.curve_points)
         metrics: dict[str, float] = {}
@@ -144,7 +145,9 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             on_step=progress.step,
         )
         online = ReplayBuffer(offline.obs_dim, 3, profile.online_steps)
-        sampler = MixedSampler(offline if config.offline_ratio > 0 else None, online, config.offline_ratio, seed)
+        sampler = MixedSampler(
+            offline if config.offline_ratio > 0 else None, online, config.offline_ratio, seed, device=device
+        )
         loop = LoopConfig(
             total_steps=profile.online_steps,
             start_steps=profile.start_steps,
