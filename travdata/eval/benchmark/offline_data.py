@@ -116,8 +116,13 @@ def make_estimator_file(out: Path, name: str, profile: BenchmarkProfile) -> dict
         return {"method": "value", "sha256": loaded.sha256}
     if name not in ESTIMATORS:
         raise ConfigError(f"unknown estimator {name!r}; choose one of {ESTIMATORS}")
-    episodes = 6 if profile.name != "paper" else 24
-    result = fit_estimator(EstimatorFitConfig(method=name, episodes=episodes, episode_s=6.0), target)
+    # The fit's own defaults (24 episodes of 8 s, as for the shipped estimator); tiny keeps CI fast.
+    fit = (
+        EstimatorFitConfig(method=name, episodes=6, episode_s=6.0)
+        if profile.name == "tiny"
+        else EstimatorFitConfig(method=name)
+    )
+    result = fit_estimator(fit, target)
     return {"method": name, "sha256": result.sha256, "report": result.report}
 
 
@@ -205,7 +210,10 @@ class OfflineData:
         )[0]
 
     def estimator_key(self, name: str) -> dict:
-        return {"stage": "estimator", "version": 1, "name": name, "paper": self.profile.name == "paper"}
+        key: dict[str, Any] = {"stage": "estimator", "version": 1, "name": name, "paper": self.profile.name == "paper"}
+        if name == "sysid":  # only SysID is fitted here; its rollout budget is part of its identity
+            key["fit"] = "6x6s" if self.profile.name == "tiny" else "24x8s"
+        return key
 
     def estimator(self, name: str) -> Path:
         out = self.store.run(
