@@ -21,12 +21,17 @@ fi
 if [ ! -x .venv/bin/python ]; then
     PYTHON="${PYTHON:-}"
     if [ -z "$PYTHON" ]; then
-        if command -v pyenv >/dev/null 2>&1 && pyenv versions --bare | grep -q '^3\.12'; then
-            export PYENV_VERSION="$(pyenv versions --bare | grep '^3\.12' | tail -1)"
+        if command -v pyenv >/dev/null 2>&1; then
+            py312="$(pyenv versions --bare 2>/dev/null | grep '^3\.12' | tail -1 || true)"
+            if [ -n "$py312" ]; then export PYENV_VERSION="$py312"; fi
         fi
         PYTHON=python3.12
     fi
-    echo "setup: creating .venv with $($PYTHON --version)"
+    if ! "$PYTHON" --version >/dev/null 2>&1; then
+        echo "setup: $PYTHON not found; install Python 3.12 or set PYTHON=/path/to/python3.12" >&2
+        exit 1
+    fi
+    echo "setup: creating .venv with $("$PYTHON" --version)"
     "$PYTHON" -m venv .venv
     .venv/bin/python -m pip install -q --upgrade pip
 fi
