@@ -120,8 +120,15 @@ def test_online_tracking_cost_is_the_command_velocity_gap() -> None:
 )
 def test_ordering_verdict(better: float, worse: float, higher: bool, expected: str) -> None:
     values = {"s": {"a": {"dense": {"m": [better]}}, "b": {"dense": {"m": [worse]}}}}
-    verdict, _ = check_ordering(Ordering("s", "dense", "m", "a", "b", higher), values)
-    assert verdict == expected
+    verdict, _, significance = check_ordering(Ordering("s", "dense", "m", "a", "b", higher), values)
+    assert verdict == expected and significance == "n<2"
+
+
+@pytest.mark.parametrize(("worse", "expected"), [([2.0, 2.1, 1.9], "yes"), ([1.0, 3.0, 0.5], "no")])
+def test_ordering_significance_uses_the_seed_spread(worse: list[float], expected: str) -> None:
+    values = {"s": {"a": {"dense": {"m": [1.0, 1.1, 0.9]}}, "b": {"dense": {"m": worse}}}}
+    verdict, _, significance = check_ordering(Ordering("s", "dense", "m", "a", "b"), values)
+    assert verdict == "yes" and significance == expected
 
 
 def test_profile_overrides_refuse_unknown_fields() -> None:

@@ -34,18 +34,27 @@ def _fmt(values: list[float]) -> str:
     return f"{np.mean(values):.2f} ± {std:.2f}"
 
 
-def check_ordering(o: Ordering, values: dict) -> tuple[str, str]:
-    """('yes' | 'no' | 'tie' | 'n/a', detail) for one ordering against seed means."""
+def check_ordering(o: Ordering, values: dict) -> tuple[str, str, str]:
+    """(verdict, detail, significance) for one ordering against the seed means.
+
+    verdict is 'yes' | 'no' | 'tie' | 'n/a'; significance is 'n<2' with fewer than two seeds per arm,
+    otherwise whether the gap exceeds twice its standard error (sqrt(s_a^2/n_a + s_b^2/n_b)).
+    """
     arms = values.get(o.study, {})
     a = arms.get(o.better, {}).get(o.scene, {}).get(o.metric, [])
     b = arms.get(o.worse, {}).get(o.scene, {}).get(o.metric, [])
     if not a or not b:
-        return "n/a", "arm not run"
+        return "n/a", "arm not run", "-"
     ma, mb = float(np.mean(a)), float(np.mean(b))
     detail = f"{ma:.2f} vs {mb:.2f}"
+    if len(a) < 2 or len(b) < 2:
+        significance = "n<2"
+    else:
+        se = float(np.sqrt(np.var(a, ddof=1) / len(a) + np.var(b, ddof=1) / len(b)))
+        significance = "yes" if abs(ma - mb) > 2.0 * se else "no"
     if np.isclose(ma, mb, atol=1e-9):
-        return "tie", detail
-    return ("yes" if (ma > mb) == o.higher else "no"), detail
+        return "tie", detail, significance
+    return ("yes" if (ma > mb) == o.higher else "no"), detail, significance
 
 
 def markdown(doc: dict[str, Any]) -> str:
@@ -98,14 +107,14 @@ def markdown(doc: dict[str, Any]) -> str:
         if orderings:
             lines += [
                 "",
-                "Paper's orderings:",
+                "Paper's orderings (significant: the gap exceeds 2 standard errors over seeds):",
                 "",
-                "| claim | reproduced | ours | paper's source |",
-                "|---|---|---|---|",
+                "| claim | reproduced | ours | significant | paper's source |",
+                "|---|---|---|---|---|",
             ]
             for o in orderings:
-                verdict, detail = check_ordering(o, values)
-                lines.append(f"| {o.describe()} | {verdict} | {detail} | {o.source} |")
+                verdict, detail, significance = check_ordering(o, values)
+                lines.append(f"| {o.describe()} | {verdict} | {detail} | {significance} | {o.source} |")
         lines += ["", f"![learning curves]({study}_curves.png)", ""]
         lines += [f"![{s}]({study}_{s}_trajectories.png)" for s in TEST_SCENES]
     return "\n".join(lines) + "\n"
