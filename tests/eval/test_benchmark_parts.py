@@ -146,3 +146,12 @@ def test_config_file_is_validated(tmp_path: Path) -> None:
     bad.write_text(json.dumps({"online_step": 50}))
     with pytest.raises(ConfigError, match="benchmark_config schema"):
         load_overrides(bad)
+
+
+def test_cli_runs_as_a_real_subprocess_and_refuses_an_unknown_study(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "travdata.cli.app", "benchmark", "methods", "--study", "nope", "--out", str(tmp_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 2 and "unknown study 'nope'" in done.stderr
