@@ -154,29 +154,38 @@ def _stage_lines(doc: dict[str, Any]) -> list[str]:
 
 
 def plot_curves(doc: dict[str, Any], study: str, out: Path) -> Path:
-    """Evaluation return along training, one line per arm and seed."""
+    """Evaluation return along training per arm: mean over seeds with a +-1 std band."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    arms: dict[str, int] = {}
+    per_arm: dict[str, list[tuple[list[float], list[float]]]] = defaultdict(list)
+    bc_arms = set()
     for run in doc["runs"]:
         for cell in run["cells"]:
             if cell["study"] != study or not run["curve"]:
                 continue
-            c = colours[arms.setdefault(cell["arm"], len(arms)) % len(colours)]
             bc = run["spec"]["method"] == "bc"
+            if bc:
+                bc_arms.add(cell["arm"])
             x = [pt["charts/updates" if bc else "charts/env_steps"] for pt in run["curve"]]
-            y = [pt["eval/return"] for pt in run["curve"]]
-            label = f"{cell['arm']}{' (x: gradient steps)' if bc else ''}"
-            ax.plot(x, y, marker="o", color=c, label=label if run["spec"]["seed"] == 0 else None)
+            per_arm[cell["arm"]].append((x, [pt["eval/return"] for pt in run["curve"]]))
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    for arm, curves in per_arm.items():
+        n = min(len(x) for x, _ in curves)
+        x = np.asarray(curves[0][0][:n])
+        y = np.asarray([c[1][:n] for c in curves])
+        mean, std = y.mean(axis=0), y.std(axis=0)
+        note = "; x = gradient steps" if arm in bc_arms else ""
+        label = f"{arm} ({len(curves)} seed{'s' if len(curves) > 1 else ''}{note})"
+        (line,) = ax.plot(x, mean, marker="o", label=label)
+        if len(curves) > 1:
+            ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.15)
     ax.set_xlabel("online planner steps")
     ax.set_ylabel("evaluation return (training scene)")
-    ax.set_title(f"{study}: learning curves")
-    if arms:
+    ax.set_title(f"{study}: learning curves (mean ± std over seeds)")
+    if per_arm:
         ax.legend(fontsize=8)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, bbox_inches="tight")
