@@ -29,10 +29,11 @@ def fail(message: str) -> NoReturn:
 
 
 def run_guarded(func: Callable[[], object]) -> None:
-    """Run the Typer app, converting a TravdataError into one line and exit status 2."""
+    """Run the Typer app, converting a TravdataError or OSError into one line and exit status 2."""
     try:
         func()
-    except TravdataError as exc:
+    except (TravdataError, OSError) as exc:
+        # OSError: a path that does not exist, a full disk, no permission; as much the user's to fix.
         if _state["debug"]:
             raise
         cause = f" (caused by {type(exc.__cause__).__name__}: {exc.__cause__})" if exc.__cause__ else ""

@@ -64,3 +64,10 @@ def test_debug_shows_the_traceback(tmp_path: Path) -> None:
     )
     assert result.returncode != 0
     assert "Traceback" in result.stderr and "missing.bag" in result.stderr
+
+
+def test_sample_log_into_a_new_folder(tmp_path: Path) -> None:
+    out = tmp_path / "new" / "folder" / "s.mcap"
+    result = runner.invoke(app, ["convert", "sample-log", str(out), "--seconds", "1"])
+    assert result.exit_code == 0, result.output
+    assert out.exists()

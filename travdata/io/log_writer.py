@@ -30,6 +30,7 @@ class LogWriter:
         self.ros1 = fmt in ("ros1", "mcap-ros1")
         self.typestore = default_typestore(self.ros1)
         self._tmp = self.path.with_name(f".{self.path.name}.partial")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         _remove(self._tmp)
         self._connections: dict[str, Any] = {}
         self._seq = 0
