@@ -53,11 +53,13 @@ def rewards_cmd(
 @app.command("plot")
 def plot_cmd(
     dataset: Path = typer.Argument(..., help="A dataset written by `travdata relabel rewards`."),
-    out: Path = typer.Option(Path("relabel_plots"), "--out", "-o", help="Folder for the PNGs."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Folder for the PNGs (default: DATASET_plots beside the dataset)."),
     episode: int | None = typer.Option(None, help="Plot one episode only (default: all)."),
 ) -> None:
     """Draw T over time with its sigma band, and a top-down map of positions coloured by T (PNG)."""
     from travdata.label.plot import plot_relabelled
 
+    if out is None:
+        out = dataset.parent / f"{dataset.name}_plots"
     for path in plot_relabelled(dataset, out, episode):
         typer.echo(f"wrote {path}")
