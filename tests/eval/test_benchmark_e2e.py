@@ -128,3 +128,33 @@ def test_inputs_study_on_a_local_ray_instance(methods_run: Path) -> None:
     state = 8  # velocity, previous action, goal
     assert dims["rgbd"] - state == (dims["depth"] - state) + (dims["rgb"] - state)
     assert all(set(r["scenes"]) == {"sparse", "dense", "unseen"} for r in arms.values())
+
+
+@pytest.mark.parametrize("method", ["rlpd", "bc"])
+def test_interrupted_run_resumes_to_the_uninterrupted_result(
+    methods_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, method: str
+) -> None:
+    from travdata.eval.benchmark import runs
+
+    doc = json.loads((methods_run / RESULTS_FILE).read_text())  # the last study's; every run folder has its spec
+    done = [json.loads(p.read_text()) for p in sorted((methods_run / "runs").glob("*/result.json"))]
+    run = next(r for r in done if r["spec"]["method"] == method and r["spec"]["inputs"] == "rgbd")
+    spec = {**run["spec"], "profile": {**doc["profile"], "curve_points": 2, "online_steps": 24, "bc_steps": 24}}
+    whole = runs.run_job(spec, str(tmp_path / "whole"))
+
+    real = runs._save_checkpoint
+
+    def crash_after_first(*args, **kwargs) -> None:
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runs, "_save_checkpoint", crash_after_first)
+    with pytest.raises(KeyboardInterrupt):
+        runs.run_job(spec, str(tmp_path / "resumed"))
+    assert json.loads((tmp_path / "resumed" / "checkpoint" / "state.json").read_text())["chunk"] == 1
+    monkeypatch.setattr(runs, "_save_checkpoint", real)
+    resumed = runs.run_job(spec, str(tmp_path / "resumed"))
+    assert len(resumed["curve"]) == 2
+    assert resumed["curve"] == whole["curve"]
+    assert resumed["scenes"] == whole["scenes"]
+    assert not (tmp_path / "resumed" / "checkpoint").exists()

@@ -103,6 +103,15 @@ class FlatPlannerEnv(gym.Wrapper):
         dim = len(self._flat(probe))
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
 
+    @property
+    def reset_count(self) -> int:
+        """Goal-cycling resets so far (checkpointed so a resumed run continues the cycle)."""
+        return self._resets
+
+    def set_reset_count(self, n: int) -> None:
+        """Continue the goal cycle as if `n` resets had happened."""
+        self._resets = int(n)
+
     def _flat(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         return flatten_observation(obs, self.max_delta, self.use_depth, self.use_rgb, self.depth_trunk)
 

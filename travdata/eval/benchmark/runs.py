@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,8 @@ METHODS = ("rlpd", "sac", "sac_bc", "bc")
 INPUTS = {"rgbd": (True, True), "depth": (True, False), "rgb": (False, True)}
 """Inputs arm -> (uses depth embeddings, uses colour embeddings)."""
 RESULT_FILE = "result.json"
+CHECKPOINT_DIR = "checkpoint"
+"""Inside a run folder: the state after the last finished learning-curve chunk (removed when the run ends)."""
 
 
 def learner_config(method: str, profile: BenchmarkProfile, seed: int):
@@ -123,18 +126,26 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         use_rgb=use_rgb,
         on_step=progress.step,
     )
+    ckpt = run_dir_p / CHECKPOINT_DIR
+    policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
     if method == "bc":
         sampler = MixedSampler(offline, None, 1.0, seed, device=device)
-        curve = []
-        every = -(-profile.bc_steps // profile.curve_points)
-        metrics: dict[str, float] = {}
-        for step in range(1, profile.bc_steps + 1):
-            metrics = learner.update(sampler.sample(profile.batch))
-            progress.step()
-            if step % every == 0 or step == profile.bc_steps:
-                policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
-                result = evaluate(eval_env, policy, 1, seed=10_000 + seed)
-                curve.append({"charts/env_steps": 0.0, "charts/updates": float(step), **result, **metrics})
+        state = _load_checkpoint(ckpt, device)
+        curve, start_chunk = [], 0
+        if state is not None:
+            learner, curve, start_chunk = state["learner"], state["curve"], state["chunk"]
+            sampler.set_rng_state(state["sampler_rng"])
+            progress.step(sum(n for _, n in _chunks(profile.bc_steps, profile.curve_points)[:start_chunk]))
+        for i, (first, n) in enumerate(_chunks(profile.bc_steps, profile.curve_points)):
+            if i < start_chunk:
+                continue
+            metrics: dict[str, float] = {}
+            for _ in range(n):
+                metrics = learner.update(sampler.sample(profile.batch))
+                progress.step()
+            result = evaluate(eval_env, policy, 1, seed=10_000 + seed)
+            curve.append({"charts/env_steps": 0.0, "charts/updates": float(first + n), **result, **metrics})
+            _save_checkpoint(ckpt, learner, None, sampler, curve, i + 1, 0)
     else:
         train_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb)
         env = FlatPlannerEnv(
@@ -145,23 +156,37 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             on_step=progress.step,
         )
         online = ReplayBuffer(offline.obs_dim, 3, profile.online_steps)
+        curve, start_chunk = [], 0
+        state = _load_checkpoint(ckpt, device)
+        if state is not None:
+            learner, online, curve, start_chunk = state["learner"], state["online"], state["curve"], state["chunk"]
+            env.set_reset_count(state["resets"])
         sampler = MixedSampler(
             offline if config.offline_ratio > 0 else None, online, config.offline_ratio, seed, device=device
         )
-        loop = LoopConfig(
-            total_steps=profile.online_steps,
-            start_steps=profile.start_steps,
-            eval_every=-(-profile.online_steps // profile.curve_points),
-            eval_episodes=1,
-            seed=seed,
-        )
-        curve = run_online(env, eval_env, learner, online, sampler, loop)
+        if state is not None:
+            sampler.set_rng_state(state["sampler_rng"])
+            progress.step(len(online) + start_chunk * round(profile.curve_episode_s * 5))
+        # Training goes in chunks that end at the learning-curve points; after each, the learner, the online
+        # buffer and the sampler are checkpointed, so an interrupted run resumes at its last point.
+        for i, (first, n) in enumerate(_chunks(profile.online_steps, profile.curve_points)):
+            if i < start_chunk:
+                continue
+            loop = LoopConfig(
+                total_steps=n,
+                start_steps=min(n, max(0, profile.start_steps - first)),
+                eval_every=n,
+                eval_episodes=1,
+                seed=seed + 1000 * i,
+            )
+            point = run_online(env, eval_env, learner, online, sampler, loop)[-1]
+            curve.append({**point, "charts/env_steps": float(first + n)})
+            _save_checkpoint(ckpt, learner, online, sampler, curve, i + 1, env.reset_count)
         env.close()
     eval_env.close()
     learner.save(run_dir_p / "learner")
-    act = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
     scenes = evaluate_planner(
-        act, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
+        policy, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
     )
     result = {
         "run_id": spec["run_id"],
@@ -176,9 +201,43 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     tmp = run_dir_p / (RESULT_FILE + ".tmp")
     tmp.write_text(json.dumps(result))
     tmp.replace(run_dir_p / RESULT_FILE)
+    shutil.rmtree(ckpt, ignore_errors=True)
     if queue is not None:
         queue.put((spec["run_id"], progress.total, progress.total))
     return result
+
+
+def _chunks(total: int, points: int) -> list[tuple[int, int]]:
+    """(first step, length) of `points` near-equal chunks of `total` steps (fewer when total < points)."""
+    size = -(-total // points)
+    return [(first, min(size, total - first)) for first in range(0, total, size)]
+
+
+def _save_checkpoint(ckpt: Path, learner: Any, online: Any, sampler: Any, curve: list, chunk: int, resets: int) -> None:
+    """Write the resumable state (temporary folder, then rename, so a crash never leaves half a checkpoint)."""
+    tmp = ckpt.with_name(ckpt.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    learner.save(tmp / "learner")
+    if online is not None:
+        online.save(tmp / "online.safetensors")
+    state = {"chunk": chunk, "curve": curve, "sampler_rng": sampler.rng_state(), "resets": resets}
+    (tmp / "state.json").write_text(json.dumps(state))
+    shutil.rmtree(ckpt, ignore_errors=True)
+    tmp.rename(ckpt)
+
+
+def _load_checkpoint(ckpt: Path, device: str) -> dict[str, Any] | None:
+    """The state `_save_checkpoint` wrote, with the learner and online buffer loaded; None without one."""
+    if not (ckpt / "state.json").exists():
+        return None
+    from travdata.eval.agents import ReplayBuffer, load_learner
+
+    state = json.loads((ckpt / "state.json").read_text())
+    state["learner"] = load_learner(ckpt / "learner", device)
+    online = ckpt / "online.safetensors"
+    state["online"] = ReplayBuffer.load(online) if online.exists() else None
+    return state
 
 
 def _profile_fields(data: dict[str, Any]) -> dict[str, Any]:
