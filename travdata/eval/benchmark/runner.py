@@ -198,7 +198,7 @@ def _run_spec(
 ) -> dict[str, Any]:
     factors = cell.factors()
     p = profile.to_dict()
-    key = {"version": 1, **factors, "seed": seed, "upstream": upstream, "profile": {k: p[k] for k in p if k != "name"}}
+    key = {"version": 2, **factors, "seed": seed, "upstream": upstream, "profile": {k: p[k] for k in p if k != "name"}}
     run_id = (
         f"{factors['method']}-{factors['inputs']}-{factors['source']}-{factors['estimator']}-s{seed}-{digest(key)[:10]}"
     )
