@@ -122,6 +122,25 @@ def test_frames_read_back_from_a_lerobot_video_dataset(tmp_path: Path) -> None:
     assert np.abs(back.astype(int) - frames.astype(int)).mean() < 12  # lossy video codec
 
 
+def test_depth_frames_read_back_in_metres(tmp_path: Path) -> None:
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from travdata.io.convert_log import depth_encoder_config
+
+    key = "observation.images.depth"
+    features = {key: {"dtype": "video", "shape": (48, 64, 1), "names": ["height", "width", "channels"],
+                      "info": {"is_depth_map": True}}}
+    ds = LeRobotDataset.create("travdata/depth", fps=5, features=features, root=tmp_path / "ds",
+                               depth_encoder=depth_encoder_config(8.19))
+    depths = [np.full((48, 64, 1), 1.0 + 0.5 * i, np.float32) for i in range(4)]
+    for d in depths:
+        ds.add_frame({key: d, "task": "t"})
+    ds.save_episode()
+    ds.finalize()
+    back = read_frames("travdata/depth", tmp_path / "ds", key)
+    np.testing.assert_allclose(back, np.stack(depths)[..., 0], atol=0.002)
+
+
 def test_frozen_encoder_plugs_into_the_planner_environment() -> None:
     from travdata.sim.planner_env import FrameEncoder
 

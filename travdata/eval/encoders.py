@@ -277,12 +277,12 @@ class EmbeddingCache:
 def read_frames(repo_id: str, root: Path, key: str) -> np.ndarray:
     """Decode every frame of image/video feature `key` of a LeRobot dataset, in dataset order.
 
-    Returns (N, H, W, 3) uint8 for colour, (N, H, W) float32 for depth (the dataset's depth unit,
-    metres by LeRobot's default). Decoding is slow; go through `EmbeddingCache` so it happens once.
+    Returns (N, H, W, 3) uint8 for colour, (N, H, W) float32 metres for depth (LeRobot itself returns
+    millimetres unless asked for metres). Decoding is slow; go through `EmbeddingCache` so it happens once.
     """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    dataset = LeRobotDataset(repo_id, root=root)
+    dataset = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
     if key not in dataset.features:
         raise FeatureSpecError(f"{root}: dataset has no feature {key!r}; it has {sorted(dataset.features)}")
     frames = []
