@@ -98,7 +98,7 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     )
 
 
-def create_lossless_writer(dataset_cls, repo_id: str, **kwargs):  # noqa: ANN001, ANN201
+def create_lossless_writer(dataset_cls, repo_id: str, **kwargs):
     """LeRobotDataset.create with streaming video encoding that waits for the encoder instead of dropping frames.
 
     LeRobot's streaming encoder is built for live recording: when its queue is full it drops the frame and
