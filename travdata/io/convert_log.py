@@ -64,8 +64,8 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     `total_fn` receives the number of messages both passes will read, `on_message` the progress.
     """
     with open_log(log) as reader:
-        resolved = resolve_topics(reader, mapping)
         topic_counts = reader.topics()
+        resolved = resolve_topics(reader, mapping, topic_counts)
         n_first = sum(topic_counts[t].count for t, _ in resolved.values())
         n_second = sum(topic_counts[resolved[r][0]].count for r in IMAGE_ROLES if r in resolved)
         if total_fn is not None:
@@ -149,7 +149,7 @@ def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOption
         robot_type=options.robot_type,
         depth_encoder=depth_encoder_config(options.depth.max_m) if depth_video else None,
     )
-    frames = _frame_stream(reader, plan, on_message)
+    frames = _ImageFrames(reader, plan, on_message)
     numeric = [(role, key) for role, p in plan.roles.items() for key in p.frame_values if key in features]
     try:
         for start, stop in plan.episodes:
@@ -237,10 +237,6 @@ class _ImageFrames:
                 f"{image.shape[1]}x{image.shape[0]} but the first image on this topic was {expected[1]}x{expected[0]}"
             )
         self._cache[role][ordinal] = image
-
-
-def _frame_stream(reader, plan: LogPlan, on_message: ProgressFn | None) -> _ImageFrames:
-    return _ImageFrames(reader, plan, on_message)
 
 
 __all__ = ["TASK", "ConvertOptions", "LogSummary", "convert_log", "depth_encoder_config"]

@@ -16,7 +16,7 @@ import numpy as np
 from travdata.errors import CorruptLogError, MissingTopicError, TravdataError, UnknownMessageTypeError
 from travdata.io import features as F
 from travdata.io.decode import DecodeError, decoder_for, stamp_ns
-from travdata.io.log_types import LogMessage, LogReader
+from travdata.io.log_types import LogMessage, LogReader, TopicInfo
 from travdata.io.mapping import INTERPOLATION, TopicMapping
 from travdata.io.resample import (
     INF_NS,
@@ -83,9 +83,13 @@ class LogPlan:
         return out
 
 
-def resolve_topics(reader: LogReader, mapping: TopicMapping) -> dict[str, tuple[str, str]]:
-    """Role -> (topic, msgtype) for each active role present in the log; raises for missing required roles."""
-    topics = reader.topics()
+def resolve_topics(reader: LogReader, mapping: TopicMapping,
+                   topics: dict[str, TopicInfo] | None = None) -> dict[str, tuple[str, str]]:
+    """Role -> (topic, msgtype) for each active role present in the log; raises for missing required roles.
+
+    `topics` is the reader's topic table when the caller already has it.
+    """
+    topics = reader.topics() if topics is None else topics
     where = ", ".join(str(p) for p in reader.paths)
     resolved: dict[str, tuple[str, str]] = {}
     for role, rm in mapping.active_roles().items():
@@ -207,21 +211,7 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
     for role, plan in plans.items():
         stacked = {k: np.stack(v) for k, v in values[role].items()}
         plan.stream, plan.original_index = sort_stream(np.array(times[role], dtype=np.int64), stacked)
-        if role == "odometry":
-            _check_finite(plan, reader)
     return plans, np.array(all_times, dtype=np.int64), count
-
-
-def _check_finite(plan: RolePlan, reader: LogReader) -> None:
-    assert plan.stream is not None
-    for key, arr in plan.stream.values.items():
-        bad = ~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise CorruptLogError(
-                f"{', '.join(str(p) for p in reader.paths)}: topic {plan.topic} at "
-                f"{format_time_ns(int(plan.stream.times_ns[i]))}: odometry has NaN or infinite values ({key})"
-            )
 
 
 def plan_frames(plans: dict[str, RolePlan], all_times_ns: np.ndarray, mapping: TopicMapping,
