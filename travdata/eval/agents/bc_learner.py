@@ -9,6 +9,7 @@ import torch
 
 from travdata.eval.agents.buffers import Batch
 from travdata.eval.agents.checkpoint import (
+    checked_config,
     load_checkpoint,
     load_module,
     load_optimizer,
@@ -16,8 +17,7 @@ from travdata.eval.agents.checkpoint import (
     reading,
     save_checkpoint,
 )
-from travdata.eval.agents.config import BCConfig, config_from_dict, config_to_dict
-from travdata.eval.agents.errors import CheckpointError
+from travdata.eval.agents.config import BCConfig, config_to_dict
 from travdata.eval.agents.networks import TanhGaussianActor
 
 
@@ -85,11 +85,7 @@ class BCLearner:
         """Rebuild a learner from `save`'s directory."""
         tensors, state = load_checkpoint(path)
         with reading(Path(path)):
-            if state.get("learner") != "BCLearner":
-                raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a BCLearner")
-            config = config_from_dict(state["config"], str(path))
-            if not isinstance(config, BCConfig):
-                raise CheckpointError(f"{path}: config kind {type(config).__name__} is not BCConfig")
+            config = checked_config(Path(path), state, "BCLearner", BCConfig)
             learner = cls(int(state["obs_dim"]), int(state["action_dim"]), config, device)
             load_module(learner.actor, tensors, "actor", Path(path))
             load_optimizer(learner.actor_opt, tensors, "actor_opt", state["optimizers"]["actor_opt"])

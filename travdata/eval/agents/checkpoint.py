@@ -76,6 +76,21 @@ def load_checkpoint(path: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]
     return tensors, state
 
 
+def checked_config(path: Path, state: dict[str, Any], learner: str, config_type: type) -> Any:
+    """The learner config stored in `state`, after checking it was saved by `learner` with a `config_type`.
+
+    Call inside `reading(path)`, so a missing entry becomes a CheckpointError too.
+    """
+    from travdata.eval.agents.config import config_from_dict  # lazy: config is independent of checkpoints
+
+    if state.get("learner") != learner:
+        raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a {learner}")
+    config = config_from_dict(state["config"], str(path))
+    if not isinstance(config, config_type):
+        raise CheckpointError(f"{path}: config kind {type(config).__name__} is not {config_type.__name__}")
+    return config
+
+
 @contextmanager
 def reading(path: Path) -> Iterator[None]:
     """Turn a missing or malformed entry met while rebuilding a learner into a CheckpointError."""

@@ -18,6 +18,7 @@ from torch import nn
 
 from travdata.eval.agents.buffers import Batch
 from travdata.eval.agents.checkpoint import (
+    checked_config,
     load_checkpoint,
     load_module,
     load_optimizer,
@@ -25,7 +26,7 @@ from travdata.eval.agents.checkpoint import (
     reading,
     save_checkpoint,
 )
-from travdata.eval.agents.config import SACConfig, config_from_dict, config_to_dict
+from travdata.eval.agents.config import SACConfig, config_to_dict
 from travdata.eval.agents.errors import CheckpointError
 from travdata.eval.agents.networks import EnsembleCritic, TanhGaussianActor, Temperature
 
@@ -204,11 +205,7 @@ class SACLearner:
         """Rebuild a learner from `save`'s directory, optimiser and generator state included."""
         tensors, state = load_checkpoint(path)
         with reading(Path(path)):
-            if state.get("learner") != "SACLearner":
-                raise CheckpointError(f"{path}: holds a {state.get('learner')!r}, not a SACLearner")
-            config = config_from_dict(state["config"], str(path))
-            if not isinstance(config, SACConfig):
-                raise CheckpointError(f"{path}: config kind {type(config).__name__} is not SACConfig")
+            config = checked_config(Path(path), state, "SACLearner", SACConfig)
             encoder = None
             if state.get("encoder") is not None:
                 from travdata.eval.encoders import ImageStateEncoder  # lazy: encoders imports this package
