@@ -142,17 +142,17 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(
     spec = {**run["spec"], "profile": {**doc["profile"], "curve_points": 2, "online_steps": 24, "bc_steps": 24}}
     whole = runs.run_job(spec, str(tmp_path / "whole"))
 
-    real = runs._save_checkpoint
+    real = runs.save_state
 
     def crash_after_first(*args, **kwargs) -> None:
         real(*args, **kwargs)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runs, "_save_checkpoint", crash_after_first)
+    monkeypatch.setattr(runs, "save_state", crash_after_first)
     with pytest.raises(KeyboardInterrupt):
         runs.run_job(spec, str(tmp_path / "resumed"))
     assert json.loads((tmp_path / "resumed" / "checkpoint" / "state.json").read_text())["chunk"] == 1
-    monkeypatch.setattr(runs, "_save_checkpoint", real)
+    monkeypatch.setattr(runs, "save_state", real)
     resumed = runs.run_job(spec, str(tmp_path / "resumed"))
     assert len(resumed["curve"]) == 2
     assert resumed["curve"] == whole["curve"]

@@ -51,14 +51,22 @@ def stage_key(profile: BenchmarkProfile, seed: int) -> dict[str, Any]:
         "curve_points",
         "curve_episode_s",
     )
-    return {"stage": "depth_planner", "version": 1, "seed": seed, **{k: p[k] for k in fields}}
+    # version 2: training in resumable chunks that end at the learning-curve points.
+    return {"stage": "depth_planner", "version": 2, "seed": seed, **{k: p[k] for k in fields}}
 
 
 def train_depth_planner(
-    out: Path, profile: BenchmarkProfile, seed: int, on_step: Callable[[], None] | None = None, device: str = "cpu"
+    out: Path,
+    profile: BenchmarkProfile,
+    seed: int,
+    on_step: Callable[[], None] | None = None,
+    device: str = "cpu",
+    resume_dir: Path | None = None,
 ) -> dict[str, Any]:
     """Train the depth planner online in the training scene; write its artifacts into `out`.
 
+    With `resume_dir`, the state after every learning-curve chunk is kept there, and a call that finds one
+    continues from it (a long CPU run survives interruptions); the caller removes it once the stage is done.
     Returns the learning curve (one dict per evaluation) for the stage marker.
     """
     import torch
@@ -66,27 +74,47 @@ def train_depth_planner(
     from travdata.eval.agents import LoopConfig, MixedSampler, ReplayBuffer, run_online, sac
     from travdata.eval.agents.offline import PLANNER_STATE_DIM
     from travdata.eval.agents.sac_learner import SACLearner
+    from travdata.eval.benchmark.resume import chunks, load_state, save_state
     from travdata.eval.encoders import ImageStateEncoder, save_encoder
     from travdata.sim.planner_env import PlannerEnv
 
     torch.manual_seed(seed)
     trunk = ImageStateEncoder(depth_spec(profile), profile.frames, PLANNER_STATE_DIM)
+    config = sac(hidden_dims=profile.hidden, batch_size=profile.depth_batch, seed=seed)
+    learner: Any = SACLearner(trunk.obs_dim, 3, config, device, encoder=trunk)
+    online = ReplayBuffer(trunk.obs_dim, 3, profile.depth_steps)
+    curve: list[dict[str, float]] = []
+    state = load_state(resume_dir, device) if resume_dir is not None else None
+    if state is not None:
+        learner, online, curve = state["learner"], state["online"], state["curve"]
+        trunk = learner.encoder
     cfg = env_config(profile, TRAIN_SCENE, terrain=False)
     env = FlatPlannerEnv(PlannerEnv(cfg), depth_trunk=trunk, goal_indices=TRAIN_GOALS, on_step=on_step)
     eval_cfg = env_config(profile, TRAIN_SCENE, terrain=False, episode_s=profile.curve_episode_s)
     eval_env = FlatPlannerEnv(PlannerEnv(eval_cfg), depth_trunk=trunk, goal_indices=(0,))
-    config = sac(hidden_dims=profile.hidden, batch_size=profile.depth_batch, seed=seed)
-    learner = SACLearner(trunk.obs_dim, 3, config, device, encoder=trunk)
-    online = ReplayBuffer(trunk.obs_dim, 3, profile.depth_steps)
     sampler = MixedSampler(None, online, 0.0, seed, device=device)
-    loop = LoopConfig(
-        total_steps=profile.depth_steps,
-        start_steps=profile.depth_start_steps,
-        eval_every=-(-profile.depth_steps // profile.curve_points),
-        eval_episodes=1,
-        seed=seed,
-    )
-    curve = run_online(env, eval_env, learner, online, sampler, loop)
+    start_chunk = 0
+    if state is not None:
+        start_chunk = state["chunk"]
+        env.set_reset_count(state["resets"])
+        sampler.set_rng_state(state["sampler_rng"])
+        if on_step is not None:
+            for _ in range(len(online)):
+                on_step()
+    for i, (first, n) in enumerate(chunks(profile.depth_steps, profile.curve_points)):
+        if i < start_chunk:
+            continue
+        loop = LoopConfig(
+            total_steps=n,
+            start_steps=min(n, max(0, profile.depth_start_steps - first)),
+            eval_every=n,
+            eval_episodes=1,
+            seed=seed + 1000 * i,
+        )
+        point = run_online(env, eval_env, learner, online, sampler, loop)[-1]
+        curve.append({**point, "charts/env_steps": float(first + n)})
+        if resume_dir is not None:
+            save_state(resume_dir, learner, online, sampler, curve, i + 1, env.reset_count)
     learner.save(out / PLANNER_DIR)
     assert learner.encoder is not None
     digest = save_encoder(out / DEPTH_ENCODER_FILE, learner.encoder.conv)

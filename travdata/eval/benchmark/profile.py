@@ -62,6 +62,8 @@ class BenchmarkProfile:
     """Critic updates per environment step (paper: 20)."""
     batch: int = 128
     """Minibatch size of one critic update."""
+    rlpd_critics: int = 10
+    """RLPD's critic ensemble size (RLPD's default 10; DroQ, which the paper names, uses 2 with dropout)."""
     hidden: tuple[int, ...] = (128, 128)
     """Hidden widths of actors and critics."""
     bc_steps: int = 400
@@ -83,6 +85,8 @@ class BenchmarkProfile:
                 problems.append(f"{name}={getattr(self, name)} must be >= 1")
         if self.human_logs < 1 or self.depth_logs < 1:
             problems.append("human_logs and depth_logs must be >= 1 (the data study needs both sources)")
+        if self.rlpd_critics < 2:
+            problems.append(f"rlpd_critics={self.rlpd_critics} must be >= 2 (the TD target is a minimum over 2)")
         if self.image_size % (2 ** len(self.channels)):
             problems.append(f"image_size={self.image_size} must be a multiple of {2 ** len(self.channels)}")
         if problems:
@@ -137,14 +141,14 @@ PROFILES: dict[str, BenchmarkProfile] = {
         goal_timeout_s=40.0,
     ),
     "paper": BenchmarkProfile(
+        # The paper's numbers: ~2,500 offline transitions (10 logs x 50 s x 5 Hz), 4,500 online steps
+        # (15 min of robot time), UTD 20, 20 goals per test scene, DroQ's two dropout critics. Encoder sizes
+        # and the depth planner's budget are travdata's own (the paper trains that planner with PPO in Isaac
+        # Gym and gives no budget); they are the quick profile's, which a 2-core machine trains in minutes.
         name="paper",
-        frames=4,
-        image_size=64,
-        embed_dim=32,
-        channels=(16, 32, 64),
         train_episode_s=60.0,
-        depth_steps=20_000,
-        depth_start_steps=1000,
+        depth_steps=8000,
+        depth_start_steps=500,
         depth_batch=256,
         human_logs=5,
         depth_logs=5,
@@ -155,6 +159,7 @@ PROFILES: dict[str, BenchmarkProfile] = {
         utd=20,
         batch=256,
         hidden=(256, 256),
+        rlpd_critics=2,
         bc_steps=20_000,
         curve_points=9,
         curve_episode_s=40.0,

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shutil
 import subprocess
 import time
 from dataclasses import dataclass, field
@@ -24,6 +25,8 @@ from travdata.eval.benchmark.studies import Cell, expand, study_cells
 RESULTS_FILE = "results.json"
 REPORT_FILE = "report.md"
 RESULTS_FORMAT = "travdata.benchmark_results/1"
+HEAVIEST_FIRST = ("rlpd", "sac_bc", "sac", "bc")
+"""Methods by the CPU time one run takes (bench/agents.py: RLPD's UTD-20 updates cost most, BC least)."""
 
 
 @dataclass(frozen=True)
@@ -97,11 +100,13 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         profile.depth_steps + profile.curve_points * round(profile.curve_episode_s * 5),
         done=store.done("depth_planner", depth_key),
     )
+    depth_resume = store.resume_path("depth_planner", depth_key)
     depth_dir, depth_marker = store.run(
         "depth_planner",
         depth_key,
-        lambda o: D.train_depth_planner(o, profile, config.stage_seed, task.step, config.device),
+        lambda o: D.train_depth_planner(o, profile, config.stage_seed, task.step, config.device, depth_resume),
     )
+    shutil.rmtree(depth_resume, ignore_errors=True)
     task.finish()
 
     # Stage 3: record, convert, relabel, embed (once per data cell).
@@ -142,6 +147,8 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
             results[run_id] = json.loads(path.read_text())
         else:
             jobs.append((spec, str(path.parent)))
+    # Longest first, so the last runs to start are short ones and the pool's workers finish close together.
+    jobs.sort(key=lambda job: HEAVIEST_FIRST.index(job[0]["method"]))
     overall = bars.add(f"stage 4: runs ({len(results)} reused)", len(runs), completed=len(results))
     run_tasks = {spec["run_id"]: bars.add(f"  {spec['run_id'][:-11]}", run_budget(spec, profile)) for spec, _ in jobs}
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from travdata.errors import ConfigError
 from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.eval.benchmark.resume import chunks, load_state, save_state
 
 METHODS = ("rlpd", "sac", "sac_bc", "bc")
 """The compared learners (the paper's Ours = RLPD, vanilla SAC, SAC with BC loss, BC)."""
@@ -31,12 +32,15 @@ CHECKPOINT_DIR = "checkpoint"
 
 
 def learner_config(method: str, profile: BenchmarkProfile, seed: int):
-    """The learner config of `method` at the profile's sizes (RLPD with DroQ critics as in the paper)."""
+    """The learner config of `method` at the profile's sizes (RLPD with DroQ critics as in the paper).
+
+    RLPD's critic ensemble is `profile.rlpd_critics` wide (2 of them in every TD target).
+    """
     from travdata.eval.agents import BCConfig, rlpd, sac, sac_bc
 
     common = {"hidden_dims": profile.hidden, "batch_size": profile.batch, "seed": seed}
     if method == "rlpd":
-        return rlpd(utd_ratio=profile.utd, critic_dropout=0.01, **common)
+        return rlpd(utd_ratio=profile.utd, critic_dropout=0.01, num_qs=profile.rlpd_critics, **common)
     if method == "sac":
         return sac(utd_ratio=profile.utd, **common)
     if method == "sac_bc":
@@ -130,13 +134,13 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
     if method == "bc":
         sampler = MixedSampler(offline, None, 1.0, seed, device=device)
-        state = _load_checkpoint(ckpt, device)
+        state = load_state(ckpt, device)
         curve, start_chunk = [], 0
         if state is not None:
             learner, curve, start_chunk = state["learner"], state["curve"], state["chunk"]
             sampler.set_rng_state(state["sampler_rng"])
-            progress.step(sum(n for _, n in _chunks(profile.bc_steps, profile.curve_points)[:start_chunk]))
-        for i, (first, n) in enumerate(_chunks(profile.bc_steps, profile.curve_points)):
+            progress.step(sum(n for _, n in chunks(profile.bc_steps, profile.curve_points)[:start_chunk]))
+        for i, (first, n) in enumerate(chunks(profile.bc_steps, profile.curve_points)):
             if i < start_chunk:
                 continue
             metrics: dict[str, float] = {}
@@ -145,7 +149,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
                 progress.step()
             result = evaluate(eval_env, policy, 1, seed=10_000 + seed)
             curve.append({"charts/env_steps": 0.0, "charts/updates": float(first + n), **result, **metrics})
-            _save_checkpoint(ckpt, learner, None, sampler, curve, i + 1, 0)
+            save_state(ckpt, learner, None, sampler, curve, i + 1, 0)
     else:
         train_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb)
         env = FlatPlannerEnv(
@@ -157,7 +161,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         )
         online = ReplayBuffer(offline.obs_dim, 3, profile.online_steps)
         curve, start_chunk = [], 0
-        state = _load_checkpoint(ckpt, device)
+        state = load_state(ckpt, device)
         if state is not None:
             learner, online, curve, start_chunk = state["learner"], state["online"], state["curve"], state["chunk"]
             env.set_reset_count(state["resets"])
@@ -169,7 +173,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             progress.step(len(online) + start_chunk * round(profile.curve_episode_s * 5))
         # Training goes in chunks that end at the learning-curve points; after each, the learner, the online
         # buffer and the sampler are checkpointed, so an interrupted run resumes at its last point.
-        for i, (first, n) in enumerate(_chunks(profile.online_steps, profile.curve_points)):
+        for i, (first, n) in enumerate(chunks(profile.online_steps, profile.curve_points)):
             if i < start_chunk:
                 continue
             loop = LoopConfig(
@@ -181,7 +185,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             )
             point = run_online(env, eval_env, learner, online, sampler, loop)[-1]
             curve.append({**point, "charts/env_steps": float(first + n)})
-            _save_checkpoint(ckpt, learner, online, sampler, curve, i + 1, env.reset_count)
+            save_state(ckpt, learner, online, sampler, curve, i + 1, env.reset_count)
         env.close()
     eval_env.close()
     learner.save(run_dir_p / "learner")
@@ -205,39 +209,6 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     if queue is not None:
         queue.put((spec["run_id"], progress.total, progress.total))
     return result
-
-
-def _chunks(total: int, points: int) -> list[tuple[int, int]]:
-    """(first step, length) of `points` near-equal chunks of `total` steps (fewer when total < points)."""
-    size = -(-total // points)
-    return [(first, min(size, total - first)) for first in range(0, total, size)]
-
-
-def _save_checkpoint(ckpt: Path, learner: Any, online: Any, sampler: Any, curve: list, chunk: int, resets: int) -> None:
-    """Write the resumable state (temporary folder, then rename, so a crash never leaves half a checkpoint)."""
-    tmp = ckpt.with_name(ckpt.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    learner.save(tmp / "learner")
-    if online is not None:
-        online.save(tmp / "online.safetensors")
-    state = {"chunk": chunk, "curve": curve, "sampler_rng": sampler.rng_state(), "resets": resets}
-    (tmp / "state.json").write_text(json.dumps(state))
-    shutil.rmtree(ckpt, ignore_errors=True)
-    tmp.rename(ckpt)
-
-
-def _load_checkpoint(ckpt: Path, device: str) -> dict[str, Any] | None:
-    """The state `_save_checkpoint` wrote, with the learner and online buffer loaded; None without one."""
-    if not (ckpt / "state.json").exists():
-        return None
-    from travdata.eval.agents import ReplayBuffer, load_learner
-
-    state = json.loads((ckpt / "state.json").read_text())
-    state["learner"] = load_learner(ckpt / "learner", device)
-    online = ckpt / "online.safetensors"
-    state["online"] = ReplayBuffer.load(online) if online.exists() else None
-    return state
 
 
 def _profile_fields(data: dict[str, Any]) -> dict[str, Any]:

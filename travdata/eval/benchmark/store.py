@@ -36,6 +36,10 @@ class StageStore:
         """Where the stage `name` with `key` lives (finished or not)."""
         return self.root / f"{name}-{digest(key)[:16]}"
 
+    def resume_path(self, name: str, key: Mapping[str, Any]) -> Path:
+        """Where a long stage keeps its resumable state while it is unfinished (not wiped between attempts)."""
+        return self.root / f"{name}-{digest(key)[:16]}.resume"
+
     def done(self, name: str, key: Mapping[str, Any]) -> bool:
         """Whether that stage has been built."""
         return (self.path(name, key) / MARKER).exists()
