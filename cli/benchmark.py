@@ -53,7 +53,8 @@ def methods_cmd(
     os.environ.setdefault("TQDM_DISABLE", "1")  # lerobot's per-file bars would bury ours
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+    from travdata.cli.line_progress import make_progress
 
     from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark
     from travdata.eval.benchmark.config_file import load_overrides
@@ -65,14 +66,22 @@ def methods_cmd(
         prof = prof.with_overrides(**load_overrides(config))
     import torch
 
+    check_device(device)
     torch.set_num_threads(1)
     cfg = BenchmarkConfig(
-        out=out, profile=prof, study=study, seeds=seeds, executor=executor, workers=workers, ray_address=ray_address
+        out=out,
+        profile=prof,
+        study=study,
+        seeds=seeds,
+        executor=executor,
+        workers=workers,
+        ray_address=ray_address,
+        device=device,
     )
     console = Console()
     if progress:
         columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-        with Progress(*columns, console=console) as bars:
+        with make_progress(console, columns) as bars:
             doc = run_benchmark(cfg, bars)
     else:
         doc = run_benchmark(cfg)
@@ -80,3 +89,17 @@ def methods_cmd(
         f"{len(doc['runs'])} runs in {doc['wall_s'] / 60:.1f} min; wrote {out / 'results.json'}, "
         f"{out / 'report.md'} and the PNGs"
     )
+
+
+def check_device(device: str) -> None:
+    """Refuse a torch device that does not parse or is not present, before any stage starts."""
+    import torch
+
+    from travdata.errors import ConfigError
+
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, ValueError) as err:
+        raise ConfigError(f"--device {device!r} is not a torch device ({err}); use cpu, cuda or cuda:N") from err
+    if parsed.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"--device {device!r}: torch sees no CUDA device on this machine; use --device cpu")

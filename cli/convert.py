@@ -70,7 +70,8 @@ def convert_logs_command(
     """
     from dataclasses import replace
 
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+    from travdata.cli.line_progress import make_progress
 
     from travdata.errors import ConfigError
     from travdata.io.convert_log import ConvertOptions
@@ -87,8 +88,8 @@ def convert_logs_command(
     groups = group_logs(logs)
     options = ConvertOptions(fps=fps, depth=DepthStorage(depth_format, depth_max_m))
     quiet_encoders()
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=console, transient=False) as bar:
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with make_progress(console, columns) as bar:
         overall = bar.add_task("[bold]all logs", total=len(groups))
         tasks = [bar.add_task(f"  {g.name}", total=None) for g in groups]
         finished: set[int] = set()

@@ -1,0 +1,82 @@
+"""Progress for logs: when stdout is not a terminal (nohup, a cluster job, CI), print a line per 10 % per task.
+
+It offers the part of rich.progress.Progress that travdata's long jobs call (add_task, advance, update,
+tasks), so a run redirected to a file still says how far it is instead of staying silent until the end.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from rich.console import Console
+
+
+@dataclass
+class LineTask:
+    """One task's counters, as rich's Task exposes them (description, total, completed)."""
+
+    description: str
+    total: float | None
+    completed: float = 0.0
+    started: float = field(default_factory=time.monotonic)
+    reported_decile: int = -1
+
+
+class LineProgress:
+    """A drop-in for rich.progress.Progress that prints plain lines at every tenth of each task."""
+
+    def __init__(self, console: Console) -> None:
+        self.console = console
+        self.tasks: list[LineTask] = []
+
+    def __enter__(self) -> LineProgress:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        return None
+
+    def add_task(self, description: str, total: float | None = None, completed: float = 0.0, **_: Any) -> int:
+        """Register a task; returns its id (an index into `tasks`)."""
+        self.tasks.append(LineTask(description.strip(), total, completed))
+        self._report(len(self.tasks) - 1)
+        return len(self.tasks) - 1
+
+    def advance(self, task_id: int, advance: float = 1.0) -> None:
+        """Add `advance` to the task's completed count."""
+        self.tasks[task_id].completed += advance
+        self._report(task_id)
+
+    def update(self, task_id: int, completed: float | None = None, total: float | None = None, **_: Any) -> None:
+        """Set the task's completed count and/or total."""
+        task = self.tasks[task_id]
+        if total is not None:
+            task.total = total
+        if completed is not None:
+            task.completed = completed
+        self._report(task_id)
+
+    def _report(self, task_id: int) -> None:
+        task = self.tasks[task_id]
+        if not task.total:
+            return
+        decile = min(10, int(10 * task.completed / task.total))
+        if decile <= task.reported_decile:
+            return
+        task.reported_decile = decile
+        minutes = (time.monotonic() - task.started) / 60
+        done = f"{task.completed:.0f}/{task.total:.0f}"
+        self.console.print(f"{task.description}: {10 * decile}% ({done}, {minutes:.1f} min)", highlight=False)
+
+
+def make_progress(console: Console, columns: tuple[Any, ...]) -> Any:
+    """rich's live bars on a terminal, plain lines otherwise."""
+    if console.is_terminal:
+        from rich.progress import Progress
+
+        return Progress(*columns, console=console)
+    return LineProgress(console)
+
+
+__all__ = ["LineProgress", "make_progress"]

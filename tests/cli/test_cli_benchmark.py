@@ -1,0 +1,76 @@
+"""`travdata benchmark methods` options: --device reaches the benchmark and is checked; progress lines in logs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import torch
+from rich.console import Console
+from travdata.cli.app import app
+from travdata.cli.line_progress import LineProgress
+from typer.testing import CliRunner
+
+import travdata.eval.benchmark as benchmark
+
+runner = CliRunner()
+
+
+def _fake_benchmark(seen: list) -> Any:
+    def run(config: Any, progress: Any = None) -> dict:
+        seen.append((config, progress))
+        if progress is not None:
+            task = progress.add_task("stage 2: depth planner", total=20)
+            for _ in range(20):
+                progress.advance(task)
+        return {"runs": [], "wall_s": 0.0}
+
+    return run
+
+
+def test_device_option_reaches_the_benchmark_and_logs_get_progress_lines(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seen: list = []
+    monkeypatch.setattr(benchmark, "run_benchmark", _fake_benchmark(seen))
+    args = ["benchmark", "methods", "--profile", "tiny", "--out", str(tmp_path), "--device", "cpu:0"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    (config, progress), = seen
+    assert config.device == "cpu:0"
+    assert isinstance(progress, LineProgress)  # CliRunner's stdout is not a terminal
+    lines = [line for line in result.output.splitlines() if line.startswith("stage 2: depth planner")]
+    assert lines[0].startswith("stage 2: depth planner: 0% (0/20") and "100% (20/20" in lines[-1]
+    assert len(lines) == 11  # one per tenth, not one per step
+
+
+@pytest.mark.parametrize("device", ["gpu7", pytest.param("cuda", marks=pytest.mark.skipif(
+    torch.cuda.is_available(), reason="this machine has CUDA"))])
+def test_unusable_device_is_refused_before_any_stage(tmp_path: Path, device: str) -> None:
+    out = tmp_path / "bench"
+    result = subprocess.run(
+        [sys.executable, "-m", "travdata.cli.app", "benchmark", "methods", "--profile", "tiny", "--out", str(out),
+         "--device", device],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 2, result.stderr
+    assert f"--device '{device}'" in result.stderr and "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+def test_line_progress_reports_each_tenth_once_and_follows_updates() -> None:
+    console = Console(record=True, width=200, force_terminal=False)
+    bars = LineProgress(console)
+    task = bars.add_task("  run a", total=None)
+    bars.update(task, total=200, completed=0)
+    for _ in range(199):
+        bars.advance(task)
+    bars.update(task, completed=200)
+    text = console.export_text()
+    assert [line.split(":")[1].split("%")[0].strip() for line in text.splitlines()] == [
+        str(10 * k) for k in range(11)
+    ]
+    assert bars.tasks[task].total == 200 and bars.tasks[task].completed == 200
