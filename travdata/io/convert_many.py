@@ -44,6 +44,9 @@ def quiet_encoders() -> None:
         import av.logging
 
         av.logging.set_level(av.logging.ERROR)
+        # LeRobot's encoder hands logging back to libav's own stderr printer when it finishes a video
+        # (restore_default_callback); libav's threshold then decides, and its default prints muxer notes.
+        av.logging.set_libav_level(av.logging.ERROR)
     except ImportError:  # PyAV comes with lerobot; without it there is nothing to quiet
         pass
     try:
