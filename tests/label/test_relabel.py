@@ -55,7 +55,7 @@ def test_reward_equals_its_formula_from_the_datasets_own_columns(relabelled):
     np.testing.assert_allclose(c["reward.goal"], r_goal, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(c["reward.fov"], vel[:, 0], rtol=1e-6)
     np.testing.assert_allclose(c["reward.terrain"], r_terrain, rtol=1e-6)
-    np.testing.assert_allclose(c["next.reward"], expected, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(c["next.reward"], expected[_successor(c["episode_index"])], rtol=1e-5, atol=1e-5)
     assert (dist < 0.5).any(), "the synthetic goals must produce some arrivals for the check to mean something"
 
 
@@ -71,12 +71,24 @@ def test_cost_is_composed_from_the_written_parts_and_w1_is_in_unit_interval(rela
     np.testing.assert_allclose(c["traversability.track"], track, rtol=1e-5, atol=1e-6)
 
 
-def test_done_marks_arrivals_and_episode_ends(relabelled):
+def _successor(episode: np.ndarray) -> np.ndarray:
+    """Row of the next frame in the same episode (an episode's last frame stands for itself)."""
+    last = np.r_[episode[1:] != episode[:-1], True]
+    return np.arange(len(episode)) + 1 - last
+
+
+def test_next_reward_and_done_follow_lerobots_convention(relabelled):
+    """next.* at frame t describe the step from t to t+1: arrivals and episode ends of frame t+1."""
     c = _columns(_load(relabelled[0].out))
     ep = c["episode_index"]
     last = np.r_[ep[1:] != ep[:-1], True]
     arrived = np.linalg.norm(c[F.GOAL] - c[F.POSE][:, :2], axis=1) < 0.5
-    np.testing.assert_array_equal(c["next.done"].astype(bool), last | arrived)
+    done = c["next.done"].astype(bool)
+    np.testing.assert_array_equal(done, (last | arrived)[_successor(ep)])
+    assert done[last].all()
+    frames = np.flatnonzero(arrived & ~last)
+    assert frames.size and frames.min() > 0, "the synthetic goals must produce arrivals inside an episode"
+    assert done[frames - 1].all()  # the step into an arrival frame ends the episode
 
 
 def test_videos_are_copied_byte_for_byte_and_frames_decode(relabelled, dataset_root):
@@ -119,7 +131,8 @@ def test_relabelling_again_replaces_old_labels(relabelled, tmp_path):
     out = tmp_path / "again"
     relabel_dataset(report.out, out, load_estimator(est_path), RelabelSettings(weights=RewardWeights(terrain=0.0)))
     c = _columns(_load(out))
-    np.testing.assert_allclose(c["next.reward"], 0.2 * c["reward.goal"] + 0.02 * c["reward.fov"], rtol=1e-5, atol=1e-5)
+    per_frame = 0.2 * c["reward.goal"] + 0.02 * c["reward.fov"]
+    np.testing.assert_allclose(c["next.reward"], per_frame[_successor(c["episode_index"])], rtol=1e-5, atol=1e-5)
 
 
 def test_missing_critic_features_fail_and_leave_no_output(tmp_path):

@@ -5,8 +5,11 @@
     r_terrain = -T
     r         = w_goal r_goal + w_fov r_FoV + w_terrain r_terrain        (0.2, 0.02, 0.5 by default)
 
-arrived = ||x_goal - x|| < arrive_radius_m; `next.done` is true at arrivals and at each episode's last frame.
-The reward of frame t is computed from frame t's state (LeRobot stores it as `next.reward`).
+The terms `reward.*` of frame t come from frame t's state. `next.reward` and `next.done` follow LeRobot's
+convention: at frame t they are the reward and the end flag of the step that frame t's action leads to, so
+they are the combined reward of frame t+1 and whether the episode is over there (an arrival, with
+arrived = ||x_goal - x|| < arrive_radius_m, or the episode's last frame). An episode's last frame has no
+successor: its `next.reward` repeats its own reward and its `next.done` is true.
 """
 
 from __future__ import annotations
@@ -82,12 +85,16 @@ def planner_rewards(
     ep = np.asarray(episode).reshape(-1)
     last = np.ones(len(ep), dtype=bool)
     last[:-1] = ep[1:] != ep[:-1]
+    reward = weights.goal * r_goal + weights.fov * r_fov + weights.terrain * r_terrain
+    ended = arrived | last
+    successor = np.arange(len(ep)) + 1
+    successor[last] -= 1  # the last frame of an episode stands for its own successor
     return {
         "reward.goal": r_goal,
         "reward.fov": r_fov,
         "reward.terrain": r_terrain,
-        "next.reward": weights.goal * r_goal + weights.fov * r_fov + weights.terrain * r_terrain,
-        "next.done": arrived | last,
+        "next.reward": reward[successor],
+        "next.done": ended[successor],
     }
 
 

@@ -22,7 +22,11 @@ BOUNDS = PlannerActionBounds(max_delta=(0.1, 0.1, 0.2))
 
 
 def make_columns(lengths: list[int], seed: int = 0) -> PlannerColumns:
-    """Random frame columns for episodes of the given lengths; commands change by up to 2x the bound."""
+    """Random frame columns for episodes of the given lengths; commands change by up to 2x the bound.
+
+    next.done is set as the relabeller sets it: on each episode's last two frames (the step into the last
+    frame ends the episode, and the last frame has no successor).
+    """
     rng = np.random.default_rng(seed)
     n = sum(lengths)
     ep = np.concatenate([np.full(k, i) for i, k in enumerate(lengths)])
@@ -30,6 +34,7 @@ def make_columns(lengths: list[int], seed: int = 0) -> PlannerColumns:
     command = np.concatenate([np.cumsum(rng.uniform(-0.2, 0.2, (k, 3)), axis=0) for k in lengths])
     done = np.zeros(n, bool)
     done[np.cumsum(lengths) - 1] = True
+    done[np.cumsum(lengths) - 2] = True
     return PlannerColumns(
         velocity=rng.normal(size=(n, 3)).astype(np.float32),
         pose=rng.normal(size=(n, 3)).astype(np.float32),
@@ -52,18 +57,19 @@ def test_goal_vector_is_rotated_into_the_body_frame() -> None:
 def test_transition_count_and_episode_boundaries(lengths: list[int]) -> None:
     t = build_transitions(make_columns(lengths), BOUNDS)
     assert len(t["obs"]) == sum(k - 1 for k in lengths)
-    # one terminal per episode: the transition into its last frame (next.done is set there)
+    # one terminal per episode: the transition into its last frame (next.done of the frame before it)
     assert t["done"].sum() == len(lengths)
     np.testing.assert_array_equal(np.flatnonzero(t["done"]), np.cumsum([k - 1 for k in lengths]) - 1)
 
 
-def test_reward_and_done_are_those_of_the_frame_the_action_leads_to() -> None:
-    """An arrival at frame 2 of 5: its reward (with the bonus) and done land on transition 1 (frame 1 -> 2)."""
+def test_reward_and_done_of_frame_t_belong_to_transition_t() -> None:
+    """LeRobot's next.reward/next.done at frame t are those of the step from t: an arrival at frame 2 of 5 is
+    next.done of frame 1 and ends transition 1 (frame 1 -> 2); the last frame's values are never used."""
     cols = make_columns([5])
-    done = np.array([False, False, True, False, True])
+    done = np.array([False, True, False, True, True])
     cols = PlannerColumns(**{k: getattr(cols, k) for k in cols.__dataclass_fields__} | {"done": done})
     t = build_transitions(cols, BOUNDS)
-    np.testing.assert_array_equal(t["reward"], cols.reward[1:])
+    np.testing.assert_array_equal(t["reward"], cols.reward[:-1])
     np.testing.assert_array_equal(t["done"], [0.0, 1.0, 0.0, 1.0])
 
 

@@ -150,14 +150,13 @@ def build_transitions(
 ) -> dict[str, np.ndarray]:
     """Planner transitions from frame columns; returns arrays keyed like `buffers.FIELDS`.
 
-    For frames t = 0..n-2 of each episode of n frames: o_t, a_t, r = next.reward[t + 1], o_{t+1},
-    a_{t+1}, done = next.done[t + 1]. The reward and terminal flag are those of the frame the action leads
-    to: `travdata relabel rewards` computes frame t's reward from frame t's state, and a_t (the command
-    change between frames t and t+1) shows its effect in frame t+1, as in the simulator, whose step reward
-    and termination follow the action. The relabeller sets next.done at arrivals and at every episode's
-    last frame, so episode ends count as terminal. The previous action in o_0 is zero (no change before the
-    first frame); a_{t+1} of the last transition needs action_n, which does not exist, and is zero
-    (command held).
+    For frames t = 0..n-2 of each episode of n frames: o_t, a_t, r = next.reward[t], o_{t+1}, a_{t+1},
+    done = next.done[t]: LeRobot's convention, which `travdata relabel rewards` follows (the reward and end
+    flag of the frame that a_t, the command change between frames t and t+1, leads to; as in the
+    simulator, whose step reward and termination follow the action). The relabeller ends an episode at
+    arrivals and at its last frame, so episode ends count as terminal. The previous action in o_0 is zero
+    (no change before the first frame); a_{t+1} of the last transition needs action_n, which does not
+    exist, and is zero (command held).
     `embeddings` (N, E) rows align with `columns` rows and are prepended to every observation.
     """
     if embeddings is not None and embeddings.shape[0] != len(columns):
@@ -189,10 +188,10 @@ def build_transitions(
         done = columns.done[rows].astype(bool)
         out["obs"].append(obs[:-1])
         out["action"].append(change)
-        out["reward"].append(columns.reward[rows][1:].astype(np.float32))
+        out["reward"].append(columns.reward[rows][:-1].astype(np.float32))
         out["next_obs"].append(obs[1:])
         out["next_action"].append(np.concatenate([change[1:], np.zeros((1, 3), np.float32)]))
-        out["done"].append(done[1:].astype(np.float32))
+        out["done"].append(done[:-1].astype(np.float32))
     if not out["obs"]:
         raise FeatureSpecError("no episode has two or more frames: the dataset yields no transitions")
     return {k: np.concatenate(v) for k, v in out.items()}

@@ -224,7 +224,7 @@ class OfflineData:
     def relabelled_key(self, source: str, estimator: str) -> dict:
         return {
             "stage": "relabel",
-            "version": 1,
+            "version": 2,  # 2: next.reward/next.done at frame t describe the step from t (LeRobot's convention)
             "dataset": self.dataset_key(source),
             "estimator": self.estimator_key(estimator),
         }
