@@ -49,6 +49,8 @@ def test_results_follow_the_schema_and_cover_every_method(methods_run: Path) -> 
         assert run["offline_transitions"] > 10  # recorded, converted and relabelled frames, not a stub
         assert all(len(ep["trajectory"]) > 2 for s in run["scenes"].values() for ep in s["episodes"])
     assert doc["stages"]["depth_planner"]["curve"]
+    leftovers = [p.name for p in (methods_run / "stages").iterdir() if p.suffix in (".resume", ".partial", ".tmp")]
+    assert not leftovers, f"a finished benchmark left resumable or partial state: {leftovers}"
 
 
 def test_report_has_a_table_orderings_and_pictures(methods_run: Path) -> None:
