@@ -122,3 +122,31 @@ def test_passes_gymnasiums_env_checker() -> None:
 
     env = PlannerEnv(PlannerEnvConfig(scene="sparse", camera=CameraConfig(width=16, height=12)))
     check_env(env, skip_render_check=True)  # raises on API violations, incl. non-deterministic resets
+
+
+def test_reset_can_set_the_goals_and_they_stay_for_later_episodes() -> None:
+    env = PlannerEnv(PlannerEnvConfig(camera=SMALL), scene=_spec(goals=((3.0, 1.0),)))
+    obs, info = env.reset(seed=0, options={"goals": [[0.0, -2.0], [4.0, 4.0]]})
+    np.testing.assert_allclose(info["goal_xy"], (0.0, -2.0))
+    np.testing.assert_allclose(obs["goal"], (0.0, -2.0), atol=0.05)  # start yaw 0: body frame = world frame
+    _, info = env.reset(seed=1)
+    np.testing.assert_allclose(info["goal_xy"], (0.0, -2.0))
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"goals": []}, "non-empty list of [x, y]"),
+        ({"goals": [[1.0, 2.0, 3.0]]}, "got shape (1, 3)"),
+        ({"goals": [[9.0, 0.0]]}, "inside the arena (|x|, |y| <= 6 m)"),
+        ({"goals": [[float("nan"), 0.0]]}, "inside the arena"),
+        ({"goals": [[1.0, 0.0]], "goal_index": 1}, "either 'goal_index' or 'goals'"),
+    ],
+)
+def test_reset_refuses_goals_it_cannot_use(options: dict, message: str) -> None:
+    from travdata.errors import ConfigError
+
+    env = PlannerEnv(PlannerEnvConfig(camera=SMALL), scene=_spec())
+    with pytest.raises(ConfigError) as err:
+        env.reset(seed=0, options=options)
+    assert message in str(err.value)

@@ -169,6 +169,18 @@ class ObservationBuilder:
         return obs
 
 
+def checked_goals(goals: Any, arena_half_m: float) -> np.ndarray:
+    """Goals as a (k, 2) float array, refused with the reason when empty, not 2-d points, or off the arena."""
+    arr = np.asarray(goals, dtype=float)
+    if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] != 2:
+        raise ConfigError(f"reset option 'goals' must be a non-empty list of [x, y] points, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.abs(arr).max() > arena_half_m:
+        raise ConfigError(
+            f"reset option 'goals' must lie inside the arena (|x|, |y| <= {arena_half_m:g} m), got {arr.tolist()}"
+        )
+    return arr
+
+
 def reward_terms(info: Mapping[str, Any], terrain_cost: float = 0.0) -> dict[str, float]:
     """The four reward terms from a step's `info` (see the module docstring); also used by tests."""
     v_xy = np.asarray(info["v_xy"], dtype=float)
@@ -218,14 +230,23 @@ class PlannerEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """Restart at the scene's start pose; ``options={"goal_index": k}`` switches the goal sequence."""
+        """Restart at the scene's start pose.
+
+        ``options={"goal_index": k}`` switches to the preset scene's k-th goal sequence; ``options={"goals":
+        [[x, y], ...]}`` sets the goals (world frame, metres, visited in order) for this and later episodes.
+        """
         super().reset(seed=seed)
-        if options and "goal_index" in options:
+        options = options or {}
+        if "goal_index" in options and "goals" in options:
+            raise ConfigError("reset options: give either 'goal_index' or 'goals', not both")
+        if "goal_index" in options:
             if self.scene.name != self.config.scene:
                 raise ConfigError("goal_index options need a preset scene; this env was given a custom SceneSpec")
             self.scene = generate_scene(self.config.scene, self.config.seed, int(options["goal_index"]))
             self.world.scene = self.scene
             self.world.goals = np.asarray(self.scene.goals, dtype=float)
+        if "goals" in options:
+            self.world.goals = checked_goals(options["goals"], self.scene.arena_half_m)
         truth = self.world.reset()
         self.command = np.zeros(3)
         self.prev_action = np.zeros(3)
