@@ -38,7 +38,8 @@ class StageStore:
 
     def resume_path(self, name: str, key: Mapping[str, Any]) -> Path:
         """Where a long stage keeps its resumable state while it is unfinished (not wiped between attempts)."""
-        return self.root / f"{name}-{digest(key)[:16]}.resume"
+        final = self.path(name, key)
+        return final.with_name(final.name + ".resume")
 
     def done(self, name: str, key: Mapping[str, Any]) -> bool:
         """Whether that stage has been built."""
