@@ -136,7 +136,7 @@ def test_inputs_study_on_a_local_ray_instance(methods_run: Path) -> None:
 def test_interrupted_run_resumes_to_the_uninterrupted_result(
     methods_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, method: str
 ) -> None:
-    from travdata.eval.benchmark import runs
+    from travdata.eval.benchmark import resume, runs
 
     doc = json.loads((methods_run / RESULTS_FILE).read_text())  # the last study's; every run folder has its spec
     done = [json.loads(p.read_text()) for p in sorted((methods_run / "runs").glob("*/result.json"))]
@@ -144,17 +144,17 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(
     spec = {**run["spec"], "profile": {**doc["profile"], "curve_points": 2, "online_steps": 24, "bc_steps": 24}}
     whole = runs.run_job(spec, str(tmp_path / "whole"))
 
-    real = runs.save_state
+    real = resume.save_state
 
     def crash_after_first(*args, **kwargs) -> None:
         real(*args, **kwargs)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runs, "save_state", crash_after_first)
+    monkeypatch.setattr(resume, "save_state", crash_after_first)
     with pytest.raises(KeyboardInterrupt):
         runs.run_job(spec, str(tmp_path / "resumed"))
     assert json.loads((tmp_path / "resumed" / "checkpoint" / "state.json").read_text())["chunk"] == 1
-    monkeypatch.setattr(runs, "save_state", real)
+    monkeypatch.setattr(resume, "save_state", real)
     resumed = runs.run_job(spec, str(tmp_path / "resumed"))
     assert len(resumed["curve"]) == 2
     assert resumed["curve"] == whole["curve"]

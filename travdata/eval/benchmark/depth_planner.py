@@ -71,10 +71,10 @@ def train_depth_planner(
     """
     import torch
 
-    from travdata.eval.agents import LoopConfig, MixedSampler, ReplayBuffer, run_online, sac
+    from travdata.eval.agents import MixedSampler, ReplayBuffer, sac
     from travdata.eval.agents.offline import PLANNER_STATE_DIM
     from travdata.eval.agents.sac_learner import SACLearner
-    from travdata.eval.benchmark.resume import chunks, load_state, save_state
+    from travdata.eval.benchmark.resume import load_state, train_in_chunks
     from travdata.eval.encoders import ImageStateEncoder, save_encoder
     from travdata.sim.planner_env import PlannerEnv
 
@@ -101,20 +101,20 @@ def train_depth_planner(
         if on_step is not None:
             for _ in range(len(online)):
                 on_step()
-    for i, (first, n) in enumerate(chunks(profile.depth_steps, profile.curve_points)):
-        if i < start_chunk:
-            continue
-        loop = LoopConfig(
-            total_steps=n,
-            start_steps=min(n, max(0, profile.depth_start_steps - first)),
-            eval_every=n,
-            eval_episodes=1,
-            seed=seed + 1000 * i,
-        )
-        point = run_online(env, eval_env, learner, online, sampler, loop)[-1]
-        curve.append({**point, "charts/env_steps": float(first + n)})
-        if resume_dir is not None:
-            save_state(resume_dir, learner, online, sampler, curve, i + 1, env.reset_count)
+    train_in_chunks(
+        env,
+        eval_env,
+        learner,
+        online,
+        sampler,
+        total_steps=profile.depth_steps,
+        start_steps=profile.depth_start_steps,
+        points=profile.curve_points,
+        seed=seed,
+        curve=curve,
+        start_chunk=start_chunk,
+        checkpoint=resume_dir,
+    )
     learner.save(out / PLANNER_DIR)
     assert learner.encoder is not None
     digest = save_encoder(out / DEPTH_ENCODER_FILE, learner.encoder.conv)

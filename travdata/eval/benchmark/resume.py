@@ -46,10 +46,49 @@ def load_state(ckpt: Path, device: str) -> dict[str, Any] | None:
     return state
 
 
+def train_in_chunks(
+    env: Any,
+    eval_env: Any,
+    learner: Any,
+    online: Any,
+    sampler: Any,
+    *,
+    total_steps: int,
+    start_steps: int,
+    points: int,
+    seed: int,
+    curve: list[dict[str, float]],
+    start_chunk: int = 0,
+    checkpoint: Path | None = None,
+) -> list[dict[str, float]]:
+    """Online training from chunk `start_chunk` on, one learning-curve point per chunk (appended to `curve`).
+
+    Each chunk is one `run_online` call ending in an evaluation; the warm-up (`start_steps`) counts from the
+    first chunk. With `checkpoint`, the state is saved after every chunk so a later call can resume there.
+    """
+    from travdata.eval.agents import LoopConfig, run_online
+
+    for i, (first, n) in enumerate(chunks(total_steps, points)):
+        if i < start_chunk:
+            continue
+        loop = LoopConfig(
+            total_steps=n,
+            start_steps=min(n, max(0, start_steps - first)),
+            eval_every=n,
+            eval_episodes=1,
+            seed=seed + 1000 * i,
+        )
+        point = run_online(env, eval_env, learner, online, sampler, loop)[-1]
+        curve.append({**point, "charts/env_steps": float(first + n)})
+        if checkpoint is not None:
+            save_state(checkpoint, learner, online, sampler, curve, i + 1, env.reset_count)
+    return curve
+
+
 def chunks(total: int, points: int) -> list[tuple[int, int]]:
     """(first step, length) of `points` near-equal chunks of `total` steps (fewer when total < points)."""
     size = -(-total // points)
     return [(first, min(size, total - first)) for first in range(0, total, size)]
 
 
-__all__ = ["chunks", "load_state", "save_state"]
+__all__ = ["chunks", "load_state", "save_state", "train_in_chunks"]

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from travdata.errors import ConfigError
+from travdata.eval.benchmark import resume
 from travdata.eval.benchmark.profile import BenchmarkProfile
-from travdata.eval.benchmark.resume import chunks, load_state, save_state
 
 METHODS = ("rlpd", "sac", "sac_bc", "bc")
 """The compared learners (the paper's Ours = RLPD, vanilla SAC, SAC with BC loss, BC)."""
@@ -101,7 +101,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     """Train and evaluate one run; writes run_dir/result.json (and the learner checkpoint) and returns it."""
     import torch
 
-    from travdata.eval.agents import LoopConfig, MixedSampler, ReplayBuffer, evaluate, make_learner, run_online
+    from travdata.eval.agents import MixedSampler, ReplayBuffer, evaluate, make_learner
     from travdata.eval.benchmark.adapters import FlatPlannerEnv, OnlineTerrainCost
     from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, env_config
     from travdata.eval.benchmark.evaluation import evaluate_planner
@@ -134,13 +134,13 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
     if method == "bc":
         sampler = MixedSampler(offline, None, 1.0, seed, device=device)
-        state = load_state(ckpt, device)
+        state = resume.load_state(ckpt, device)
         curve, start_chunk = [], 0
         if state is not None:
             learner, curve, start_chunk = state["learner"], state["curve"], state["chunk"]
             sampler.set_rng_state(state["sampler_rng"])
-            progress.step(sum(n for _, n in chunks(profile.bc_steps, profile.curve_points)[:start_chunk]))
-        for i, (first, n) in enumerate(chunks(profile.bc_steps, profile.curve_points)):
+            progress.step(sum(n for _, n in resume.chunks(profile.bc_steps, profile.curve_points)[:start_chunk]))
+        for i, (first, n) in enumerate(resume.chunks(profile.bc_steps, profile.curve_points)):
             if i < start_chunk:
                 continue
             metrics: dict[str, float] = {}
@@ -149,7 +149,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
                 progress.step()
             result = evaluate(eval_env, policy, 1, seed=10_000 + seed)
             curve.append({"charts/env_steps": 0.0, "charts/updates": float(first + n), **result, **metrics})
-            save_state(ckpt, learner, None, sampler, curve, i + 1, 0)
+            resume.save_state(ckpt, learner, None, sampler, curve, i + 1, 0)
     else:
         train_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb)
         env = FlatPlannerEnv(
@@ -161,7 +161,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         )
         online = ReplayBuffer(offline.obs_dim, 3, profile.online_steps)
         curve, start_chunk = [], 0
-        state = load_state(ckpt, device)
+        state = resume.load_state(ckpt, device)
         if state is not None:
             learner, online, curve, start_chunk = state["learner"], state["online"], state["curve"], state["chunk"]
             env.set_reset_count(state["resets"])
@@ -173,19 +173,20 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             progress.step(len(online) + start_chunk * round(profile.curve_episode_s * 5))
         # Training goes in chunks that end at the learning-curve points; after each, the learner, the online
         # buffer and the sampler are checkpointed, so an interrupted run resumes at its last point.
-        for i, (first, n) in enumerate(chunks(profile.online_steps, profile.curve_points)):
-            if i < start_chunk:
-                continue
-            loop = LoopConfig(
-                total_steps=n,
-                start_steps=min(n, max(0, profile.start_steps - first)),
-                eval_every=n,
-                eval_episodes=1,
-                seed=seed + 1000 * i,
-            )
-            point = run_online(env, eval_env, learner, online, sampler, loop)[-1]
-            curve.append({**point, "charts/env_steps": float(first + n)})
-            save_state(ckpt, learner, online, sampler, curve, i + 1, env.reset_count)
+        resume.train_in_chunks(
+            env,
+            eval_env,
+            learner,
+            online,
+            sampler,
+            total_steps=profile.online_steps,
+            start_steps=profile.start_steps,
+            points=profile.curve_points,
+            seed=seed,
+            curve=curve,
+            start_chunk=start_chunk,
+            checkpoint=ckpt,
+        )
         env.close()
     eval_env.close()
     learner.save(run_dir_p / "learner")
