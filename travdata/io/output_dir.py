@@ -1,0 +1,98 @@
+"""The output rule every writer follows: never write into, over or around an input, and replace only datasets.
+
+A command that writes a folder calls `check_output_dir` before it starts any work; a command that writes one
+file calls `check_output_file`. Both raise `ConfigError` with one line naming the output and why it is refused,
+so a mistyped `--out` can never delete a user's logs or an unrelated folder, even with `--overwrite`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from travdata.errors import ConfigError
+
+DATASET_MARKER = Path("meta") / "info.json"
+"""The file that makes a folder a LeRobot (and so a travdata) dataset; only such folders may be overwritten."""
+
+
+def is_dataset_dir(path: Path) -> bool:
+    """Whether `path` is a folder holding a LeRobot dataset (it has meta/info.json)."""
+    path = Path(path)
+    return path.is_dir() and (path / DATASET_MARKER).is_file()
+
+
+def _shown(path: Path, real: Path) -> str:
+    """`path` as the user gave it, with the folder it really is when a symlink or `..` hides that."""
+    return str(path) if Path(path).absolute() == real else f"{path} (which is {real})"
+
+
+def _check_not_symlink(out: Path, what: str) -> None:
+    # Replacing a symlink would replace the link, not the folder it points to, and rmtree refuses links:
+    # make the user say which one they mean.
+    if out.is_symlink():
+        raise ConfigError(f"{what} {out} is a symbolic link to {out.resolve()}; pass the real path instead")
+
+
+def _check_apart_from_inputs(out: Path, real_out: Path, inputs: Sequence[Path], what: str) -> None:
+    """Refuse `out` when it is, contains, or lies inside an input (all resolved, symlinks followed)."""
+    for given in inputs:
+        real_in = Path(given).resolve()
+        if real_out == real_in:
+            why = f"is the input {_shown(Path(given), real_in)}"
+        elif real_in.is_relative_to(real_out):
+            why = f"contains the input {_shown(Path(given), real_in)}"
+        elif real_out.is_relative_to(real_in):
+            why = f"is inside the input {_shown(Path(given), real_in)}"
+        else:
+            continue
+        raise ConfigError(f"{what} {_shown(out, real_out)} {why}; choose a {what} outside the inputs")
+
+
+def check_output_dir(out: Path, inputs: Sequence[Path], overwrite: bool, what: str = "--out") -> None:
+    """Refuse an output folder that a writer must not create or replace; return quietly when it may.
+
+    Refused (ConfigError, one line naming `out` and why): `out` is, contains or is inside any of `inputs`
+    (compared after resolving symlinks and `..`, so a link to the log folder counts as the log folder); `out` is
+    a symbolic link; `out` exists and `overwrite` is False; `out` exists and is not a dataset folder
+    (`is_dataset_dir`), whatever `overwrite` says: a file, or a folder of anything else, is never replaced.
+    `what` names the option in the message (e.g. "--out", "--dataset-out").
+    Call it before any work starts; it writes nothing.
+    """
+    out = Path(out)
+    _check_not_symlink(out, what)
+    real_out = out.resolve()
+    _check_apart_from_inputs(out, real_out, inputs, what)
+    if not out.exists():
+        return
+    if not overwrite:
+        raise ConfigError(f"{what} {out} already exists; choose another {what} or pass --overwrite to replace it")
+    if not out.is_dir():
+        raise ConfigError(f"{what} {out} is a file, not a dataset folder; --overwrite replaces only datasets")
+    if not is_dataset_dir(out):
+        raise ConfigError(f"{what} {out} is a folder but not a dataset (no {DATASET_MARKER.as_posix()}); "
+                          "--overwrite replaces only datasets: choose another or remove it yourself")
+
+
+def check_output_file(out: Path, inputs: Sequence[Path], overwrite: bool, what: str = "--out") -> None:
+    """Refuse an output file that a writer must not create or replace; return quietly when it may.
+
+    Refused (ConfigError, one line naming `out` and why): `out` is one of `inputs` (resolved, symlinks followed)
+    or lies inside one; `out` is an existing folder (or a link to one); `out` exists and `overwrite` is False.
+    Call it before any work starts; it writes nothing.
+    """
+    out = Path(out)
+    real_out = out.resolve()
+    for given in inputs:
+        real_in = Path(given).resolve()
+        if real_out == real_in or real_out.is_relative_to(real_in):
+            relation = "is" if real_out == real_in else "is inside"
+            raise ConfigError(f"{what} {_shown(out, real_out)} {relation} the input {_shown(Path(given), real_in)}; "
+                              f"choose another {what}")
+    if out.is_dir():
+        raise ConfigError(f"{what} {out} is a folder; give the path of a file (inside it, or elsewhere)")
+    if (out.exists() or out.is_symlink()) and not overwrite:
+        raise ConfigError(f"{what} {out} already exists; choose another {what} or pass --overwrite to replace it")
+
+
+__all__ = ["DATASET_MARKER", "check_output_dir", "check_output_file", "is_dataset_dir"]
