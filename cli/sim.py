@@ -7,6 +7,11 @@ from typing import Annotated
 
 import typer
 
+from travdata.errors import ConfigError
+from travdata.io.output_dir import check_output_file
+
+OVERWRITE_HELP = "Replace the output file(s) if they exist."
+
 app = typer.Typer(
     help="Simulate the Go1-sized quadruped in MuJoCo: record ROS logs, view scenes, fit the locomotion critic.",
     no_args_is_help=True,
@@ -28,6 +33,7 @@ def track(
     ),
     per_command: bool = typer.Option(False, "--per-command", help="Also print one row per command."),
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the full report to this JSON file.")] = None,
+    overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ) -> None:
     """Measure the trot controller's velocity tracking over the command range on flat and slippery ground."""
     import json
@@ -37,6 +43,8 @@ def track(
 
     from travdata.sim.tracking import DEFAULT_COMMANDS, random_walk_report, tracking_report
 
+    if json_out is not None:
+        check_output_file(json_out, [], overwrite, what="--json")
     frictions = friction or [1.0, 0.15]
     report = tracking_report(DEFAULT_COMMANDS, frictions, seconds=seconds)
     walks = random_walk_report(frictions, seconds=walk_seconds) if walk_seconds > 0 else {}
@@ -91,18 +99,19 @@ def track(
 
 @app.command("fit-critic")
 def fit_critic_cmd(
-    out: Annotated[Path, typer.Option("--out", help="Where to write the critic (.safetensors).")] = Path(
-        "critic.safetensors"
-    ),
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Where to write the critic (.safetensors; its recipe goes beside, .json).")
+    ] = Path("critic.safetensors"),
     episodes: int = typer.Option(100, "--episodes", help="Rollout episodes (random commands and frictions)."),
     episode_s: float = typer.Option(10.0, "--episode-seconds", help="Simulated seconds per episode."),
     epochs: int = typer.Option(30, "--epochs", help="Regression epochs per TD(lambda) round."),
     seed: int = typer.Option(0, "--seed", help="Seeds rollouts, initialisation and the validation split."),
+    overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ) -> None:
     """Fit the trot controller's critic V^c by TD(lambda) policy evaluation and save it with its recipe.
 
     The defaults reproduce the shipped travdata/sim/assets/critic.safetensors:
-    `travdata sim fit-critic --out travdata/sim/assets/critic.safetensors`.
+    `travdata sim fit-critic --out travdata/sim/assets/critic.safetensors --overwrite`.
     """
     import dataclasses
     import os
@@ -114,6 +123,8 @@ def fit_critic_cmd(
     from travdata import __version__
     from travdata.sim.critic import CriticFitConfig, fit_critic, save_critic
 
+    check_output_file(out, [], overwrite)
+    check_output_file(out.with_suffix(".json"), [], overwrite, what="recipe file")
     torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))
     base = CriticFitConfig()
     config = dataclasses.replace(
@@ -160,7 +171,7 @@ def fit_critic_cmd(
 
 @app.command("record")
 def record_cmd(
-    out: Annotated[Path, typer.Option("--out", help="Log to write: .mcap file, rosbag2 folder or .bag file.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Log to write: .mcap file, rosbag2 folder or .bag file.")],
     scene: str = typer.Option("train", "--scene", help="Scene preset: train, sparse, dense or unseen."),
     demonstrator: str = typer.Option("human", "--demonstrator", help="Who drives: human, human-careless or greedy."),
     seconds: float = typer.Option(30.0, "--seconds", help="Simulated seconds (ends early once all goals are met)."),
@@ -174,6 +185,9 @@ def record_cmd(
     spec_file: Annotated[
         Path | None, typer.Option("--spec", help="A scene spec JSON (schemas/scene.schema.json) instead of --scene.")
     ] = None,
+    overwrite: bool = typer.Option(
+        False, "--overwrite", help="Replace --out (and its .scene.json) if it exists; only a log is ever replaced."
+    ),
 ) -> None:
     """Drive a demonstrator through a scene and write the go1-preset topics as a ROS log."""
     from travdata.sim.camera import CameraConfig
@@ -189,6 +203,7 @@ def record_cmd(
         fmt=fmt,
         seed=seed,
         camera=CameraConfig(width=width, height=height, backend=backend),
+        overwrite=overwrite,
     )
     total = sum(summary.messages.values())
     typer.echo(
@@ -201,7 +216,7 @@ def record_cmd(
 
 @app.command("view")
 def view_cmd(
-    out: Annotated[Path, typer.Option("--out", help="PNG to write.")] = Path("scene.png"),
+    out: Annotated[Path, typer.Option("--out", "-o", help="PNG to write.")] = Path("scene.png"),
     scene: str = typer.Option("train", "--scene", help="Scene preset (ignored with --log, which names its scene)."),
     scene_seed: int | None = typer.Option(None, "--scene-seed", help="Layout seed (default: the preset's)."),
     goal_index: int = typer.Option(0, "--goal-index", help="Which entry of the fixed goal-seed list to use."),
@@ -214,14 +229,22 @@ def view_cmd(
     write_spec: Annotated[
         Path | None, typer.Option("--write-spec", help="Also save the scene's spec as JSON (to edit and --spec).")
     ] = None,
+    overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ) -> None:
     """Write a top-down PNG of a scene with pools, obstacles, goals and optionally a recorded trajectory."""
     import json
 
-    from travdata.errors import ConfigError
     from travdata.sim.scene import SceneSpec, generate_scene, load_scene_spec
     from travdata.sim.view import render_topdown, trajectory_from_log
 
+    inputs = [p for p in (log, spec_file) if p is not None]
+    if log is not None:
+        inputs.append(log.with_name(log.name + ".scene.json"))
+    check_output_file(out, inputs, overwrite)
+    if write_spec is not None:
+        check_output_file(write_spec, inputs, overwrite, what="--write-spec")
+        if write_spec.resolve() == out.resolve():
+            raise ConfigError(f"--write-spec {write_spec} is the same file as --out; give them different names")
     trajectory = None
     if log is not None:
         sidecar = log.with_name(log.name + ".scene.json")

@@ -2,13 +2,19 @@
 
 Each log is converted into its own LeRobot dataset inside a temporary folder next to the output (a process
 pool by default, or Ray for a fleet's logs); lerobot's aggregate_datasets merges them; the merged folder is
-renamed to the output path only when everything succeeded.
+renamed to the output path only when everything succeeded. Every option and the output path are checked
+before any work starts (`travdata.io.output_dir`: `--overwrite` replaces only a dataset, never an input).
+
+The staging folder is `.<out name>.partial-<pid>-<random>` beside the output. A failed conversion removes it
+(and any parent folders it created); a killed one cannot, so the next conversion into the same output removes
+the staging folders whose owning process no longer exists.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -20,10 +26,11 @@ from travdata.errors import ConfigError, TravdataError
 from travdata.io.convert_log import ConvertOptions, LogSummary, convert_log
 from travdata.io.mapping import TopicMapping
 from travdata.io.open_log import LogFiles
+from travdata.io.output_dir import check_output_dir
+from travdata.io.worker_pool import EXECUTORS, ParentBoundPool, check_executor, worker_queue
 
 META_FILE = "meta/travdata.json"
 """Where the provenance of a converted dataset is recorded (source files, mapping, travdata version)."""
-EXECUTORS = ("process", "ray", "inline")
 
 
 @dataclass
@@ -33,7 +40,7 @@ class ConversionResult:
     out_dir: Path
     summaries: list[LogSummary]
     failed: dict[str, str] = field(default_factory=dict)
-    """Log name -> error message, for logs skipped with skip_bad."""
+    """Log path (absolute; a split log's folder) -> error message, for logs skipped with skip_bad."""
     seconds: float = 0.0
 
 
@@ -71,8 +78,8 @@ class _Progress:
 
 
 def _convert_one(index: int, log: LogFiles, mapping: TopicMapping, options: ConvertOptions, part_dir: str,
-                 queue) -> tuple[int, LogSummary | None, str | None]:
-    """Worker entry point: convert one log, return (index, summary, error message)."""
+                 queue) -> tuple[int, LogSummary | None, TravdataError | None]:
+    """Worker entry point: convert one log, return (index, summary, error)."""
     quiet_encoders()
     progress = _Progress(index, queue) if queue is not None else None
     try:
@@ -87,6 +94,71 @@ def _convert_one(index: int, log: LogFiles, mapping: TopicMapping, options: Conv
         return index, None, type(exc)(f"{exc}{cause}")
 
 
+def _convert_in_pool(index: int, log: LogFiles, mapping: TopicMapping, options: ConvertOptions,
+                     part_dir: str) -> tuple[int, LogSummary | None, TravdataError | None]:
+    """Pool worker entry point: `_convert_one` reporting progress on the pool's queue."""
+    return _convert_one(index, log, mapping, options, part_dir, worker_queue())
+
+
+def log_key(log: LogFiles) -> str:
+    """The key of `log` in `ConversionResult.failed`: its absolute path (a split log's folder), never its name."""
+    first = log.files[0]
+    return str((first if len(log.files) == 1 else first.parent).absolute())
+
+
+def _staging_prefix(out_dir: Path) -> str:
+    return f".{out_dir.name}.partial-"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale_staging(out_dir: Path) -> list[Path]:
+    """Remove staging folders of earlier conversions into `out_dir` whose process is dead; return them.
+
+    A conversion stages in `.<name>.partial-<pid>-<random>` beside `out_dir` and removes it itself unless it
+    was killed. A folder whose pid still runs (a concurrent conversion, or a reused pid) is left alone, and so
+    is one whose name carries no pid (written by another tool or an older travdata).
+    """
+    out_dir = Path(out_dir)
+    pattern = re.compile(re.escape(_staging_prefix(out_dir)) + r"(\d+)-[^/]+")
+    removed = []
+    if not out_dir.parent.is_dir():
+        return removed
+    for path in out_dir.parent.iterdir():
+        match = pattern.fullmatch(path.name)
+        if match and path.is_dir() and not path.is_symlink() and not _pid_alive(int(match.group(1))):
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
+def _make_parents(folder: Path) -> list[Path]:
+    """mkdir -p `folder`; return the folders it created, deepest first (to remove them after a failure)."""
+    created = []
+    for parent in [folder, *folder.parents]:
+        if parent.exists():
+            break
+        created.append(parent)
+    folder.mkdir(parents=True, exist_ok=True)
+    return created
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:  # not empty any more (someone else wrote there) or already gone: keep it
+            return
+
+
 def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping, options: ConvertOptions,
                  workers: int = 1, executor: str = "process", skip_bad: bool = False,
                  progress: Callable[[int, str, int], None] | None = None, overwrite: bool = False,
@@ -94,19 +166,24 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
     """Convert `logs` into one LeRobot dataset at `out_dir`.
 
     `progress(log_index, kind, n)` receives ('total', n) and ('advance', n) events per log. Raises the first
-    log's error unless `skip_bad`, in which case bad logs are listed in the result and the good ones merged.
+    log's error unless `skip_bad`, in which case bad logs are listed in the result (keyed by `log_key`) and the
+    good ones merged. Before any work, refuses (ConfigError) an unknown executor, `workers` < 1, and an
+    `out_dir` that `check_output_dir` refuses: one that is, holds or lies inside a log, or that exists and is
+    not a dataset (or exists at all without `overwrite`). An existing dataset is replaced only once the new
+    one is complete. On failure nothing is left behind: no staging folder and no parent folder it created.
     """
-    if executor not in EXECUTORS:
-        raise ConfigError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
+    check_executor(executor, workers)
     if not logs:
         raise ConfigError("no logs given")
     out_dir = Path(out_dir)
-    if out_dir.exists() and not overwrite:
-        raise ConfigError(f"{out_dir} already exists; choose another --out or pass --overwrite")
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    inputs = [f for log in logs for f in log.files]
+    check_output_dir(out_dir, inputs, overwrite)
+    created = _make_parents(out_dir.parent)
+    remove_stale_staging(out_dir)
     quiet_encoders()
     started = time.perf_counter()
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    staging = Path(tempfile.mkdtemp(prefix=f"{_staging_prefix(out_dir)}{os.getpid()}-", dir=out_dir.parent))
+    done = False
     try:
         results = _run_all(logs, mapping, options, staging, workers, executor, progress, ray_address)
         summaries: list[LogSummary] = []
@@ -115,11 +192,12 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
             if error is not None:
                 if not skip_bad:
                     raise error
-                failed[logs[index].name] = str(error)
+                failed[log_key(logs[index])] = str(error)
             else:
                 summaries.append(summary)
         if not summaries:
-            raise TravdataError("no log could be converted:\n" + "\n".join(f"  {k}: {v}" for k, v in failed.items()))
+            raise TravdataError(f"no log could be converted ({len(failed)} bad): "
+                                + "; ".join(f"{k}: {v}" for k, v in failed.items()))
         _check_same_features(summaries)
         final = staging / "dataset"
         parts = [staging / f"part{i}" for i, s, e in sorted(results, key=lambda r: r[0]) if e is None]
@@ -132,37 +210,46 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
             aggregate_datasets(repo_ids=[f"local/{p.name}" for p in parts], aggr_repo_id=f"local/{out_dir.name}",
                                roots=parts, aggr_root=final)
         _write_provenance(final, summaries, failed, mapping, options)
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        final.rename(out_dir)
+        _replace(final, out_dir, inputs, overwrite, staging / "replaced")
+        done = True
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+        if not done:
+            _remove_empty(created)
     return ConversionResult(out_dir, summaries, failed, time.perf_counter() - started)
 
 
+def _replace(new: Path, out_dir: Path, inputs: list[Path], overwrite: bool, old_place: Path) -> None:
+    """Move `new` to `out_dir`; an existing dataset there (checked again now) is moved aside, then dropped."""
+    check_output_dir(out_dir, inputs, overwrite)  # the folder may have changed during the conversion
+    if not out_dir.exists():
+        new.rename(out_dir)
+        return
+    out_dir.rename(old_place)  # inside the staging folder, which the caller removes
+    try:
+        new.rename(out_dir)
+    except OSError:
+        old_place.rename(out_dir)  # put the old dataset back before reporting the failure
+        raise
+
+
 def _run_all(logs, mapping, options, staging: Path, workers: int, executor: str, progress,
-             ray_address: str | None) -> list[tuple[int, LogSummary | None, str | None]]:
+             ray_address: str | None) -> list[tuple[int, LogSummary | None, TravdataError | None]]:
     jobs = [(i, log, mapping, options, str(staging / f"part{i}")) for i, log in enumerate(logs)]
     if executor == "ray":
         return _run_ray(jobs, workers, progress, ray_address)
     if executor == "inline" or workers <= 1 or len(jobs) == 1:
         queue = _DirectQueue(progress)
         return [_convert_one(*job, queue) for job in jobs]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager:
-        queue = manager.Queue()
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-            futures = [pool.submit(_convert_one, *job, queue) for job in jobs]
-            pending = set(futures)
-            while pending:
-                _drain(queue, progress)
-                pending = {f for f in pending if not f.done()}
-                time.sleep(0.05)
-            _drain(queue, progress)
-            return [f.result() for f in futures]
+    with ParentBoundPool(min(workers, len(jobs))) as pool:
+        futures = [pool.submit(_convert_in_pool, *job) for job in jobs]
+        pending = set(futures)
+        while pending:
+            _forward(pool.drain(), progress)
+            pending = {f for f in pending if not f.done()}
+            time.sleep(0.05)
+        _forward(pool.drain(), progress)
+        return [f.result() for f in futures]
 
 
 def _run_ray(jobs, workers: int, progress, ray_address: str | None):
@@ -198,15 +285,9 @@ class _DirectQueue:
             self.progress(*item)
 
 
-def _drain(queue, progress) -> None:
-    import queue as queue_module
-
-    while True:
-        try:
-            item = queue.get_nowait()
-        except queue_module.Empty:
-            return
-        if progress is not None:
+def _forward(items: list[tuple[int, str, int]], progress) -> None:
+    if progress is not None:
+        for item in items:
             progress(*item)
 
 
@@ -248,4 +329,7 @@ def read_provenance(dataset_root: Path) -> dict:
         raise TravdataError(f"{path}: cannot read travdata metadata: {exc}") from exc
 
 
-__all__ = ["EXECUTORS", "META_FILE", "ConversionResult", "convert_logs", "quiet_encoders", "read_provenance"]
+__all__ = [
+    "EXECUTORS", "META_FILE", "ConversionResult", "convert_logs", "log_key", "quiet_encoders", "read_provenance",
+    "remove_stale_staging",
+]

@@ -7,7 +7,7 @@ so a mistyped `--out` can never delete a user's logs or an unrelated folder, eve
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from travdata.errors import ConfigError
@@ -59,6 +59,29 @@ def check_output_dir(out: Path, inputs: Sequence[Path], overwrite: bool, what: s
     `what` names the option in the message (e.g. "--out", "--dataset-out").
     Call it before any work starts; it writes nothing.
     """
+    _check_folder(out, inputs, overwrite, what, is_dataset_dir, f"dataset (no {DATASET_MARKER.as_posix()})")
+
+
+def is_rosbag2_dir(path: Path) -> bool:
+    """Whether `path` is a rosbag2 folder (it has metadata.yaml)."""
+    path = Path(path)
+    return path.is_dir() and (path / "metadata.yaml").is_file()
+
+
+def check_output_log(out: Path, inputs: Sequence[Path], overwrite: bool, folder: bool, what: str = "--out") -> None:
+    """Refuse a log path a recorder must not write; `folder` for a rosbag2 folder, else one file (.mcap, .bag).
+
+    A file follows `check_output_file`; a folder follows `check_output_dir` except that the one kind of folder
+    `overwrite` may replace is a rosbag2 folder (`is_rosbag2_dir`), not a dataset.
+    """
+    if folder:
+        _check_folder(out, inputs, overwrite, what, is_rosbag2_dir, "rosbag2 log (no metadata.yaml)")
+    else:
+        check_output_file(out, inputs, overwrite, what)
+
+
+def _check_folder(out: Path, inputs: Sequence[Path], overwrite: bool, what: str,
+                  replaceable: Callable[[Path], bool], kind: str) -> None:
     out = Path(out)
     _check_not_symlink(out, what)
     real_out = out.resolve()
@@ -67,11 +90,12 @@ def check_output_dir(out: Path, inputs: Sequence[Path], overwrite: bool, what: s
         return
     if not overwrite:
         raise ConfigError(f"{what} {out} already exists; choose another {what} or pass --overwrite to replace it")
+    noun = kind.split(" (")[0]
     if not out.is_dir():
-        raise ConfigError(f"{what} {out} is a file, not a dataset folder; --overwrite replaces only datasets")
-    if not is_dataset_dir(out):
-        raise ConfigError(f"{what} {out} is a folder but not a dataset (no {DATASET_MARKER.as_posix()}); "
-                          "--overwrite replaces only datasets: choose another or remove it yourself")
+        raise ConfigError(f"{what} {out} is a file, not a {noun} folder; --overwrite replaces only a {noun}")
+    if not replaceable(out):
+        raise ConfigError(f"{what} {out} is a folder but not a {kind}; --overwrite replaces only a {noun}: "
+                          "choose another or remove it yourself")
 
 
 def check_output_file(out: Path, inputs: Sequence[Path], overwrite: bool, what: str = "--out") -> None:
@@ -95,4 +119,6 @@ def check_output_file(out: Path, inputs: Sequence[Path], overwrite: bool, what: 
         raise ConfigError(f"{what} {out} already exists; choose another {what} or pass --overwrite to replace it")
 
 
-__all__ = ["DATASET_MARKER", "check_output_dir", "check_output_file", "is_dataset_dir"]
+__all__ = [
+    "DATASET_MARKER", "check_output_dir", "check_output_file", "check_output_log", "is_dataset_dir", "is_rosbag2_dir",
+]

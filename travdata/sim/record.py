@@ -24,6 +24,7 @@ from travdata import __version__
 from travdata.errors import ConfigError
 from travdata.io.log_writer import LogWriter
 from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
+from travdata.io.output_dir import check_output_file, check_output_log
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
 from travdata.sim.demonstrators import Demonstrator, PolicyDemonstrator, make_demonstrator
 from travdata.sim.planner_env import ObservationBuilder, PlannerEnvConfig
@@ -88,7 +89,13 @@ def _git_commit() -> str:
     return result.stdout.strip() if result.returncode == 0 else ""
 
 
-def _check_path(out: Path, fmt: str) -> None:
+def sidecar_path(out: Path) -> Path:
+    """The scene file `record` writes beside the log `out`: `<out>.scene.json`."""
+    return out.with_name(out.name + ".scene.json")
+
+
+def _check_path(out: Path, fmt: str, overwrite: bool) -> None:
+    """Refuse a bad format or suffix, and an existing log or scene file unless `overwrite` (then only a log)."""
     if fmt not in RECORD_FORMATS:
         raise ConfigError(f"unknown recording format {fmt!r}; choose one of {RECORD_FORMATS}")
     if fmt == "ros1" and out.suffix != ".bag":
@@ -97,6 +104,8 @@ def _check_path(out: Path, fmt: str) -> None:
         raise ConfigError(f"{out}: an mcap recording must end in .mcap")
     if fmt == "rosbag2" and out.suffix in (".bag", ".mcap"):
         raise ConfigError(f"{out}: a rosbag2 recording is a folder; drop the {out.suffix} suffix")
+    check_output_log(out, [], overwrite, folder=fmt == "rosbag2")
+    check_output_file(sidecar_path(out), [], overwrite, what="scene file")
 
 
 class _Recorder:
@@ -278,16 +287,19 @@ def record(
     seed: int = 0,
     camera: CameraConfig = DEFAULT_CAMERA,
     planner_config: PlannerEnvConfig | None = None,
+    overwrite: bool = False,
 ) -> RecordSummary:
     """Drive `demonstrator` through `scene` for `seconds` of simulated time and write the log to `out`.
 
     `seed` seeds the demonstrator's noise (the scene has its own seed). Stops early when every goal is
     reached or the robot falls. Writes `<out>.scene.json` next to the log (scene spec and run settings).
     `planner_config` sets the observation for a `PolicyDemonstrator` (default: PlannerEnvConfig with
-    this camera).
+    this camera). Refuses (ConfigError, before simulating) an existing `out` or scene file unless
+    `overwrite`, and even then anything at `out` that is not a log of this kind (a rosbag2 folder for
+    fmt="rosbag2", a file otherwise).
     """
     out = Path(out)
-    _check_path(out, fmt)
+    _check_path(out, fmt, overwrite)
     spec = generate_scene(scene) if isinstance(scene, str) else scene
     demo = make_demonstrator(demonstrator) if isinstance(demonstrator, str) else demonstrator
     demo_name = demonstrator if isinstance(demonstrator, str) else type(demonstrator).__name__
@@ -350,8 +362,9 @@ def record(
                 break
     truth = world.truth
     assert truth is not None
-    sidecar = out.with_name(out.name + ".scene.json")
-    sidecar.write_text(
+    sidecar = sidecar_path(out)
+    partial = sidecar.with_name(f".{sidecar.name}.partial")
+    partial.write_text(
         json.dumps(
             {
                 "scene": spec.to_dict(),
@@ -366,6 +379,7 @@ def record(
             indent=1,
         )
     )
+    partial.replace(sidecar)
     return RecordSummary(
         path=out,
         fmt=fmt,
@@ -382,4 +396,6 @@ def record(
     )
 
 
-__all__ = ["LOG_DELAY_NS", "RECORD_FORMATS", "STAMP_OFFSET_NS", "TOPICS", "RecordSummary", "record"]
+__all__ = [
+    "LOG_DELAY_NS", "RECORD_FORMATS", "STAMP_OFFSET_NS", "TOPICS", "RecordSummary", "record", "sidecar_path",
+]

@@ -2,19 +2,21 @@
 
 Each executor takes (spec, run_dir) jobs and an `on_progress(run_id, completed, total)` callback and calls
 `on_done(result)` as runs finish. A run that raises stops the benchmark after the other running jobs end;
-finished runs keep their result files, so the next invocation resumes with the rest.
+finished runs keep their result files, so the next invocation resumes with the rest. Local pool workers die
+with the benchmark process (`travdata.io.worker_pool.ParentBoundPool`), even when it is SIGKILLed; Ray's
+workers are Ray's to clean up (a local instance started here is shut down when the runs end, and Ray's own
+processes exit with the driver).
 """
 
 from __future__ import annotations
 
-import queue as queue_mod
 from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, wait
 from typing import Any
 
 from travdata.errors import ConfigError, TravdataError
 from travdata.eval.benchmark.runs import run_job
-
-EXECUTORS = ("process", "ray", "inline")
+from travdata.io.worker_pool import EXECUTORS, ParentBoundPool, check_executor, worker_queue
 
 Job = tuple[dict[str, Any], str]
 ProgressFn = Callable[[str, int, int], None]
@@ -39,9 +41,12 @@ def execute(
     on_done: DoneFn,
     ray_address: str | None = None,
 ) -> None:
-    """Run every job with `executor`; raise the first failure as a TravdataError after the pool drains."""
-    if executor not in EXECUTORS:
-        raise ConfigError(f"unknown executor {executor!r}; choose one of {EXECUTORS}")
+    """Run every job with `executor`; raise the first failure as a TravdataError after the pool drains.
+
+    Refuses an unknown executor or `workers` < 1 (ConfigError) before running anything; callers with work of
+    their own before this (the benchmark's stages 2-3) should call `check_executor` first, too.
+    """
+    check_executor(executor, workers)
     if not jobs:
         return
     if executor == "inline":
@@ -55,39 +60,31 @@ def execute(
         _ray(jobs, workers, on_progress, on_done, ray_address)
 
 
-def _drain(q: Any, on_progress: ProgressFn) -> None:
-    while True:
-        try:
-            item = q.get_nowait()
-        except queue_mod.Empty:
-            return
-        on_progress(*item)
+def _run_in_pool(spec: dict[str, Any], run_dir: str) -> dict[str, Any]:
+    """Pool worker entry point: `run_job` reporting progress on the pool's queue."""
+    return run_job(spec, run_dir, worker_queue())
 
 
 def _process_pool(jobs: Sequence[Job], workers: int, on_progress: ProgressFn, on_done: DoneFn) -> None:
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    ctx = mp.get_context("spawn")  # torch and MuJoCo state must not be forked
-    with ctx.Manager() as manager:
-        q = manager.Queue()
-        errors: list[str] = []
-        with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
-            pending = {pool.submit(run_job, spec, run_dir, q): spec["run_id"] for spec, run_dir in jobs}
-            while pending:
-                done, _ = wait(list(pending), timeout=0.5, return_when=FIRST_COMPLETED)
-                _drain(q, on_progress)
-                for fut in done:
-                    run_id = pending.pop(fut)
-                    try:
-                        on_done(fut.result())
-                    except Exception as exc:  # reported with the run id and raised below
-                        errors.append(f"{run_id}: {type(exc).__name__}: {exc}")
-            _drain(q, on_progress)
-        if errors:
-            raise TravdataError(
-                "benchmark runs failed (finished runs are kept; rerun to resume):\n  " + "\n  ".join(errors)
-            )
+    errors: list[str] = []
+    with ParentBoundPool(workers) as pool:
+        pending = {pool.submit(_run_in_pool, spec, run_dir): spec["run_id"] for spec, run_dir in jobs}
+        while pending:
+            done, _ = wait(list(pending), timeout=0.5, return_when=FIRST_COMPLETED)
+            for item in pool.drain():
+                on_progress(*item)
+            for fut in done:
+                run_id = pending.pop(fut)
+                try:
+                    on_done(fut.result())
+                except Exception as exc:  # reported with the run id and raised below
+                    errors.append(f"{run_id}: {type(exc).__name__}: {exc}")
+        for item in pool.drain():
+            on_progress(*item)
+    if errors:
+        raise TravdataError(
+            f"{len(errors)} benchmark run(s) failed (finished runs are kept; rerun to resume): " + "; ".join(errors)
+        )
 
 
 def _ray(jobs: Sequence[Job], workers: int, on_progress: ProgressFn, on_done: DoneFn, ray_address: str | None) -> None:
@@ -119,11 +116,12 @@ def _ray(jobs: Sequence[Job], workers: int, on_progress: ProgressFn, on_done: Do
                     errors.append(f"{run_id}: {type(exc).__name__}: {exc}")
         if errors:
             raise TravdataError(
-                "benchmark runs failed on Ray (finished runs are kept; rerun to resume):\n  " + "\n  ".join(errors)
+                f"{len(errors)} benchmark run(s) failed on Ray (finished runs are kept; rerun to resume): "
+                + "; ".join(errors)
             )
     finally:
         if started:
             ray.shutdown()
 
 
-__all__ = ["EXECUTORS", "execute"]
+__all__ = ["EXECUTORS", "check_executor", "execute"]
