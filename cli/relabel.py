@@ -1,4 +1,7 @@
-"""`travdata relabel ...`: attach traversability and planner rewards to a LeRobot dataset."""
+"""`travdata relabel ...`: attach traversability and planner rewards to a LeRobot dataset.
+
+Everything is printed with typer.echo (plain text, never rich markup), so a user's `run[red]` prints as named.
+"""
 
 from __future__ import annotations
 
@@ -22,7 +25,14 @@ def rewards_cmd(
         help="Estimator file (.safetensors), 'builtin' (the simulated robot's), or the baselines "
         "'builtin:sysid' / 'builtin:tracking'.",
     ),
-    out: Path = typer.Option(..., "--out", "-o", help="New dataset folder to write (must not exist)."),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Dataset folder to write: new, or an existing dataset with --overwrite; never the "
+        "input, inside it or around it."
+    ),
+    overwrite: bool = typer.Option(
+        False, "--overwrite", help="Replace --out if it is a dataset (once the new one is complete); other folders "
+        "are never replaced."
+    ),
     w_goal: float = typer.Option(0.2, help="Weight of r_goal in next.reward."),
     w_fov: float = typer.Option(0.02, help="Weight of r_FoV in next.reward."),
     w_terrain: float = typer.Option(0.5, help="Weight of r_terrain = -T in next.reward."),
@@ -41,7 +51,7 @@ def rewards_cmd(
     weights = RewardWeights(goal=w_goal, fov=w_fov, terrain=w_terrain, arrive_radius_m=arrive_radius)
     loaded = load_estimator(estimator)
     settings = RelabelSettings(weights=weights, inference=inference, passes=passes, seed=seed)
-    report = relabel_dataset(dataset, out, loaded, settings)
+    report = relabel_dataset(dataset, out, loaded, settings, overwrite=overwrite)
     summary = report.record["summary"]
     typer.echo(
         f"wrote {report.out}: {report.frames} frames, {report.episodes} episodes in {report.seconds:.1f} s; "

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 from label_builders import contract_features, make_dataset, value_estimator
 
-from travdata.errors import FeatureSpecError, TravdataError
+from travdata.errors import ConfigError, FeatureSpecError
 from travdata.io import features as F
 from travdata.label.compose import TrackSpec
 from travdata.label.estimator_file import EstimatorFile, load_estimator
@@ -155,26 +156,79 @@ def test_missing_critic_features_fail_and_leave_no_output(tmp_path):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".out")] == []
 
 
-def test_failure_while_writing_removes_the_temporary_folder(tmp_path, monkeypatch, dataset_root):
+def _fail_in(monkeypatch, where: str) -> None:
+    """Make one step of the write fail: LeRobot's copy, or travdata's statistics (a full disk, simulated)."""
     import lerobot.datasets.dataset_tools as tools
+    import pyarrow.parquet as pq
 
     def boom(*args, **kwargs):
-        raise ValueError("disk full (simulated)")
+        raise OSError(28, "No space left on device (simulated)")
 
-    monkeypatch.setattr(tools, "recompute_stats", boom)
+    monkeypatch.setattr(*{"copy": (tools, "modify_features"), "stats": (pq, "write_table")}[where], boom)
+
+
+@pytest.mark.parametrize("where", ["copy", "stats"])
+def test_failure_while_writing_leaves_no_output_no_staging_and_no_created_parent(
+    tmp_path, monkeypatch, dataset_root, where
+):
     est = tmp_path / "est.safetensors"
     value_estimator().save(est)
+    loaded = load_estimator(est)
+    out = tmp_path / "new" / "deeper" / "out"
+    _fail_in(monkeypatch, where)
+    with pytest.raises(OSError, match="No space left"):
+        relabel_dataset(dataset_root, out, loaded)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["est.safetensors"]
+
+
+def test_overwrite_replaces_an_existing_dataset_only_once_the_new_one_is_complete(
+    relabelled, tmp_path, monkeypatch, dataset_root
+):
+    report, _, est_path = relabelled
     out = tmp_path / "out"
-    with pytest.raises(TravdataError, match="disk full"):
-        relabel_dataset(dataset_root, out, load_estimator(est))
-    assert list(tmp_path.iterdir()) == [est]
+    shutil.copytree(report.out, out)
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    _fail_in(monkeypatch, "stats")
+    with pytest.raises(OSError):
+        relabel_dataset(dataset_root, out, load_estimator(est_path), overwrite=True)
+    assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    monkeypatch.undo()
+    weights = RewardWeights(terrain=0.0)
+    relabel_dataset(dataset_root, out, load_estimator(est_path), RelabelSettings(weights=weights), overwrite=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    record = json.loads((out / RECORD_FILE).read_text())
+    assert record["reward_weights"]["terrain"] == 0.0
 
 
-@pytest.mark.parametrize("where", ["same", "inside", "exists"])
-def test_output_must_be_new_and_outside_the_input(dataset_root, estimator_path, tmp_path, where):
-    out = {"same": dataset_root, "inside": dataset_root / "sub", "exists": tmp_path}[where]
-    with pytest.raises(TravdataError, match=r"already exists|must not be the input"):
-        relabel_dataset(dataset_root, out, load_estimator(estimator_path))
+@pytest.mark.parametrize(
+    ("where", "message"),
+    [
+        ("same", "is the input"),
+        ("inside", "is inside the input"),
+        ("around", "contains the input"),
+        ("exists", "already exists"),
+    ],
+)
+def test_output_must_be_new_and_apart_from_the_input(dataset_root, estimator_path, tmp_path, where, message):
+    out = {
+        "same": dataset_root,
+        "inside": dataset_root / "sub",
+        "around": dataset_root.parent,
+        "exists": tmp_path,
+    }[where]
+    before = sorted(dataset_root.rglob("*"))
+    with pytest.raises(ConfigError, match=message):
+        relabel_dataset(dataset_root, out, load_estimator(estimator_path), overwrite=where != "exists")
+    assert sorted(dataset_root.rglob("*")) == before
+
+
+def test_overwrite_refuses_a_folder_that_is_not_a_dataset(dataset_root, estimator_path, tmp_path):
+    out = tmp_path / "notes"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    with pytest.raises(ConfigError, match="not a dataset"):
+        relabel_dataset(dataset_root, out, load_estimator(estimator_path), overwrite=True)
+    assert (out / "keep.txt").read_text() == "mine"
 
 
 def test_tracking_baseline_writes_tracking_error_as_cost(dataset_root, tmp_path):

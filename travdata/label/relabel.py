@@ -1,10 +1,12 @@
 """Relabel a LeRobot v3.0 dataset with traversability and planner rewards into a NEW dataset.
 
-The input is never touched: LeRobot's own `modify_features` writes the copy into a temporary sibling folder
+The input is never touched: it is opened offline through `open_local_dataset` (checked first, so a damaged
+dataset is one error line), LeRobot's own `modify_features` writes the copy into a temporary sibling folder
 (data rewritten with the added columns, videos copied file by file without re-encoding, episode metadata
-copied), `recompute_stats` refreshes meta/stats.json for every numeric feature, travdata records the
-estimator's checksum and settings in ``meta/travdata_relabel.json``, and only then is the folder renamed to
-`out`. Any failure removes the temporary folder, so no partial output is left behind.
+copied), `write_dataset_stats` recomputes every statistic from the copy's files in their stored units,
+travdata records the estimator's checksum and settings in ``meta/travdata_relabel.json``, and only then is the
+folder renamed to `out` (an existing dataset at `out`, with --overwrite, is replaced only at that point). Any
+failure removes the temporary folders, and any parent folder the write created, so no partial output is left.
 
 Added per-frame features: traversability.{cost, value, sigma, track, weight}, reward.{goal, fov, terrain},
 next.reward, next.done. Labels from an earlier relabel are replaced.
@@ -24,7 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from travdata.errors import FeatureSpecError, TravdataError
+from travdata.io.output_dir import check_output_dir
 from travdata.label.compose import Traversability
+from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
 from travdata.label.estimator_file import LoadedEstimator
 from travdata.label.estimators import check_features, make_estimator
 from travdata.label.rewards import REWARD_WIDTHS, RewardWeights, planner_rewards
@@ -43,6 +47,8 @@ ADDED_FEATURES = (*TRAV_FEATURES, *REWARD_TERM_FEATURES, DONE_FEATURE)
 """Every feature a relabel adds (and replaces when relabelling again)."""
 RECORD_FILE = "meta/travdata_relabel.json"
 """Where the estimator checksum, settings and reward weights are recorded inside the output dataset."""
+CONVERSION_RECORD = "meta/travdata.json"
+"""The converter's provenance record; copied from the input when it has one."""
 
 
 @dataclass(frozen=True)
@@ -72,18 +78,22 @@ def relabel_dataset(
     out: str | Path,
     estimator: LoadedEstimator,
     settings: RelabelSettings = RelabelSettings(),
+    overwrite: bool = False,
 ) -> RelabelReport:
     """Write `out`, a relabelled copy of the LeRobot dataset at `src`; returns a report.
 
-    Raises FeatureSpecError when the dataset lacks what the estimator or the reward needs (all problems at
-    once), TravdataError when `out` exists or is the input.
+    `out` follows travdata's output rule (`check_output_dir`): never the input, inside it or around it; an
+    existing `out` is replaced only with `overwrite` and only when it is a dataset, and only once the new copy
+    is complete (it is written beside `out` and renamed). Raises ConfigError for a refused `out`,
+    DatasetFileError for a damaged input, FeatureSpecError when the dataset lacks what the estimator or the
+    reward needs (all problems at once) or holds non-finite values, all before anything is written.
     """
-    from lerobot.datasets.dataset_tools import modify_features, recompute_stats
+    from lerobot.datasets.dataset_tools import modify_features
 
     t0 = time.perf_counter()
-    src, out = Path(src).resolve(), Path(out).resolve()
-    _check_paths(src, out)
-    dataset = open_dataset(src)
+    check_output_dir(Path(out), inputs=[Path(src)], overwrite=overwrite, what="--out")
+    src, out = Path(src).resolve(), Path(out).absolute()
+    dataset = open_local_dataset(src)
     est = make_estimator(estimator.estimator, settings.inference, settings.passes, settings.seed)
     shapes = {k: tuple(v["shape"]) for k, v in dataset.meta.features.items()}
     requirements = dict(est.requirements())
@@ -92,6 +102,7 @@ def relabel_dataset(
     check_features(requirements, shapes, f"dataset {src}")
 
     columns, episode = read_columns(dataset, list(requirements))
+    _check_finite(columns, episode, src)
     trav = est.estimate(columns, episode, float(dataset.meta.fps))
     rewards = planner_rewards(columns, episode, trav.cost, settings.weights)
     values = _feature_values(trav, rewards)
@@ -105,33 +116,97 @@ def relabel_dataset(
     tag = uuid.uuid4().hex[:8]
     tmp = out.parent / f".{out.name}.partial-{tag}"
     stage = out.parent / f".{out.name}.stage-{tag}"
-    out.parent.mkdir(parents=True, exist_ok=True)
+    created = _make_parents(out.parent)
+    done = False
     try:
         try:
-            if remove:  # LeRobot refuses to add a feature that exists: drop the old labels in a first copy
-                dataset = modify_features(dataset, remove_features=remove, output_dir=stage, repo_id="local/stage")
-            new = modify_features(dataset, add_features=add, output_dir=tmp, repo_id=f"local/{out.name}")
-            recompute_stats(new)
+            with hub_offline():  # modify_features reopens each copy it writes as a LeRobotDataset
+                if remove:  # LeRobot refuses to add a feature that exists: drop the old labels in a first copy
+                    dataset = modify_features(dataset, remove_features=remove, output_dir=stage, repo_id=REPO_ID)
+                modify_features(dataset, add_features=add, output_dir=tmp, repo_id=REPO_ID)
         except ValueError as exc:
             raise TravdataError(f"LeRobot refused to write the relabelled copy of {src} into {tmp}: {exc}") from exc
+        write_dataset_stats(tmp, source=src)
         record = _record(src, estimator, est, settings, trav, values)
         (tmp / RECORD_FILE).write_text(json.dumps(record, indent=2, sort_keys=True))
-        tmp.rename(out)
+        if (src / CONVERSION_RECORD).is_file():  # keep the conversion's provenance with the data it describes
+            shutil.copyfile(src / CONVERSION_RECORD, tmp / CONVERSION_RECORD)
+        _replace(tmp, out, out.parent / f".{out.name}.old-{tag}")
+        done = True
     finally:
         for folder in (tmp, stage):
             if folder.exists():
                 shutil.rmtree(folder)
+        if not done:
+            _remove_empty(created)
     return RelabelReport(out, len(episode), int(np.unique(episode).size), time.perf_counter() - t0, record)
 
 
-def open_dataset(root: str | Path):
-    """Open a local LeRobot dataset (parquet and metadata only are read until frames are indexed)."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+open_dataset = open_local_dataset
+"""The one way travdata opens a local dataset (kept under this name for the label package's readers)."""
 
-    root = Path(root)
-    if not (root / "meta" / "info.json").is_file():
-        raise TravdataError(f"{root} is not a LeRobot dataset (no meta/info.json); pass the dataset's root folder")
-    return LeRobotDataset(repo_id=f"local/{root.name}", root=root, download_videos=False)
+
+def write_dataset_stats(root: Path, source: Path | None = None) -> None:
+    """Recompute the statistics of the dataset at `root` from its files, in the units they are stored in.
+
+    Every numeric feature's per-episode statistics are computed from the data parquet files and written into
+    meta/episodes (where LeRobot's own dataset tools look for them: `delete_episodes` or `split_dataset` keep
+    a feature's statistics only if every episode has them); statistics of features the dataset no longer has
+    are dropped. meta/stats.json is then the aggregate of the per-episode statistics, videos included (their
+    per-episode statistics come with the copied episode table, unchanged, as the frames are). Nothing goes
+    through LeRobot's loader, which rescales depth statistics to the unit it returns frames in. A feature that
+    some episode has no statistics for keeps the aggregate in `source`'s (default: `root`'s) meta/stats.json.
+    """
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from lerobot.datasets.compute_stats import aggregate_stats, compute_episode_stats
+    from lerobot.datasets.io_utils import load_stats, write_stats
+
+    features = json.loads((root / "meta" / "info.json").read_text())["features"]
+    numeric = [k for k, f in features.items() if f["dtype"] not in ("image", "video", "string", "language")]
+    parts: dict[int, dict[str, list[np.ndarray]]] = {}
+    for path in sorted((root / "data").glob("*/*.parquet")):
+        frame = pd.read_parquet(path, columns=[k for k in numeric if k in pq.read_schema(path).names])
+        for ep, rows in frame.groupby("episode_index", sort=True):
+            cols = parts.setdefault(int(ep), {})
+            for key in rows.columns:
+                cols.setdefault(key, []).append(np.stack(rows[key].to_numpy()))
+    computed = {
+        ep: compute_episode_stats({k: np.concatenate(v) for k, v in cols.items()}, features)
+        for ep, cols in parts.items()
+    }
+    per_episode: dict[int, dict[str, dict[str, np.ndarray]]] = {}
+    for path in sorted((root / "meta" / "episodes").glob("*/*.parquet")):
+        table = pq.read_table(path)
+        eps = [int(e) for e in table.column("episode_index").to_pylist()]
+        keep = [
+            n for n in table.column_names
+            if not n.startswith("stats/") or (_stat_feature(n) in features and _stat_feature(n) not in numeric)
+        ]
+        table = table.select(keep)
+        for ep, row in zip(eps, table.select([n for n in keep if n.startswith("stats/")]).to_pylist(), strict=True):
+            stats = per_episode.setdefault(ep, {})
+            for name, value in row.items():
+                if value is not None:
+                    stats.setdefault(_stat_feature(name), {})[name.rsplit("/", 1)[1]] = np.asarray(value)
+        for key in numeric:
+            for stat in computed[eps[0]][key] if eps and eps[0] in computed else ():
+                values = [computed[ep][key][stat].tolist() for ep in eps]
+                table = table.append_column(f"stats/{key}/{stat}", pa.array(values))
+        pq.write_table(table, path)
+    for ep, stats in computed.items():
+        per_episode.setdefault(ep, {}).update(stats)
+    complete = {k for k in features if all(k in s for s in per_episode.values())}
+    totals = aggregate_stats([{k: v for k, v in s.items() if k in complete} for s in per_episode.values()])
+    carried = load_stats(source or root) or {}  # read from the file as stored: no unit applied
+    totals.update({k: v for k, v in carried.items() if k in features and k not in totals})
+    write_stats(totals, root)
+
+
+def _stat_feature(column: str) -> str:
+    """`stats/<feature>/<stat>` -> feature (feature names may hold dots, never slashes)."""
+    return column[len("stats/") :].rsplit("/", 1)[0]
 
 
 def read_columns(dataset, names: list[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -168,11 +243,53 @@ def _feature_values(trav: Traversability, rewards: Mapping[str, np.ndarray]) -> 
     return out
 
 
-def _check_paths(src: Path, out: Path) -> None:
-    if out.exists():
-        raise TravdataError(f"output {out} already exists; relabel never overwrites, choose a new --out")
-    if out == src or src in out.parents:
-        raise TravdataError(f"output {out} must not be the input dataset {src} or inside it")
+def _check_finite(columns: Mapping[str, np.ndarray], episode: np.ndarray, src: Path) -> None:
+    """FeatureSpecError naming the feature, how many values and where the first one is, for NaN or inf inputs."""
+    for name, values in columns.items():
+        bad = ~np.isfinite(np.asarray(values, np.float64).reshape(len(values), -1)).all(axis=1)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            ep = int(episode[row])
+            frame = row - int(np.flatnonzero(episode == ep)[0])
+            raise FeatureSpecError(
+                f"dataset {src}: feature {name!r} is NaN or infinite in {int(bad.sum())} frames (first: episode "
+                f"{ep}, frame {frame}); relabelling needs finite inputs: fix or drop those frames and convert again"
+            )
+
+
+def _make_parents(folder: Path) -> list[Path]:
+    """Create `folder` and its missing parents; return the ones created, deepest first."""
+    created = []
+    probe = folder
+    while not probe.exists():
+        created.append(probe)
+        probe = probe.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    return created
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove the folders a failed write created, deepest first, as long as they are empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
+
+
+def _replace(tmp: Path, out: Path, old: Path) -> None:
+    """Rename the finished copy `tmp` to `out`; an existing `out` (a dataset, checked) is moved aside first and
+    removed only after the rename, and put back if the rename fails."""
+    if not out.exists():
+        tmp.rename(out)
+        return
+    out.rename(old)
+    try:
+        tmp.rename(out)
+    except OSError:
+        old.rename(out)
+        raise
+    shutil.rmtree(old)
 
 
 def _record(src: Path, loaded: LoadedEstimator, est, settings: RelabelSettings, trav, values) -> dict:
@@ -227,4 +344,5 @@ __all__ = [
     "open_dataset",
     "read_columns",
     "relabel_dataset",
+    "write_dataset_stats",
 ]

@@ -127,7 +127,10 @@ def make_estimator_file(out: Path, name: str, profile: BenchmarkProfile) -> dict
 
 
 def relabel(out: Path, dataset_dir: Path, estimator_file: Path) -> dict[str, Any]:
-    """Relabel the dataset with the estimator file into out/DATASET (the `travdata relabel rewards` path)."""
+    """Relabel the dataset with the estimator file into out/DATASET (the `travdata relabel rewards` path).
+
+    Its statistics are those `relabel_dataset` writes: recomputed from the files in their stored units.
+    """
     from travdata.label.estimator_file import load_estimator
     from travdata.label.relabel import relabel_dataset
 
@@ -138,9 +141,10 @@ def relabel(out: Path, dataset_dir: Path, estimator_file: Path) -> dict[str, Any
 def read_frames(root: Path) -> tuple[np.ndarray, np.ndarray]:
     """All (depth metres (N, H, W) float32, colour (N, H, W, 3) uint8) frames of a dataset, dataset order."""
     import torch
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    ds = LeRobotDataset(REPO_ID, root=root, depth_output_unit="m")
+    from travdata.label.dataset_open import open_local_dataset
+
+    ds = open_local_dataset(root, depth_unit="m")
     depth, rgb = [], []
     for i in range(len(ds)):
         item = ds[i]
@@ -224,7 +228,9 @@ class OfflineData:
     def relabelled_key(self, source: str, estimator: str) -> dict:
         return {
             "stage": "relabel",
-            "version": 2,  # 2: next.reward/next.done at frame t describe the step from t (LeRobot's convention)
+            # 2: next.reward/next.done at frame t describe the step from t (LeRobot's convention);
+            # 3: statistics recomputed in the stored unit (depth stats were 10^6 too large), per-episode stats kept
+            "version": 3,
             "dataset": self.dataset_key(source),
             "estimator": self.estimator_key(estimator),
         }
