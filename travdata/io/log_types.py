@@ -19,6 +19,11 @@ class TopicInfo:
     first_ns: int | None = None
     """Log time of the first message, None when the backend's index does not say."""
     last_ns: int | None = None
+    encoding: str | None = None
+    """How messages are serialised as the log says: 'cdr', 'ros1', or another (e.g. 'protobuf', 'json'); None
+    when the backend does not say. Topics travdata cannot decode are in `LogReader.unreadable_topics()`."""
+    total_bytes: int | None = None
+    """Sum of the serialised message sizes, filled by `topics(with_times=True)` (the same pass), else None."""
 
     @property
     def rate_hz(self) -> float | None:
@@ -58,8 +63,19 @@ class LogReader(Protocol):
         """Topic name -> TopicInfo for every topic; `with_times` fills first/last times (may cost a pass)."""
         ...
 
+    def unreadable_topics(self) -> dict[str, str]:
+        """Topic -> why its messages cannot be decoded, in plain text, for every such topic.
+
+        Unknown or unsupported encodings (protobuf, json, ...), a missing, empty or broken message definition.
+        These topics are still listed by `topics()`; `messages()` refuses them. Cheap: no message is read.
+        """
+        ...
+
     def messages(self, topics: Iterable[str]) -> Iterator[LogMessage]:
-        """Messages on `topics` in log-time order across all files."""
+        """Messages on `topics` in log-time order across all files.
+
+        Raises `UnknownMessageTypeError` naming file, topic and why when a topic is in `unreadable_topics()`.
+        """
         ...
 
     def close(self) -> None:

@@ -3,6 +3,10 @@
 Records are read with mcap (CRC-checked). Each channel is deserialised by the faster library for its message
 size, as measured by bench/readers.py: rosbags' deserialisers for small messages (odometry, IMU, joints),
 mcap-ros1/ros2-support's for large ones (images), whose byte arrays are sliced rather than copied.
+
+Channels travdata cannot decode (another encoding such as protobuf or json, no schema, an empty or broken
+definition) do not stop the log from opening: `unreadable_topics()` lists them with the reason, and they are
+never deserialised.
 """
 
 from __future__ import annotations
@@ -10,19 +14,27 @@ from __future__ import annotations
 import heapq
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Literal
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
-from travdata.errors import CorruptLogError, TravdataError
+from travdata.errors import CorruptLogError, TravdataError, UnknownMessageTypeError
 from travdata.io.log_types import LogMessage, TopicInfo, ros2_type_name
 from travdata.io.timefmt import format_time_ns
+from travdata.io.typestores import Definition, RegisteredTypes, register_definitions
 
 LARGE_MESSAGE_BYTES = 4096
 """Channels whose first message is at least this big are deserialised by mcap-ros*-support, others by rosbags."""
+
+READABLE_ENCODINGS: dict[tuple[str, str], Literal["msg", "idl"]] = {
+    ("cdr", "ros2msg"): "msg",
+    ("cdr", "ros2idl"): "idl",
+    ("ros1", "ros1msg"): "msg",
+}
+"""(message encoding, schema encoding) pairs travdata deserialises -> the definition format of the schema."""
 
 
 def mcap_schema_encodings(path: Path) -> set[str]:
@@ -57,11 +69,29 @@ class McapLogReader:
                 self.close()
                 raise CorruptLogError(f"{path}: MCAP file has no summary section (truncated?)")
             self._summaries.append(summary)
+        if not any(summary.channels for summary in self._summaries):
+            self.close()
+            raise CorruptLogError(f"{self.paths[0]}: MCAP file has no channels (empty log?)")
+        self._store: RegisteredTypes | None = None
+        self._unreadable: dict[str, str] = {}
+        for summary in self._summaries:
+            for channel in summary.channels.values():
+                why = _encoding_problem(channel, summary.schemas.get(channel.schema_id))
+                if why:
+                    self._unreadable.setdefault(channel.topic, why)
+
+    def unreadable_topics(self) -> dict[str, str]:
+        """Topic -> why it cannot be decoded: another encoding (protobuf, json, ...), no schema, or a schema whose
+        definition is empty or does not parse. Reads no message."""
+        self._registered()
+        return dict(self._unreadable)
 
     def topics(self, with_times: bool = False) -> dict[str, TopicInfo]:
         """Topic name -> TopicInfo from the files' summary sections (counts, first and last times when indexed)."""
         counts: dict[str, int] = {}
         types: dict[str, str] = {}
+        encodings: dict[str, str] = {}
+        sizes: dict[str, int] = {}
         first: dict[str, int] = {}
         last: dict[str, int] = {}
         for summary in self._summaries:
@@ -76,6 +106,7 @@ class McapLogReader:
             for channel_id, channel in summary.channels.items():
                 schema = summary.schemas.get(channel.schema_id)
                 types[channel.topic] = ros2_type_name(schema.name) if schema else "unknown"
+                encodings.setdefault(channel.topic, channel.message_encoding)
                 counts[channel.topic] = counts.get(channel.topic, 0) + stats_counts.get(channel_id, 0)
                 if channel_id in per_channel_first:
                     f = per_channel_first[channel_id]
@@ -83,20 +114,40 @@ class McapLogReader:
                     l_ = per_channel_last[channel_id]
                     last[channel.topic] = max(last.get(channel.topic, l_), l_)
         if with_times:
-            first, last = self._exact_first_last(set(types))
-        return {n: TopicInfo(n, types[n], counts[n], first.get(n), last.get(n)) for n in sorted(types)}
+            first, last, sizes = self._exact_first_last(set(types))
+        return {
+            n: TopicInfo(n, types[n], counts[n], first.get(n), last.get(n), encodings[n],
+                         sizes.get(n, 0) if with_times else None)
+            for n in sorted(types)
+        }
 
-    def _exact_first_last(self, topics: set[str]) -> tuple[dict[str, int], dict[str, int]]:
+    def _exact_first_last(self, topics: set[str]) -> tuple[dict[str, int], dict[str, int], dict[str, int]]:
         first: dict[str, int] = {}
         last: dict[str, int] = {}
+        sizes: dict[str, int] = {}
         for msg in self.messages(topics, decode=False):
             first.setdefault(msg.topic, msg.log_time_ns)
             last[msg.topic] = msg.log_time_ns
-        return first, last
+            sizes[msg.topic] = sizes.get(msg.topic, 0) + msg.size_bytes
+        return first, last, sizes
 
     def messages(self, topics: Iterable[str], decode: bool = True) -> Iterator[LogMessage]:
-        """Messages on `topics` in log-time order across files."""
+        """Messages on `topics` in log-time order across files.
+
+        With `decode` (the default) a topic in `unreadable_topics()` raises `UnknownMessageTypeError` naming file,
+        topic and why; without it, messages carry no decoder (for times and sizes only).
+        """
         wanted = list(topics)
+        if decode:
+            self._registered()
+            for topic in sorted(set(wanted) & set(self._unreadable)):
+                raise UnknownMessageTypeError(
+                    f"{', '.join(str(p) for p in self.paths)}: topic {topic} cannot be decoded: "
+                    f"{self._unreadable[topic]}"
+                )
+        return self._merged(wanted, decode)
+
+    def _merged(self, wanted: list[str], decode: bool) -> Iterator[LogMessage]:
         iterators = [self._file_messages(i, wanted, decode) for i in range(len(self.paths))]
         if len(iterators) == 1:
             yield from iterators[0]
@@ -110,7 +161,7 @@ class McapLogReader:
         ros2 = Ros2DecoderFactory()
         ros1 = Ros1DecoderFactory()
         decoders: dict[int, Any] = {}
-        typestore = self._typestore()
+        registered = self._registered() if decode else None
         last_ok_ns: int | None = None
         iterator = reader.iter_messages(topics=topics, log_time_order=True)
         while True:
@@ -125,13 +176,13 @@ class McapLogReader:
                 raise CorruptLogError(f"{path}: damaged MCAP data {where}: {exc or type(exc).__name__}") from exc
             last_ok_ns = message.log_time
             decoder = decoders.get(channel.id)
-            if decoder is None and decode:
-                if len(message.data) < LARGE_MESSAGE_BYTES and schema is not None:
-                    decoder = _rosbags_decoder(typestore, channel.message_encoding, schema)
-                if decoder is None:
-                    decoder = ros2.decoder_for(channel.message_encoding, schema) or ros1.decoder_for(
-                        channel.message_encoding, schema
-                    )
+            if decoder is None and registered is not None:
+                key = (index, channel.id)
+                rosbags_only = key in registered.builtin or (schema is not None and schema.encoding == "ros2idl")
+                if (len(message.data) < LARGE_MESSAGE_BYTES or rosbags_only) and schema is not None:
+                    decoder = _rosbags_decoder(registered.store, channel.message_encoding, schema)
+                if decoder is None and not rosbags_only:
+                    decoder = _mcap_decoder(ros2, ros1, channel, schema, path)
                 if decoder is None:
                     raise CorruptLogError(
                         f"{path}: topic {channel.topic}: no decoder for message encoding "
@@ -149,20 +200,30 @@ class McapLogReader:
                                                schema.name if schema else "unknown"),
             )
 
-    def _typestore(self):
-        """A rosbags typestore with every schema of these files registered (built once, on first use)."""
-        if getattr(self, "_store", None) is None:
-            from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-            store = get_typestore(Stores.EMPTY)
-            for summary in self._summaries:
-                for schema in summary.schemas.values():
-                    if schema.encoding in ("ros1msg", "ros2msg"):
-                        try:
-                            store.register(get_types_from_msg(schema.data.decode(), ros2_type_name(schema.name)))
-                        except Exception:
-                            continue
-            self._store = store
+    def _registered(self) -> RegisteredTypes:
+        """A rosbags typestore with the schema of every decodable channel registered (built once, on first use);
+        channels whose definition does not register are added to the unreadable topics."""
+        if self._store is None:
+            definitions: dict[tuple[int, int], Definition] = {}
+            topic_of: dict[tuple[int, int], str] = {}
+            ros1 = True
+            for index, summary in enumerate(self._summaries):
+                for channel in summary.channels.values():
+                    schema = summary.schemas.get(channel.schema_id)
+                    if channel.topic in self._unreadable or schema is None:
+                        continue
+                    fmt = READABLE_ENCODINGS[(channel.message_encoding, schema.encoding)]
+                    ros1 = ros1 and channel.message_encoding == "ros1"
+                    try:
+                        text = schema.data.decode()
+                    except UnicodeDecodeError:
+                        self._unreadable.setdefault(channel.topic, f"the schema of {schema.name} is not UTF-8 text")
+                        continue
+                    definitions[(index, channel.id)] = Definition(schema.name, fmt, text)
+                    topic_of[(index, channel.id)] = channel.topic
+            self._store = register_definitions(definitions, ros1)
+            for key, why in self._store.unreadable.items():
+                self._unreadable.setdefault(topic_of[key], why)
         return self._store
 
     def close(self) -> None:
@@ -176,6 +237,33 @@ class McapLogReader:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _encoding_problem(channel: Any, schema: Any) -> str | None:
+    """Why a channel cannot be decoded from its encodings alone, or None."""
+    if schema is None:
+        return (
+            f"the channel stores no schema (message definition); message encoding {channel.message_encoding!r}"
+        )
+    if (channel.message_encoding, schema.encoding) not in READABLE_ENCODINGS:
+        return (
+            f"message encoding {channel.message_encoding!r} with schema encoding {schema.encoding!r} "
+            f"({schema.name}); travdata decodes ROS1 (ros1/ros1msg) and ROS2 (cdr/ros2msg, cdr/ros2idl) messages"
+        )
+    return None
+
+
+def _mcap_decoder(ros2: Ros2DecoderFactory, ros1: Ros1DecoderFactory, channel: Any, schema: Any, path: Path) -> Any:
+    """mcap-ros2/ros1-support's decoder for one channel, or None when neither handles it."""
+    try:
+        return ros2.decoder_for(channel.message_encoding, schema) or ros1.decoder_for(
+            channel.message_encoding, schema
+        )
+    except Exception as exc:  # both libraries raise their own errors on a definition they cannot parse
+        raise CorruptLogError(
+            f"{path}: topic {channel.topic}: cannot read the message definition of "
+            f"{schema.name if schema else 'unknown'}: {exc or type(exc).__name__}"
+        ) from exc
 
 
 def _rosbags_decoder(typestore, encoding: str, schema) -> Any:
@@ -209,4 +297,4 @@ class _McapDeserializer:
             ) from exc
 
 
-__all__ = ["McapLogReader", "mcap_schema_encodings"]
+__all__ = ["READABLE_ENCODINGS", "McapLogReader", "mcap_schema_encodings"]

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from travdata.errors import CorruptLogError, TravdataError
+from travdata.errors import TravdataError
 from travdata.io.log_types import LogReader
 
 LOG_SUFFIXES = (".bag", ".mcap", ".db3")
@@ -77,7 +77,8 @@ def open_log(log: LogFiles) -> LogReader:
 
     ROS1 bags and rosbag2 folders go through rosbags. Plain MCAP files (ros1msg or ros2msg) go through the mcap
     reader, which deserialises small messages with rosbags and large ones with mcap-ros*-support: on a plain
-    ROS2 MCAP that beats either library alone (bench/readers.py).
+    ROS2 MCAP that beats either library alone (bench/readers.py). An MCAP with channels of other encodings
+    (protobuf, json, ...) opens too; those channels are in `unreadable_topics()`.
     """
     from travdata.io.rosbags_reader import RosbagsLogReader
 
@@ -90,18 +91,11 @@ def open_log(log: LogFiles) -> LogReader:
     encodings: set[str] = set()
     for f in log.files:
         encodings |= mcap_schema_encodings(f)
-    if not encodings:
-        raise CorruptLogError(f"{log.files[0]}: MCAP file has no channels with schemas (empty log?)")
-    if encodings == {"ros2msg"}:
-        return McapLogReader(log.files, "MCAP (ros2msg)")
-    if encodings == {"ros1msg"}:
-        return McapLogReader(log.files, "MCAP (ros1msg)")
+    readable = encodings & {"ros1msg", "ros2msg", "ros2idl"}
     if "ros2idl" in encodings and encodings <= {"ros2msg", "ros2idl"}:
         return RosbagsLogReader(log.files, "MCAP (ros2idl)")
-    raise CorruptLogError(
-        f"{log.files[0]}: MCAP schema encodings {sorted(encodings)} are not supported; travdata reads ros1msg "
-        "and ros2msg"
-    )
+    # Channels of other encodings (protobuf, json, schemaless...) are listed by unreadable_topics(), not decoded.
+    return McapLogReader(log.files, f"MCAP ({', '.join(sorted(readable or encodings) or ['schemaless'])})")
 
 
 __all__ = ["LOG_SUFFIXES", "LogFiles", "discover_log", "group_logs", "open_log"]
