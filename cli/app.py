@@ -37,13 +37,15 @@ def _root(
     version: bool = typer.Option(
         False, "--version", callback=_print_version, is_eager=True, help="Print the version and exit."
     ),
-    debug: bool = typer.Option(False, "--debug", help="Show full tracebacks instead of one-line errors."),
+    debug: bool = typer.Option(
+        False, "--debug", help="Show full tracebacks instead of one-line errors (goes before the subcommand)."
+    ),
 ) -> None:
     set_debug(debug)
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point: every command's errors go through `run_guarded` (one line, exit 2 or 1)."""
     run_guarded(app)
 
 

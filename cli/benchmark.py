@@ -3,14 +3,36 @@
 from __future__ import annotations
 
 import os
+from enum import StrEnum
 from pathlib import Path
 
 import typer
+from travdata.cli.convert import Executor
 
 app = typer.Typer(
     help="Train RLPD, SAC, SAC+BC and BC on the same data in MuJoCo scenes and report the paper's metrics.",
     no_args_is_help=True,
 )
+
+
+# Values of travdata.eval.benchmark PROFILES and STUDIES (+ all), written out so `travdata --help` does not import
+# the benchmark; tests/cli/test_cli_benchmark.py checks that they stay equal.
+class Profile(StrEnum):
+    """Shipped benchmark profiles."""
+
+    QUICK = "quick"
+    PAPER = "paper"
+    TINY = "tiny"
+
+
+class Study(StrEnum):
+    """The paper's studies, or all of them."""
+
+    METHODS = "methods"
+    ESTIMATOR = "estimator"
+    INPUTS = "inputs"
+    DATA = "data"
+    ALL = "all"
 
 
 @app.callback()
@@ -20,10 +42,10 @@ def _group() -> None:
 
 @app.command("methods")
 def methods_cmd(
-    study: str = typer.Option("methods", "--study", help="methods | estimator | inputs | data | all."),
+    study: Study = typer.Option(Study.METHODS, "--study", help="methods | estimator | inputs | data | all."),
     seeds: int = typer.Option(1, "--seeds", min=1, help="Learner seeds per study arm (0..N-1)."),
-    profile: str = typer.Option(
-        "quick", "--profile", help="quick (2 CPU cores, minutes) | paper (the paper's budgets) | tiny (CI smoke)."
+    profile: Profile = typer.Option(
+        Profile.QUICK, "--profile", help="quick (2 CPU cores, minutes) | paper (the paper's budgets) | tiny (CI smoke)."
     ),
     out: Path = typer.Option(
         Path("runs/benchmark"),
@@ -31,7 +53,7 @@ def methods_cmd(
         "-o",
         help="Output folder; rerunning with the same folder resumes and reuses finished stages and runs.",
     ),
-    executor: str = typer.Option("process", "--executor", help="process (local pool) | ray | inline."),
+    executor: Executor = typer.Option(Executor.PROCESS, "--executor", help="process (local pool) | ray | inline."),
     workers: int = typer.Option(2, "--workers", min=1, help="Runs in parallel."),
     ray_address: str | None = typer.Option(
         None, "--ray-address", help="Ray cluster address (default: start a local Ray)."
@@ -56,14 +78,11 @@ def methods_cmd(
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
     from travdata.cli.line_progress import make_progress
 
-    from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark
-    from travdata.eval.benchmark.config_file import load_overrides
-    from travdata.eval.benchmark.studies import expand
+    from travdata.eval.benchmark import BenchmarkConfig, run_benchmark
+    from travdata.eval.benchmark.profile import load_profile
 
-    expand(study)
-    prof = get_profile(profile)
-    if config is not None:
-        prof = prof.with_overrides(**load_overrides(config))
+    study, executor = Study(study).value, Executor(executor).value
+    prof = load_profile(Profile(profile).value, config)
     import torch
 
     check_device(device)
@@ -78,9 +97,9 @@ def methods_cmd(
         ray_address=ray_address,
         device=device,
     )
-    console = Console()
+    console = Console(markup=False, emoji=False, highlight=False)  # paths are the user's; print them as given
     if progress:
-        columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
         with make_progress(console, columns) as bars:
             doc = run_benchmark(cfg, bars)
     else:

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import math
+from enum import StrEnum
 from pathlib import Path
 
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
+
+from travdata.errors import ConfigError
 
 app = typer.Typer(
     help=(
@@ -17,9 +22,56 @@ app = typer.Typer(
     ),
     no_args_is_help=True,
 )
-console = Console()
+# markup and emoji off: log, topic and file names are the user's and are printed as they are (`run[red].mcap`).
+console = Console(markup=False, emoji=False, highlight=False)
 if not console.is_terminal:  # piped or captured: do not squeeze tables into 80 columns
-    console = Console(width=140)
+    console = Console(width=140, markup=False, emoji=False, highlight=False)
+
+
+# Option choices, so --help and shell completion list them and a wrong value is refused before any work. The
+# values are the library's (mapping.PRESETS, mapping.TIME_SOURCES, convert_many.EXECUTORS,
+# dataset_features.DEPTH_FORMATS, log_writer.LOG_FORMATS), written out here so `travdata --help` does not import
+# numpy and the converter; tests/cli/test_cli_convert.py checks that they stay equal.
+class Preset(StrEnum):
+    """Built-in topic mappings."""
+
+    GO1 = "go1"
+
+
+class Executor(StrEnum):
+    """Where logs (and benchmark runs) are processed."""
+
+    PROCESS = "process"
+    RAY = "ray"
+    INLINE = "inline"
+
+
+class DepthFormat(StrEnum):
+    """How depth is stored in the dataset."""
+
+    VIDEO = "video"
+    FLOAT32 = "float32"
+
+
+class TimeSource(StrEnum):
+    """Which clock places messages on the frame grid."""
+
+    HEADER = "header"
+    LOG = "log"
+
+
+class LogFormat(StrEnum):
+    """Formats `sample-log` writes."""
+
+    MCAP = "mcap"
+    MCAP_ROS1 = "mcap-ros1"
+    ROSBAG2 = "rosbag2"
+    ROSBAG2_MCAP = "rosbag2-mcap"
+    ROS1 = "ros1"
+
+
+FOLDER_FORMATS = (LogFormat.ROSBAG2, LogFormat.ROSBAG2_MCAP)
+"""sample-log formats written as a folder (rosbag2: metadata.yaml beside the storage file)."""
 
 
 @app.command("inspect")
@@ -33,7 +85,7 @@ def inspect_logs(
     for log in group_logs(logs):
         with open_log(log) as reader:
             topics = reader.topics(with_times=True)
-            table = Table(title=f"{log.name} — {reader.format_name}", title_justify="left")
+            table = Table(title=f"{log.name} — {reader.format_name}", title_justify="left")  # plain: console
             for col in ("topic", "type", "count", "rate (Hz)", "first (s)", "last (s)"):
                 table.add_column(col, justify="left" if col in ("topic", "type") else "right")
             for info in topics.values():
@@ -50,15 +102,15 @@ def inspect_logs(
 def convert_logs_command(
     logs: list[Path] = typer.Argument(..., help="Log files or folders; each is one log (a folder of split bags is one log)."),
     out: Path = typer.Option(..., "--out", "-o", help="Output dataset folder (must not exist unless --overwrite)."),
-    preset: str = typer.Option("go1", help="Built-in topic mapping: go1 (Unitree Go1 + RealSense, and travdata's simulator)."),
+    preset: Preset = typer.Option(Preset.GO1, help="Built-in topic mapping: go1 (Unitree Go1 + RealSense, and travdata's simulator)."),
     mapping: Path | None = typer.Option(None, help="YAML topic mapping overriding the preset (schema: schemas/topic_mapping.schema.json)."),
     fps: float = typer.Option(5.0, help="Output frame rate (the paper's planner runs at 5 Hz)."),
-    workers: int = typer.Option(1, help="Logs converted in parallel."),
-    executor: str = typer.Option("process", help="process (local pool), ray (a Ray cluster; see --ray-address) or inline."),
+    workers: int = typer.Option(1, min=1, help="Logs converted in parallel."),
+    executor: Executor = typer.Option(Executor.PROCESS, help="process (local pool), ray (a Ray cluster; see --ray-address) or inline."),
     ray_address: str | None = typer.Option(None, help="Ray cluster address (default: start a local Ray instance)."),
-    depth_format: str = typer.Option("video", help="video: LeRobot depth video (lossless 12-bit, metres); float32: exact arrays in parquet."),
+    depth_format: DepthFormat = typer.Option(DepthFormat.VIDEO, help="video: LeRobot depth video (lossless 12-bit, metres); float32: exact arrays in parquet."),
     depth_max_m: float = typer.Option(8.19, help="Depth video range [0, max] in 4095 steps (2 mm at 8.19 m); 0 marks invalid pixels."),
-    time_source: str | None = typer.Option(None, help="header (message stamps) or log (recorder time); default from the mapping (header)."),
+    time_source: TimeSource | None = typer.Option(None, help="header (message stamps) or log (recorder time); default from the mapping (header)."),
     skip_bad: bool = typer.Option(False, help="Convert the good logs and list the bad ones instead of stopping at the first bad log."),
     overwrite: bool = typer.Option(False, help="Replace --out if it exists (only after the new dataset is complete)."),
 ) -> None:
@@ -73,24 +125,22 @@ def convert_logs_command(
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
     from travdata.cli.line_progress import make_progress
 
-    from travdata.errors import ConfigError
     from travdata.io.convert_log import ConvertOptions
     from travdata.io.convert_many import convert_logs, quiet_encoders
-    from travdata.io.dataset_features import DEPTH_FORMATS, DepthStorage
+    from travdata.io.dataset_features import DepthStorage
     from travdata.io.mapping import load_mapping
     from travdata.io.open_log import group_logs
 
-    if depth_format not in DEPTH_FORMATS:
-        raise ConfigError(f"--depth-format must be one of {', '.join(DEPTH_FORMATS)}, not {depth_format!r}")
-    topic_mapping = load_mapping(preset, mapping)
+    # Every option and the mapping are checked before a log is opened.
+    options = ConvertOptions(fps=fps, depth=DepthStorage(DepthFormat(depth_format).value, depth_max_m))
+    topic_mapping = load_mapping(Preset(preset).value, mapping)
     if time_source is not None:
-        topic_mapping = replace(topic_mapping, time_source=time_source)
+        topic_mapping = replace(topic_mapping, time_source=TimeSource(time_source).value)
     groups = group_logs(logs)
-    options = ConvertOptions(fps=fps, depth=DepthStorage(depth_format, depth_max_m))
     quiet_encoders()
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with make_progress(console, columns) as bar:
-        overall = bar.add_task("[bold]all logs", total=len(groups))
+        overall = bar.add_task("all logs", total=len(groups))
         tasks = [bar.add_task(f"  {g.name}", total=None) for g in groups]
         finished: set[int] = set()
 
@@ -107,7 +157,7 @@ def convert_logs_command(
                 finished.add(index)
                 bar.advance(overall)
 
-        result = convert_logs(groups, out, topic_mapping, options, workers=workers, executor=executor,
+        result = convert_logs(groups, out, topic_mapping, options, workers=workers, executor=Executor(executor).value,
                               skip_bad=skip_bad, progress=on_progress, overwrite=overwrite, ray_address=ray_address)
         bar.update(overall, completed=len(groups))
         for task in tasks:
@@ -120,6 +170,7 @@ def _secs(t_ns: int | None) -> str:
 
 
 def _print_summary(result) -> None:
+    """Tables of what each log gave, then one plain line per thing the user should know (names as given)."""
     table = Table(title=f"Dataset {result.out_dir} ({result.seconds:.1f} s)", title_justify="left")
     for col in ("log", "format", "messages", "grid frames", "frames", "episodes", "dropped frames (why)"):
         table.add_column(col, justify="right" if col not in ("log", "format", "dropped frames (why)") else "left")
@@ -139,28 +190,75 @@ def _print_summary(result) -> None:
     console.print(stale)
     total_frames = sum(s.frames for s in result.summaries)
     total_eps = sum(s.episodes for s in result.summaries)
-    console.print(f"[green]wrote {total_frames} frames in {total_eps} episodes to {result.out_dir}[/]")
-    for s in result.summaries:
-        for topic, n in s.reordered.items():
-            console.print(f"[yellow]note:[/] {s.log}: {n} messages on {topic} had stamps running backwards; reordered")
-    if result.failed:
-        console.print(f"[red]skipped {len(result.failed)} bad log(s):[/]")
-        for name, err in result.failed.items():
-            console.print(f"  [red]{name}[/]: {err}", soft_wrap=True)
+    console.print(Text(f"wrote {total_frames} frames in {total_eps} episodes to {result.out_dir}", style="green"))
+    for kind, text in summary_notes(result.summaries, result.failed):
+        console.print(Text.assemble((f"{kind}:", _NOTE_STYLE[kind]), f" {text}"), soft_wrap=True)
+
+
+_NOTE_STYLE = {"clock": "cyan", "depth": "yellow", "note": "yellow", "skipped topic": "yellow", "failed": "red"}
+
+
+def summary_notes(summaries, failed: dict[str, str]) -> list[tuple[str, str]]:
+    """(kind, plain text) lines after the tables: per log its clocks, depth clipping, clock notes, topics it
+    skipped and messages it reordered; then every log that failed (keyed by its path, printed as given)."""
+    notes: list[tuple[str, str]] = []
+    for s in summaries:
+        clocks: dict[str, list[str]] = {}
+        for role, clock in getattr(s, "clock_by_role", {}).items():
+            clocks.setdefault(clock, []).append(role)
+        if clocks:
+            notes.append(("clock", f"{s.log}: " + "; ".join(f"{c} for {', '.join(r)}" for c, r in clocks.items())))
+        pixels = getattr(s, "depth_out_of_range_pixels", 0)
+        if pixels:
+            seen = getattr(s, "depth_max_seen_m", None)
+            deepest = f" (deepest {seen:.2f} m)" if seen is not None else ""
+            suggested = getattr(s, "suggested_depth_max_m", None)
+            fix = f"pass --depth-max-m {suggested:g}" if suggested is not None else "raise --depth-max-m"
+            notes.append(("depth", f"{s.log}: {pixels} depth pixels in {s.depth_out_of_range_frames} of {s.frames} "
+                                   f"frames lay beyond the depth video's range and were clipped{deepest}; {fix} "
+                                   f"(or --depth-format float32) to keep them"))
+        notes.extend(("note", f"{s.log}: {note}") for note in getattr(s, "clock_notes", []))
+        notes.extend(("skipped topic", f"{s.log}: {topic} is not mapped and cannot be decoded ({why})")
+                     for topic, why in getattr(s, "skipped_topics", {}).items())
+        notes.extend(("note", f"{s.log}: {n} messages on {topic} had stamps running backwards; reordered")
+                     for topic, n in s.reordered.items())
+    notes.extend(("failed", f"{path}: {err}") for path, err in failed.items())
+    return notes
 
 
 @app.command("sample-log")
 def sample_log(
     out: Path = typer.Argument(..., help="Where to write the log (.mcap, .bag, or a folder name for rosbag2)."),
-    fmt: str = typer.Option("mcap", "--format", help="mcap, mcap-ros1, rosbag2 (sqlite3), rosbag2-mcap or ros1."),
-    seconds: float = typer.Option(10.0, help="Duration of the log."),
-    width: int = typer.Option(64, help="Camera width in pixels."),
-    height: int = typer.Option(48, help="Camera height in pixels."),
+    fmt: LogFormat = typer.Option(LogFormat.MCAP, "--format", help="mcap, mcap-ros1, rosbag2 (sqlite3), rosbag2-mcap or ros1."),
+    seconds: float = typer.Option(10.0, help="Duration of the log (> 0)."),
+    width: int = typer.Option(64, min=1, help="Camera width in pixels."),
+    height: int = typer.Option(48, min=1, help="Camera height in pixels."),
     compressed: bool = typer.Option(False, help="Publish jpeg colour and compressedDepth png instead of raw images."),
+    overwrite: bool = typer.Option(False, help="Replace OUT if it exists (a file, or a rosbag2 folder for rosbag2 formats)."),
 ) -> None:
     """Write a synthetic Go1-like log whose signals are known functions of time (for trying the converter)."""
+    from travdata.io.output_dir import check_output_file
     from travdata.io.sample_log import SampleLogSpec, write_sample_log
 
+    fmt = LogFormat(fmt)
+    if not (math.isfinite(seconds) and seconds > 0):  # the spec refuses it too, naming its field, not the option
+        raise ConfigError(f"--seconds must be a finite number of seconds > 0, not {seconds:g}")
     spec = SampleLogSpec(duration_s=seconds, width=width, height=height, compressed_images=compressed)
-    path = write_sample_log(out, fmt, spec)
-    console.print(f"wrote {path} ({fmt}, {seconds:g} s, {width}x{height} RGB-D)")
+    if fmt in FOLDER_FORMATS:
+        _check_rosbag2_out(out, overwrite)
+    else:
+        check_output_file(out, [], overwrite, what="OUT")
+    path = write_sample_log(out, fmt.value, spec)
+    console.print(f"wrote {path} ({fmt.value}, {seconds:g} s, {width}x{height} RGB-D)")
+
+
+def _check_rosbag2_out(out: Path, overwrite: bool) -> None:
+    """A rosbag2 log is a folder: replace only a folder that is one (it has metadata.yaml), and only if asked."""
+
+    if not out.exists() and not out.is_symlink():
+        return
+    if not overwrite:
+        raise ConfigError(f"OUT {out} already exists; choose another OUT or pass --overwrite to replace it")
+    if out.is_symlink() or not out.is_dir() or not (out / "metadata.yaml").is_file():
+        raise ConfigError(f"OUT {out} is not a rosbag2 folder (no metadata.yaml); --overwrite replaces only a "
+                          "rosbag2 log: choose another OUT or remove it yourself")

@@ -67,7 +67,8 @@ class LineProgress:
         task.reported_decile = decile
         minutes = (time.monotonic() - task.started) / 60
         done = f"{task.completed:.0f}/{task.total:.0f}"
-        self.console.print(f"{task.description}: {10 * decile}% ({done}, {minutes:.1f} min)", highlight=False)
+        line = f"{task.description}: {10 * decile}% ({done}, {minutes:.1f} min)"
+        self.console.print(line, markup=False, emoji=False, highlight=False)  # descriptions hold users' names
 
 
 def make_progress(console: Console, columns: tuple[Any, ...]) -> Any:

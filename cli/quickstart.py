@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import typer
 from rich.console import Console
 
-console = Console()
+from travdata.errors import ConfigError
+
+console = Console(markup=False, emoji=False, highlight=False)  # paths are the user's; print them as given
 
 
 def quickstart(
@@ -27,6 +30,8 @@ def quickstart(
     from travdata.sim.scene import generate_scene
     from travdata.sim.view import render_topdown, trajectory_from_log
 
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ConfigError(f"--seconds must be a finite number of seconds > 0, not {seconds:g}")
     out.mkdir(parents=True, exist_ok=True)
     log = out / "train_human.mcap"
     spec = generate_scene("train", None, 0)

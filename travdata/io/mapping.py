@@ -7,14 +7,18 @@ can loosen them for a robot that publishes slowly.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from travdata.errors import ConfigError
 from travdata.io import features as F
+from travdata.schemas import load_config
+
+TIME_SOURCES = ("header", "log")
+"""header: each message's header stamp (log time for messages without one); log: the recorder's time."""
 
 ROLES = ("color", "depth", "odometry", "command", "goal", "imu", "joints", "locomotion_state", "ground_truth")
 
@@ -69,11 +73,9 @@ class TopicMapping:
     min_episode_frames: int = 2
 
     def __post_init__(self) -> None:
-        if self.time_source not in ("header", "log"):
-            raise ConfigError(f"mapping {self.name}: time_source must be 'header' or 'log', not {self.time_source!r}")
-        unknown = set(self.roles) - set(ROLES)
-        if unknown:
-            raise ConfigError(f"mapping {self.name}: unknown roles {sorted(unknown)}; known: {', '.join(ROLES)}")
+        problems = mapping_problems(self.roles, self.time_source, self.gap_s, self.min_episode_frames)
+        if problems:
+            raise ConfigError(f"mapping {self.name}: {'; '.join(problems)}")
 
     def active_roles(self) -> dict[str, RoleMapping]:
         """Enabled roles in ROLES order."""
@@ -92,6 +94,45 @@ class TopicMapping:
                 for r, m in self.roles.items()
             },
         }
+
+
+def _positive_seconds(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+
+
+def mapping_problems(roles: Mapping[str, RoleMapping], time_source: str, gap_s: float,
+                     min_episode_frames: int) -> list[str]:
+    """Every reason these settings cannot be a mapping (empty when they can), each saying what to change.
+
+    Checked in code as well as by the schema, because JSON Schema cannot reject NaN and mappings are also
+    built in Python.
+    """
+    problems = []
+    if time_source not in TIME_SOURCES:
+        problems.append(f"time_source must be one of {', '.join(TIME_SOURCES)}, not {time_source!r}")
+    if not _positive_seconds(gap_s):
+        problems.append(f"gap_s must be a finite number of seconds > 0, not {gap_s!r}")
+    if isinstance(min_episode_frames, bool) or not isinstance(min_episode_frames, int) or min_episode_frames < 1:
+        problems.append(f"min_episode_frames must be an integer >= 1, not {min_episode_frames!r}")
+    unknown = sorted(set(roles) - set(ROLES))
+    if unknown:
+        problems.append(f"unknown roles {unknown}; known: {', '.join(ROLES)}")
+    owners: dict[str, list[str]] = {}
+    for role, m in roles.items():
+        limit = m.max_staleness_s
+        if limit is not None and not _positive_seconds(limit):
+            problems.append(f"role {role!r}: max_staleness_s must be a finite number of seconds > 0 or null "
+                            f"(no limit), not {limit!r}")
+        if m.enabled and not m.topics:
+            problems.append(f"role {role!r} is enabled but names no topics")
+        if m.enabled:
+            for topic in dict.fromkeys(m.topics):
+                owners.setdefault(topic, []).append(role)
+    for topic, owning in owners.items():
+        if len(owning) > 1:
+            problems.append(f"topic {topic} is mapped to roles {', '.join(owning)}; a topic feeds one role, so "
+                            f"remove it from all but one (or disable the others with enabled: false)")
+    return problems
 
 
 GO1 = TopicMapping(
@@ -115,39 +156,52 @@ PRESETS = {"go1": GO1}
 
 
 def load_mapping(preset: str | None = None, path: Path | None = None) -> TopicMapping:
-    """The preset (default go1), overridden by the YAML file at `path` when given."""
+    """The preset (default go1), overridden by the YAML file at `path` when given.
+
+    Every problem in the file (unreadable, not UTF-8, YAML syntax, schema, NaN, one topic in two roles) is one
+    ConfigError naming the file.
+    """
     if preset is not None and preset not in PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     if path is None:
         return PRESETS[preset or "go1"]
-    from travdata.schemas import validate
-
-    try:
-        data = yaml.safe_load(Path(path).read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(f"cannot read mapping file {path}: {exc}") from exc
-    validate(data, "topic_mapping", f"mapping file {path}")
+    where = f"mapping file {path}"
+    data = load_config(path, "topic_mapping", "mapping file")
     base = PRESETS[data.get("preset", preset or "go1")]
     roles = dict(base.roles)
     for role, override in (data.get("roles") or {}).items():
         current = roles.get(role, RoleMapping(topics=()))
-        updated = replace(
+        roles[role] = replace(
             current,
             topics=tuple(override.get("topics", current.topics)),
             required=override.get("required", current.required),
             max_staleness_s=override.get("max_staleness_s", current.max_staleness_s),
             enabled=override.get("enabled", current.enabled),
         )
-        if updated.enabled and not updated.topics:
-            raise ConfigError(f"mapping file {path}: role {role!r} is enabled but names no topics")
-        roles[role] = updated
+    time_source = data.get("time_source", base.time_source)
+    gap_s = data.get("gap_s", base.gap_s)
+    min_episode_frames = data.get("min_episode_frames", base.min_episode_frames)
+    problems = mapping_problems(roles, time_source, gap_s, min_episode_frames)
+    if problems:
+        raise ConfigError(f"{where}: {'; '.join(problems)}")
     return TopicMapping(
         name=f"{base.name}+{Path(path).name}",
         roles=roles,
-        time_source=data.get("time_source", base.time_source),
-        gap_s=float(data.get("gap_s", base.gap_s)),
-        min_episode_frames=int(data.get("min_episode_frames", base.min_episode_frames)),
+        time_source=time_source,
+        gap_s=float(gap_s),
+        min_episode_frames=int(min_episode_frames),
     )
 
 
-__all__ = ["GO1", "INTERPOLATION", "PRESETS", "ROLES", "ROLE_FEATURES", "RoleMapping", "TopicMapping", "load_mapping"]
+__all__ = [
+    "GO1",
+    "INTERPOLATION",
+    "PRESETS",
+    "ROLES",
+    "ROLE_FEATURES",
+    "TIME_SOURCES",
+    "RoleMapping",
+    "TopicMapping",
+    "load_mapping",
+    "mapping_problems",
+]

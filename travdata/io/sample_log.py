@@ -7,6 +7,7 @@ and piecewise constant where it holds the last value.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from travdata.errors import ConfigError
 from travdata.io.log_writer import LogWriter
 from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
 
@@ -22,6 +24,8 @@ T0_NS = 1_700_000_000_000_000_000
 LOG_LATENCY_NS = 2_000_000
 """Log time = header stamp + this, as a recorder on the robot would see."""
 N_JOINTS = 12
+DEPTH_ENCODINGS = ("16UC1", "32FC1")
+"""Raw depth encodings the sample log can write: millimetres as uint16, metres as float32."""
 JOINT_NAMES = tuple(f"{leg}_{part}_joint" for leg in ("FR", "FL", "RR", "RL") for part in ("hip", "thigh", "calf"))
 
 
@@ -43,6 +47,23 @@ class SampleLogSpec:
     """Publish /camera/color/image_raw/compressed (jpeg) and .../compressedDepth (png) instead of raw images."""
     depth_encoding: str = "16UC1"
     """'16UC1' (millimetres) or '32FC1' (metres) for raw depth images."""
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name in ("duration_s", "camera_hz", "odom_hz", "imu_hz", "cmd_hz", "gap_length_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                problems.append(f"{name} must be a finite number > 0, not {value!r}")
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                problems.append(f"{name} must be a whole number of pixels >= 1, not {value!r}")
+        if self.gap_start_s is not None and not (math.isfinite(self.gap_start_s) and self.gap_start_s >= 0):
+            problems.append(f"gap_start_s must be a finite number >= 0 or None, not {self.gap_start_s!r}")
+        if self.depth_encoding not in DEPTH_ENCODINGS:
+            problems.append(f"depth_encoding must be one of {', '.join(DEPTH_ENCODINGS)}, not {self.depth_encoding!r}")
+        if problems:
+            raise ConfigError(f"sample log: {'; '.join(problems)}")
 
 
 # Known signals, t in seconds since the first stamp.
@@ -268,6 +289,7 @@ def _write_camera(w: LogWriter, spec: SampleLogSpec, k: int, stamp_ns: int, log_
 
 
 __all__ = [
+    "DEPTH_ENCODINGS",
     "JOINT_NAMES",
     "LOG_LATENCY_NS",
     "T0_NS",

@@ -9,10 +9,16 @@ nothing else. `paper` follows the paper's numbers where it gives them (about 2,5
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from travdata.errors import ConfigError
+from travdata.schemas import load_config
+
+ZERO_ALLOWED = frozenset({"depth_start_steps", "start_steps", "colour_steps"})
+"""Integer budgets that may be 0 (no warm-up, no colour-encoder training); every other count must be >= 1."""
 
 
 @dataclass(frozen=True)
@@ -79,15 +85,12 @@ class BenchmarkProfile:
     """An episode that has not reached its goal after this long counts as a failure."""
 
     def __post_init__(self) -> None:
-        problems = []
-        for name in ("frames", "depth_steps", "online_steps", "bc_steps", "eval_goals", "curve_points", "batch"):
-            if getattr(self, name) < 1:
-                problems.append(f"{name}={getattr(self, name)} must be >= 1")
-        if self.human_logs < 1 or self.depth_logs < 1:
-            problems.append("human_logs and depth_logs must be >= 1 (the data study needs both sources)")
-        if self.rlpd_critics < 2:
+        problems = _field_problems(self)
+        if isinstance(self.rlpd_critics, int) and self.rlpd_critics < 2:
             problems.append(f"rlpd_critics={self.rlpd_critics} must be >= 2 (the TD target is a minimum over 2)")
-        if self.image_size % (2 ** len(self.channels)):
+        if len(self.max_delta) != 3:
+            problems.append(f"max_delta={list(self.max_delta)} must have 3 values (vx, vy, yaw rate)")
+        if isinstance(self.image_size, int) and self.image_size % (2 ** len(self.channels)):
             problems.append(f"image_size={self.image_size} must be a multiple of {2 ** len(self.channels)}")
         if problems:
             raise ConfigError(f"invalid benchmark profile {self.name!r}: " + "; ".join(problems))
@@ -103,6 +106,38 @@ class BenchmarkProfile:
         if unknown:
             raise ConfigError(f"unknown profile fields {unknown}; known: {sorted(known)}")
         return dataclasses.replace(self, **overrides)
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_positive(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+
+
+def _field_problems(profile: BenchmarkProfile) -> list[str]:
+    """Type and range of every budget: counts are integers >= 1 (>= 0 in ZERO_ALLOWED), seconds and deltas
+    finite and > 0, widths non-empty lists of integers >= 1. Checked in code because JSON Schema cannot
+    reject NaN and profiles are also built in Python."""
+    problems = []  # human_logs, depth_logs >= 1 as well: the data study needs both sources
+    for f in dataclasses.fields(profile):
+        value = getattr(profile, f.name)
+        if f.name == "name":
+            continue
+        if f.type == "int":
+            low = 0 if f.name in ZERO_ALLOWED else 1
+            if not _is_int(value) or value < low:
+                problems.append(f"{f.name}={value!r} must be an integer >= {low}")
+        elif f.type == "float":
+            if not _is_positive(value):
+                problems.append(f"{f.name}={value!r} must be a finite number > 0")
+        elif f.type.startswith("tuple[int"):
+            if not value or not all(_is_int(v) and v >= 1 for v in value):
+                problems.append(f"{f.name}={list(value)!r} must be a non-empty list of integers >= 1")
+        elif f.type.startswith("tuple[float") and not all(_is_positive(v) for v in value):
+            problems.append(f"{f.name}={list(value)!r} must hold finite numbers > 0")
+    return problems
 
 
 PROFILES: dict[str, BenchmarkProfile] = {
@@ -177,4 +212,23 @@ def get_profile(name: str) -> BenchmarkProfile:
     return PROFILES[name]
 
 
-__all__ = ["PROFILES", "BenchmarkProfile", "get_profile"]
+def config_overrides(path: Path) -> dict[str, Any]:
+    """Profile field overrides from the YAML file `path` (schemas/benchmark_config.schema.json; unknown keys,
+    YAML errors, NaN and infinity are refused with one line naming the file)."""
+    data = load_config(path, "benchmark_config", "benchmark config")
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+
+
+def load_profile(name: str, config: Path | None = None) -> BenchmarkProfile:
+    """The profile called `name`, with the overrides of the YAML file `config` when given."""
+    profile = get_profile(name)
+    if config is None:
+        return profile
+    overrides = config_overrides(config)
+    try:
+        return profile.with_overrides(**overrides)
+    except ConfigError as exc:
+        raise ConfigError(f"benchmark config {config}: {exc}") from None
+
+
+__all__ = ["PROFILES", "BenchmarkProfile", "config_overrides", "get_profile", "load_profile"]
