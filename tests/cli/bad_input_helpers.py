@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-
 from travdata.cli.app import main
 
 
@@ -53,6 +52,18 @@ def assert_one_line_error(outcome: CliOutcome, *fragments: str) -> None:
     assert "Traceback" not in outcome.stderr and "Traceback" not in outcome.stdout
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
+
+
+def assert_usage_error(outcome: CliOutcome, *fragments: str) -> None:
+    """Exit status 2 from Typer's own check of an option value (a choice, a minimum), naming every fragment.
+
+    Typer draws these itself (a usage line and a boxed message, not travdata's one line); what matters is that
+    the value is refused before any work, with no traceback and nothing on stdout.
+    """
+    assert outcome.exit_code == 2, (outcome.exit_code, outcome.stdout, outcome.stderr)
+    assert "Traceback" not in outcome.stderr and not outcome.stdout.strip(), (outcome.stdout, outcome.stderr)
+    for fragment in fragments:
+        assert fragment in outcome.stderr, (fragment, outcome.stderr)
 
 
 def tree_state(*roots: Path) -> dict[str, tuple[int, str] | None]:
