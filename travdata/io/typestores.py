@@ -74,7 +74,7 @@ def register_definitions(definitions: Mapping[Hashable, Definition], ros1: bool)
             result.unreadable[key] = str(exc)
             continue
         except Exception as exc:  # rosbags' parsers raise several types on malformed text; keep the reason
-            result.unreadable[key] = f"the message definition of {msgtype} does not parse ({exc or type(exc).__name__})"
+            result.unreadable[key] = f"the message definition of {msgtype} does not parse ({_one_line(exc)})"
             continue
         undefined = sorted(_referenced(typs) - set(typs) - known)
         if undefined:
@@ -85,7 +85,7 @@ def register_definitions(definitions: Mapping[Hashable, Definition], ros1: bool)
         try:
             result.store.register(typs)
         except Exception as exc:  # TypesysError on a conflicting definition, code generation errors otherwise
-            result.unreadable[key] = f"the message definition of {msgtype} does not register ({exc})"
+            result.unreadable[key] = f"the message definition of {msgtype} does not register ({_one_line(exc)})"
             continue
         known |= set(typs)
         why = _digest_mismatch(result.store, msgtype, definition.digest, ros1)
@@ -98,6 +98,12 @@ def register_definitions(definitions: Mapping[Hashable, Definition], ros1: bool)
         if builtin:
             result.builtin.add(key)
     return result
+
+
+def _one_line(exc: BaseException, limit: int = 160) -> str:
+    """An exception's text on one line, shortened: reasons are shown in one-line summaries and errors."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class _Unreadable(Exception):
@@ -155,7 +161,7 @@ def _digest_mismatch(store: Typestore, msgtype: str, digest: str, ros1: bool) ->
     try:
         have = store.generate_msgdef(msgtype)[1] if ros1 else store.hash_rihs01(msgtype)
     except Exception as exc:  # a type that registered but cannot be hashed cannot be deserialised either
-        return f"cannot be resolved ({exc or type(exc).__name__})"
+        return f"cannot be resolved ({_one_line(exc)})"
     if have != digest:
         return f"does not match the type hash stored with it ({digest} recorded, {have} from the definition)"
     return None
