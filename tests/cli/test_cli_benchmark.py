@@ -10,11 +10,13 @@ from typing import Any
 import pytest
 import torch
 from rich.console import Console
+from travdata.cli import benchmark as cli_benchmark
 from travdata.cli.app import app
 from travdata.cli.line_progress import LineProgress
 from typer.testing import CliRunner
 
 import travdata.eval.benchmark as benchmark
+from travdata.eval.benchmark import executors
 
 runner = CliRunner()
 
@@ -74,3 +76,29 @@ def test_line_progress_reports_each_tenth_once_and_follows_updates() -> None:
         str(10 * k) for k in range(11)
     ]
     assert bars.tasks[task].total == 200 and bars.tasks[task].completed == 200
+
+
+@pytest.mark.parametrize(
+    ("choices", "library"),
+    [
+        (cli_benchmark.Profile, set(benchmark.PROFILES)),
+        (cli_benchmark.Study, {*benchmark.STUDIES, "all"}),
+        (cli_benchmark.Executor, set(executors.EXECUTORS)),
+    ],
+)
+def test_option_choices_are_the_library_values(choices, library: set[str]) -> None:
+    assert {c.value for c in choices} == library
+
+
+def test_config_overrides_reach_the_profile(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: list = []
+    monkeypatch.setattr(benchmark, "run_benchmark", _fake_benchmark(seen))
+    config = tmp_path / "bench.yaml"
+    config.write_text("online_steps: 7\nhidden: [8, 8]\n")
+    args = ["benchmark", "methods", "--profile", "tiny", "--out", str(tmp_path / "b"), "--config", str(config),
+            "--no-progress"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    (config_seen, _), = seen
+    assert config_seen.profile.online_steps == 7 and config_seen.profile.hidden == (8, 8)
+    assert config_seen.profile.name == "tiny"

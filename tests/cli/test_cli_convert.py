@@ -6,9 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+from travdata.cli import convert as cli_convert
 from travdata.cli.app import app
 from typer.testing import CliRunner
 
+from travdata.io import convert_many, dataset_features, log_writer, mapping
 from travdata.io.sample_log import SampleLogSpec, write_sample_log
 
 runner = CliRunner()
@@ -35,13 +38,35 @@ def test_inspect_lists_topics_with_rates(tmp_path: Path) -> None:
     assert "/odom" in result.output and "nav_msgs/msg/Odometry" in result.output and "50.0" in result.output
 
 
-def test_sample_log_then_convert_prints_a_summary(tmp_path: Path) -> None:
-    log = tmp_path / "s.mcap"
+def test_sample_log_then_convert_prints_a_summary_with_names_as_given(tmp_path: Path) -> None:
+    log = tmp_path / "s[red]:smile:.mcap"  # rich markup and emoji codes in a name are printed as they are
     assert runner.invoke(app, ["convert", "sample-log", str(log), "--seconds", "3"]).exit_code == 0
     result = runner.invoke(app, ["convert", "logs", str(log), "--out", str(tmp_path / "ds")])
     assert result.exit_code == 0, result.output
     assert "frames" in result.output and "Worst staleness" in result.output
+    assert "s[red]:smile:.mcap" in result.output
     assert (tmp_path / "ds" / "meta" / "info.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("choices", "library"),
+    [
+        (cli_convert.Preset, tuple(mapping.PRESETS)),
+        (cli_convert.TimeSource, mapping.TIME_SOURCES),
+        (cli_convert.Executor, convert_many.EXECUTORS),
+        (cli_convert.DepthFormat, dataset_features.DEPTH_FORMATS),
+        (cli_convert.LogFormat, log_writer.LOG_FORMATS),
+    ],
+)
+def test_option_choices_are_the_library_values(choices, library: tuple[str, ...]) -> None:
+    assert [c.value for c in choices] == list(library)
+
+
+def test_help_lists_the_choices() -> None:
+    result = runner.invoke(app, ["convert", "logs", "--help"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0
+    for value in ("process", "ray", "inline", "video", "float32", "header", "log"):
+        assert value in result.output, value
 
 
 def test_bad_log_gives_one_line_error_and_exit_2(tmp_path: Path) -> None:
@@ -52,7 +77,8 @@ def test_bad_log_gives_one_line_error_and_exit_2(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=300,
     )
     assert result.returncode == 2
-    assert "broken.mcap" in result.stderr and "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "broken.mcap" in lines[0], result.stderr
     assert not (tmp_path / "ds").exists()
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -56,3 +57,39 @@ def test_disabled_role_is_left_out(tmp_path: Path) -> None:
     mapping_file = write_yaml(tmp_path / "m.yaml", {"roles": {"imu": {"enabled": False}}})
     result = convert([log], tmp_path / "out", mapping=load_mapping(path=mapping_file))
     assert not any(f.startswith("observation.imu") for f in result.summaries[0].features)
+
+
+@pytest.mark.parametrize(
+    ("changes", "problem"),
+    [
+        ({"gap_s": float("nan")}, "gap_s"),
+        ({"gap_s": float("inf")}, "gap_s"),
+        ({"gap_s": 0.0}, "gap_s"),
+        ({"min_episode_frames": 0}, "min_episode_frames"),
+        ({"time_source": "wall"}, "time_source"),
+        ({"roles": {**GO1.roles, "imu": replace(GO1.roles["imu"], max_staleness_s=float("nan"))}}, "'imu'"),
+        ({"roles": {**GO1.roles, "imu": replace(GO1.roles["imu"], max_staleness_s=-0.1)}}, "'imu'"),
+        ({"roles": {**GO1.roles, "goal": replace(GO1.roles["goal"], topics=("/odom",))}}, "odometry, goal"),
+    ],
+)
+def test_mappings_built_in_code_are_checked_too(changes: dict, problem: str) -> None:
+    with pytest.raises(ConfigError, match="mapping go1") as err:
+        replace(GO1, **changes)
+    assert problem in str(err.value)
+
+
+def test_a_topic_may_repeat_in_a_disabled_role() -> None:
+    roles = {**GO1.roles, "goal": replace(GO1.roles["goal"], topics=("/odom",), enabled=False)}
+    assert replace(GO1, roles=roles).active_roles().keys() == GO1.active_roles().keys() - {"goal"}
+
+
+def test_one_topic_in_two_roles_names_the_file_and_both_roles(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "m.yaml", {"roles": {"imu": {"topics": ["/joint_states"]}}})
+    with pytest.raises(ConfigError) as err:
+        load_mapping(path=path)
+    assert str(path) in str(err.value) and "/joint_states is mapped to roles imu, joints" in str(err.value)
+
+
+def test_a_null_staleness_means_no_limit(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "m.yaml", {"roles": {"imu": {"max_staleness_s": None}}})
+    assert load_mapping(path=path).roles["imu"].max_staleness_s is None
