@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -9,6 +12,8 @@ import numpy as np
 import pytest
 from convert_helpers import column, convert, frame_times_s, load, sample_log
 
+from travdata.errors import ConfigError, CorruptLogError
+from travdata.io import convert_many
 from travdata.io import features as F
 from travdata.io.sample_log import SampleLogSpec, odom_twist, write_sample_log
 
@@ -52,3 +57,76 @@ def test_logs_with_different_optional_topics_are_refused(tmp_path: Path) -> None
     with pytest.raises(TravdataError, match=r"observation\.imu"):
         convert([with_imu, without_imu], tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def _fail_if_called(*args, **kwargs):
+    raise AssertionError("a log was converted although the options are invalid")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"workers": 0}, "--workers must be"),
+        ({"workers": -2}, "--workers must be"),
+        ({"executor": "nonsense"}, "unknown executor 'nonsense'"),
+    ],
+)
+def test_bad_worker_options_are_refused_before_any_work(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                        kwargs: dict, message: str) -> None:
+    log = sample_log(tmp_path, "mcap", SPEC)
+    monkeypatch.setattr(convert_many, "convert_log", _fail_if_called)
+    out = tmp_path / "new" / "out"
+    with pytest.raises(ConfigError, match=message):
+        convert([log], out, **{"executor": "process", **kwargs})
+    assert not (tmp_path / "new").exists()
+
+
+def test_skip_bad_keys_failures_by_full_path(tmp_path: Path) -> None:
+    def no_odom(topic, t, m):
+        return None if topic == "/odom" else m
+
+    good = sample_log(tmp_path, "mcap", SPEC, name="good")
+    bad = [sample_log(tmp_path / folder, "mcap", SPEC, name="run", edit=no_odom) for folder in ("day1", "day2")]
+    result = convert([bad[0], good, bad[1]], tmp_path / "out", skip_bad=True)
+    assert sorted(result.failed) == sorted(str(p.absolute()) for p in bad)
+    assert all("/odom" in why for why in result.failed.values())
+    assert len(result.summaries) == 1
+
+
+def test_failed_conversion_removes_the_folders_it_created(tmp_path: Path) -> None:
+    log = tmp_path / "broken.mcap"
+    log.write_bytes(b"not an mcap file at all")
+    out = tmp_path / "made" / "for" / "out"
+    with pytest.raises(CorruptLogError):
+        convert([log], out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.mcap"]
+
+
+def test_failed_conversion_keeps_parent_folders_that_existed(tmp_path: Path) -> None:
+    log = tmp_path / "broken.mcap"
+    log.write_bytes(b"not an mcap file at all")
+    (tmp_path / "results").mkdir()
+    with pytest.raises(CorruptLogError):
+        convert([log], tmp_path / "results" / "new" / "out")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.mcap", "results"]
+    assert list((tmp_path / "results").iterdir()) == []
+
+
+def _dead_pid() -> int:
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_stale_staging_of_a_killed_conversion_is_removed(tmp_path: Path) -> None:
+    log = sample_log(tmp_path, "mcap", SPEC)
+    out = tmp_path / "out"
+    stale = tmp_path / f".out.partial-{_dead_pid()}-k1ll3d"
+    running = tmp_path / f".out.partial-{os.getpid()}-st1ll"
+    foreign = tmp_path / ".out.partial-notapid"
+    for folder in (stale, running, foreign):
+        (folder / "part0").mkdir(parents=True)
+    convert([log], out)
+    assert not stale.exists()
+    assert running.exists() and foreign.exists()
+    assert load(out).meta.total_episodes == 1

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from travdata.errors import ConfigError
-from travdata.io.output_dir import check_output_dir, check_output_file, is_dataset_dir
+from travdata.io.output_dir import check_output_dir, check_output_file, check_output_log, is_dataset_dir
 
 
 def _dataset(path: Path) -> Path:
@@ -153,3 +153,32 @@ def test_existing_output_file_needs_overwrite(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="already exists"):
         check_output_file(tmp_path / "est.json", [], overwrite=False)
     check_output_file(tmp_path / "est.json", [], overwrite=True)
+
+
+def _rosbag2(path: Path) -> Path:
+    path.mkdir()
+    (path / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    return path
+
+
+def test_existing_rosbag2_folder_may_be_replaced_with_overwrite(tmp_path: Path) -> None:
+    check_output_log(_rosbag2(tmp_path / "run"), [], overwrite=True, folder=True)
+
+
+def test_existing_rosbag2_folder_needs_overwrite(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="already exists"):
+        check_output_log(_rosbag2(tmp_path / "run"), [], overwrite=False, folder=True)
+
+
+@pytest.mark.parametrize("dataset", [False, True])
+def test_folder_that_is_not_a_rosbag2_log_is_never_replaced(tmp_path: Path, dataset: bool) -> None:
+    folder = _dataset(tmp_path / "run") if dataset else tmp_path / "run"
+    folder.mkdir(exist_ok=True)
+    with pytest.raises(ConfigError, match="not a rosbag2 log"):
+        check_output_log(folder, [], overwrite=True, folder=True)
+
+
+def test_file_log_follows_the_file_rule(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="is a folder"):
+        check_output_log(tmp_path, [], overwrite=True, folder=False)
+    check_output_log(tmp_path / "run.mcap", [], overwrite=False, folder=False)

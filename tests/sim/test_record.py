@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
 from travdata.errors import ConfigError
+from travdata.sim import record as record_module
 from travdata.sim.record import LOG_DELAY_NS, STAMP_OFFSET_NS, TOPICS, RecordSummary, record
 from travdata.sim.robot import JOINT_NAMES
 
@@ -144,3 +146,57 @@ def test_recording_converts_with_the_go1_preset(tmp_path: Path) -> None:
     ):
         assert name in info["features"], name
     assert info["total_frames"] >= 10
+
+
+def _not_simulated(*args, **kwargs):
+    raise AssertionError("the simulation started although the output is refused")
+
+
+@pytest.mark.parametrize("fmt", sorted(OUT_NAMES))
+def test_existing_log_is_refused_before_simulating(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fmt: str) -> None:
+    out = tmp_path / OUT_NAMES[fmt]
+    if fmt == "rosbag2":
+        out.mkdir()
+        (out / "metadata.yaml").write_text("old")
+    else:
+        out.write_bytes(b"old")
+    monkeypatch.setattr(record_module, "World", _not_simulated)
+    with pytest.raises(ConfigError, match=r"already exists.*--overwrite"):
+        record(out, fmt=fmt, seconds=0.2)
+
+
+def test_stale_scene_file_is_refused_without_overwrite(tmp_path: Path) -> None:
+    (tmp_path / "run.mcap.scene.json").write_text("{}")
+    with pytest.raises(ConfigError, match=r"scene file .*run\.mcap\.scene\.json already exists"):
+        record(tmp_path / "run.mcap", seconds=0.2)
+
+
+def test_folder_that_is_not_a_rosbag2_log_is_never_replaced(tmp_path: Path) -> None:
+    out = tmp_path / "photos"
+    out.mkdir()
+    (out / "holiday.jpg").write_bytes(b"jpg")
+    with pytest.raises(ConfigError, match="not a rosbag2 log"):
+        record(out, fmt="rosbag2", seconds=0.2, overwrite=True)
+    assert (out / "holiday.jpg").read_bytes() == b"jpg"
+
+
+def test_overwrite_replaces_an_earlier_recording(tmp_path: Path) -> None:
+    out = tmp_path / "run.mcap"
+    first = record(out, seconds=0.4, seed=0)
+    second = record(out, seconds=0.2, seed=0, overwrite=True)
+    assert second.seconds < first.seconds
+    with AnyReader([out]) as reader:
+        assert reader.duration < 0.4e9
+    assert json.loads((tmp_path / "run.mcap.scene.json").read_text())["seconds"] == pytest.approx(second.seconds)
+
+
+def test_cli_short_out_option_and_refusal_without_overwrite(tmp_path: Path) -> None:
+    from travdata.cli.app import app
+
+    log = tmp_path / "cli.mcap"
+    args = ["sim", "record", "--scene", "dense", "--seconds", "0.2", "-o", str(log)]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    before = log.read_bytes()
+    refused = CliRunner().invoke(app, args)
+    assert refused.exit_code != 0 and isinstance(refused.exception, ConfigError)
+    assert log.read_bytes() == before
