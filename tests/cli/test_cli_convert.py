@@ -32,10 +32,11 @@ def test_help_teaches_the_flow() -> None:
 
 
 def test_inspect_lists_topics_with_rates(tmp_path: Path) -> None:
-    log = write_sample_log(tmp_path / "s.bag", "ros1", SampleLogSpec(duration_s=2.0))
+    log = write_sample_log(tmp_path / "s[bold].bag", "ros1", SampleLogSpec(duration_s=2.0))
     result = runner.invoke(app, ["convert", "inspect", str(log)])
     assert result.exit_code == 0, result.output
     assert "/odom" in result.output and "nav_msgs/msg/Odometry" in result.output and "50.0" in result.output
+    assert "s[bold].bag" in result.output  # the log's name as given, not read as markup
 
 
 def test_sample_log_then_convert_prints_a_summary_with_names_as_given(tmp_path: Path) -> None:
@@ -97,3 +98,16 @@ def test_sample_log_into_a_new_folder(tmp_path: Path) -> None:
     result = runner.invoke(app, ["convert", "sample-log", str(out), "--seconds", "1"])
     assert result.exit_code == 0, result.output
     assert out.exists()
+
+
+def test_skip_bad_lists_every_failed_log_by_its_path(tmp_path: Path) -> None:
+    good = write_sample_log(tmp_path / "good.mcap", "mcap", SampleLogSpec(duration_s=2.0))
+    bad = [tmp_path / day / "run[1].mcap" for day in ("mon", "tue")]  # same name, different folders
+    for path in bad:
+        path.parent.mkdir()
+        path.write_bytes(b"\x89MCAP0\r\n" + bytes(64))
+    result = runner.invoke(app, ["convert", "logs", str(good), *map(str, bad), "--out", str(tmp_path / "ds"),
+                                 "--skip-bad", "--executor", "inline"])
+    assert result.exit_code == 0, result.output
+    failed = [line for line in result.output.splitlines() if line.startswith("failed: ")]
+    assert [line.split(": ")[1] for line in failed] == [str(p) for p in bad]
