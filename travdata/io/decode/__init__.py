@@ -3,7 +3,9 @@
 Pure functions: they take a message object from rosbags (ROS1 or ROS2 typestore), mcap-ros2-support or
 mcap-ros1-support and return arrays in SI units or records; they know nothing of files or topics. Pick
 a decoder with `decoder_for(role, msgtype)`. Decoders raise `DecodeError` (a `CorruptLogError`) for
-content that is inconsistent or corrupt; the reader adds file, topic and time to the message.
+content that is inconsistent or corrupt, and for NaN or infinite values except where a documented
+"not provided" policy applies (sensors.py: IMU parts, JointState velocity and effort); the reader adds
+file, topic and time to the message.
 """
 
 from travdata.io.decode.compressed_depth import (

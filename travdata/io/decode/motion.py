@@ -1,4 +1,8 @@
-"""Odometry, velocity commands and goals: nav_msgs/Odometry, geometry_msgs/Twist(Stamped), goals."""
+"""Odometry, velocity commands and goals: nav_msgs/Odometry, geometry_msgs/Twist(Stamped), goals.
+
+Every value these return is finite: a NaN or infinite value in a used field raises `DecodeError` naming the
+field (no role here has a "not provided" convention), and the reader adds file, topic and time.
+"""
 
 from __future__ import annotations
 
@@ -72,12 +76,14 @@ def _twist(twist: Any, stamp: int | None, kind: str) -> TwistSample:
 
 
 def decode_twist(msg: Any) -> TwistSample:
-    """Decode geometry_msgs/Twist into a command (vx, vy, yaw rate); `stamp_ns` is None (no header)."""
+    """Decode geometry_msgs/Twist into a command (vx, vy, yaw rate); `stamp_ns` is None (no header).
+
+    Raises `DecodeError` when linear x, y or angular z is NaN or infinite."""
     return _twist(msg, None, "Twist")
 
 
 def decode_twist_stamped(msg: Any) -> TwistSample:
-    """Decode geometry_msgs/TwistStamped into a command with its header stamp."""
+    """Decode geometry_msgs/TwistStamped into a command with its header stamp; NaN or inf raise as for Twist."""
     return _twist(msg.twist, stamp_ns(msg.header), "TwistStamped")
 
 
@@ -88,12 +94,14 @@ def _goal(point: Any, header: Any, kind: str) -> GoalSample:
 
 
 def decode_pose_goal(msg: Any) -> GoalSample:
-    """Decode a geometry_msgs/PoseStamped goal into its (x, y) position and frame."""
+    """Decode a geometry_msgs/PoseStamped goal into its (x, y) position and frame; raises `DecodeError` when x
+    or y is NaN or infinite (the orientation is not used)."""
     return _goal(msg.pose.position, msg.header, "PoseStamped goal")
 
 
 def decode_point_goal(msg: Any) -> GoalSample:
-    """Decode a geometry_msgs/PointStamped goal into its (x, y) position and frame."""
+    """Decode a geometry_msgs/PointStamped goal into its (x, y) position and frame; raises `DecodeError` when x
+    or y is NaN or infinite."""
     return _goal(msg.point, msg.header, "PointStamped goal")
 
 

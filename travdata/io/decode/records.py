@@ -65,7 +65,8 @@ class GoalSample:
 
 @dataclass(frozen=True, eq=False)
 class ImuSample:
-    """sensor_msgs/Imu. Elements the IMU does not provide (covariance[0] == -1 per ROS) are NaN."""
+    """sensor_msgs/Imu. Parts the IMU does not provide (covariance[0] == -1 per ROS, or an all-zero orientation)
+    are all-NaN; every other value is finite."""
 
     stamp_ns: int
     orientation_xyzw: np.ndarray
@@ -78,7 +79,8 @@ class ImuSample:
 
 @dataclass(frozen=True, eq=False)
 class JointStateSample:
-    """sensor_msgs/JointState. Each array has one value per name, or is empty when not published."""
+    """sensor_msgs/JointState. Each array has one value per name, or is empty when not published (velocity also
+    when published as all-NaN). Position and velocity values are finite; effort is as recorded."""
 
     stamp_ns: int
     names: tuple[str, ...]
