@@ -17,6 +17,7 @@ import pytest
 from convert_helpers import sample_log
 
 from travdata.io.sample_log import SampleLogSpec
+from travdata.io.worker_pool import ParentBoundPool, worker_queue
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="walks /proc (Linux)")
 
@@ -125,3 +126,25 @@ def test_sigkill_of_a_pool_owner_kills_workers_busy_in_a_job() -> None:
     """The benchmark's pool is the same ParentBoundPool: workers in the middle of a long job die too."""
     command = [sys.executable, "-c", BUSY_POOL_OWNER]
     assert _survivors_of_sigkill(command, workers=2, settle_s=1.0) == []  # both inside time.sleep(120) by then
+
+
+def _put_many(job: int, count: int) -> int:
+    queue = worker_queue()
+    for i in range(count):
+        queue.put((job, i))
+    return job
+
+
+def test_pool_delivers_every_progress_item_in_order() -> None:
+    """More items than a pipe holds (64 KiB) flow while jobs run, and the pool shuts down without hanging."""
+    count = 5000
+    received: list[tuple[int, int]] = []
+    with ParentBoundPool(2) as pool:
+        futures = [pool.submit(_put_many, job, count) for job in range(4)]
+        while not all(f.done() for f in futures):
+            received += pool.drain()
+            time.sleep(0.01)
+        received += pool.drain()
+        assert [f.result() for f in futures] == [0, 1, 2, 3]
+    for job in range(4):
+        assert [i for j, i in received if j == job] == list(range(count))
