@@ -1,4 +1,9 @@
-"""`travdata estimator ...`: fit, import and inspect traversability estimators."""
+"""`travdata estimator ...`: fit, import and inspect traversability estimators.
+
+Outputs follow travdata's file rule (`check_output_file`, before any work): an existing file is replaced only
+with --overwrite, never a folder or an input; missing parent folders are created, as every travdata writer
+does. Everything is printed with typer.echo (plain text, no rich markup), so `x[red].safetensors` prints as named.
+"""
 
 from __future__ import annotations
 
@@ -30,7 +35,10 @@ def import_cmd(
     critic: Path = typer.Argument(
         ..., help="rsl_rl / legged_gym / Isaac Lab .pt, TorchScript, or .safetensors critic."
     ),
-    out: Path = typer.Option(..., "--out", "-o", help="Estimator file to write (.safetensors)."),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Estimator file to write (.safetensors); missing parent folders are created."
+    ),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists (a file, never an input)."),
     flat_from: str = typer.Option(
         ..., "--flat-from", help="Estimator file (or 'builtin') whose V_flat, spec, gains and T_track to reuse."
     ),
@@ -43,9 +51,11 @@ def import_cmd(
     """
     from dataclasses import replace
 
+    from travdata.io.output_dir import check_output_file
     from travdata.label.critic_import import load_critic
-    from travdata.label.estimator_file import file_sha256, load_estimator
+    from travdata.label.estimator_file import file_sha256, load_estimator, resolve_estimator_path
 
+    check_output_file(out, inputs=[critic, resolve_estimator_path(flat_from)], overwrite=overwrite, what="--out")
     base = load_estimator(flat_from).estimator
     net = load_critic(critic, activation=activation).with_dropout(dropout)
     provenance = {"imported_critic": str(critic), "critic_sha256": file_sha256(critic), "fine_tuned": False}
@@ -56,7 +66,10 @@ def import_cmd(
 
 @app.command("fit")
 def fit_cmd(
-    out: Path = typer.Option(..., "--out", "-o", help="Estimator file to write (.safetensors)."),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Estimator file to write (.safetensors); missing parent folders are created."
+    ),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out and --report if they exist."),
     critic: str = typer.Option("builtin", help="Critic V^c to start from: 'builtin' (the simulator's) or a file."),
     method: str = typer.Option("value", help="value (the paper), sysid or tracking (the baselines)."),
     episodes: int = typer.Option(24, help="Rollout episodes per data set (flat, terrain)."),
@@ -69,7 +82,12 @@ def fit_cmd(
 ) -> None:
     """Algorithm 1: fit V_flat on flat-ground returns and V_terrain from V^c + dropout on complex terrain."""
     from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
+    from travdata.io.output_dir import check_output_file
 
+    inputs = [] if critic in ("builtin", "fit") else [Path(critic)]
+    check_output_file(out, inputs=inputs, overwrite=overwrite, what="--out")
+    if report is not None:
+        check_output_file(report, inputs=[*inputs, out], overwrite=overwrite, what="--report")
     cfg = EstimatorFitConfig(
         method=method,
         critic=critic,
@@ -83,6 +101,7 @@ def fit_cmd(
     result = fit_estimator(cfg, out)
     text = json.dumps(result.report, indent=2, sort_keys=True)
     if report is not None:
+        report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(text)
     typer.echo(text)
     typer.echo(f"wrote {out} (sha256 {result.sha256[:12]})")

@@ -49,8 +49,8 @@ def rewards_cmd(
     from travdata.label.rewards import RewardWeights
 
     weights = RewardWeights(goal=w_goal, fov=w_fov, terrain=w_terrain, arrive_radius_m=arrive_radius)
-    loaded = load_estimator(estimator)
     settings = RelabelSettings(weights=weights, inference=inference, passes=passes, seed=seed)
+    loaded = load_estimator(estimator)
     report = relabel_dataset(dataset, out, loaded, settings, overwrite=overwrite)
     summary = report.record["summary"]
     typer.echo(

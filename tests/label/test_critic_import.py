@@ -137,3 +137,23 @@ def test_checkpoint_without_critic_layers_says_what_it_found(tmp_path):
     torch.save({"model_state_dict": _ac().actor.state_dict()}, path)
     with pytest.raises(EstimatorError, match=r"critic\.<i>\.weight"):
         load_critic(path)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("critic.2.weight", float("nan"), r"critic.layers.1.weight holds 1 non-finite"),
+        ("critic.6.bias", float("inf"), r"critic.layers.3.bias holds 1 non-finite"),
+        ("critic_obs_normalizer._std", float("nan"), r"critic.normalizer.std holds 1 non-finite"),
+    ],
+    ids=["nan-weight", "inf-output-bias", "nan-normaliser"],
+)
+def test_non_finite_critic_values_are_refused_naming_file_and_tensor(tmp_path, key, value, message):
+    model = _ac(critic_norm=True)
+    state = model.state_dict()
+    state[key].view(-1)[0] = value
+    path = tmp_path / "model.pt"
+    torch.save({"model_state_dict": state}, path)
+    with pytest.raises(EstimatorError, match=message) as info:
+        load_critic(path)
+    assert str(path) in str(info.value)

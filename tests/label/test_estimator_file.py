@@ -55,13 +55,46 @@ def _rewrite_header(path, edit):
             lambda h, t: t.update({"v_terrain.layers.0.weight": np.zeros((32, 40), np.float32)}),
             r"shape \(32, 40\).*expects \(32, 47\)",
         ),
+        (lambda h, t: h.update(gains={"a": float("inf"), "b": 2.0}), r"gains a and b must be finite"),
+        (lambda h, t: h.update(passes=10**12), r"passes .* from 2 to 100000, got 1000000000000"),
+        (lambda h, t: t["v_terrain.layers.1.weight"].__setitem__((0, 0), np.nan), r"v_terrain.layers.1.weight holds"),
+        (lambda h, t: t["v_flat.layers.0.bias"].__setitem__(0, -np.inf), r"tensor v_flat.layers.0.bias holds 1 "),
     ],
-    ids=["negative-gain", "dropout-position", "missing-v-flat", "version", "weight-shape"],
+    ids=["negative-gain", "dropout-position", "missing-v-flat", "version", "weight-shape", "infinite-gain",
+         "passes-1e12", "nan-weight", "inf-bias"],
 )
 def test_bad_file_is_refused_with_the_reason(estimator_path, edit, message):
     _rewrite_header(estimator_path, edit)
-    with pytest.raises(EstimatorError, match=message):
+    with pytest.raises(EstimatorError, match=message) as info:
         load_estimator(estimator_path)
+    assert str(estimator_path) in str(info.value)
+
+
+def test_a_nan_normaliser_is_refused_naming_the_tensor(tmp_path):
+    import torch
+
+    from travdata.label.network import Normalizer, ValueNet
+
+    spec = default_critic_spec(STAND)
+    good = value_estimator()
+    std = torch.ones(spec.size)
+    std[3] = float("nan")
+    net = ValueNet(good.v_terrain.linear_layers(), "elu", 0.2, Normalizer(torch.zeros(spec.size), std, 0.01))
+    with pytest.raises(EstimatorError, match=r"tensor v_terrain.normalizer.std holds 1 non-finite"):
+        EstimatorFile(method="value", critic_input=spec, v_terrain=net, v_flat=good.v_flat)
+
+
+@pytest.mark.parametrize("passes", [0, 1, 100_001, 10**12])
+def test_passes_out_of_range_are_refused_when_built(passes):
+    with pytest.raises(EstimatorError, match=r"from 2 to 100000"):
+        value_estimator(passes=passes)
+
+
+def test_save_creates_missing_parent_folders_and_leaves_no_temporary_file(tmp_path):
+    path = tmp_path / "new" / "deeper" / "est.safetensors"
+    value_estimator().save(path)
+    assert load_estimator(path).estimator.method == "value"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["est.safetensors"]
 
 
 def test_a_bare_critic_is_not_an_estimator(tmp_path):

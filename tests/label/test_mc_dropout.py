@@ -87,7 +87,25 @@ def test_wrong_input_width_names_expected_and_found_shapes():
         mc_dropout(net, np.zeros((5, 45), np.float32))
 
 
-def test_one_pass_is_refused():
+@pytest.mark.parametrize("passes", [1, 0, -3, 10**12])
+@pytest.mark.parametrize("mode", ["naive", "trunk_once", "trunk_shared"])
+def test_passes_outside_the_range_are_refused_saying_the_range(passes, mode):
     net = mlp_init((4, 8, 1), dropout_p=0.1)
-    with pytest.raises(EstimatorError, match="at least 2 passes"):
-        mc_dropout(net, np.zeros((5, 4), np.float32), "naive", passes=1)
+    with pytest.raises(EstimatorError, match=r"must be an integer from 2 to 100000, got"):
+        mc_dropout(net, np.zeros((5, 4), np.float32), mode, passes=passes)
+
+
+def test_chunks_shrink_with_many_passes_and_naive_still_matches_trunk_once(monkeypatch):
+    """With the chunk bound lowered, 200 passes split 30 frames into chunks of 2; both modes chunk alike."""
+    import travdata.label.mc_dropout as mc
+
+    net = mlp_init((6, 16, 8, 1), dropout_p=0.3, seed=4)
+    x = _inputs(30, 6)
+    whole = mc_dropout(net, x, "trunk_once", passes=200, seed=9)
+    monkeypatch.setattr(mc, "MAX_CHUNK_VALUES", 200 * 8 * 2)
+    naive = mc_dropout(net, x, "naive", passes=200, seed=9)
+    once = mc_dropout(net, x, "trunk_once", passes=200, seed=9)
+    np.testing.assert_allclose(naive.mean, once.mean, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(naive.std, once.std, rtol=1e-5, atol=1e-6)
+    assert not np.allclose(once.std, whole.std, rtol=1e-9, atol=0)  # other chunks, other masks: really chunked
+    np.testing.assert_allclose(once.std, whole.std, rtol=0.25)  # the same distribution

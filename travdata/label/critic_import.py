@@ -25,6 +25,7 @@ from pathlib import Path
 import torch
 
 from travdata.errors import EstimatorError
+from travdata.label.estimator_file import net_problem
 from travdata.label.network import ACTIVATIONS, Normalizer, ValueNet, layers_from_state_dict
 
 RSL_RL_NORMALIZER_EPS = 1e-2
@@ -38,6 +39,9 @@ def load_critic(
 ) -> ValueNet:
     """The critic in `path` as a ValueNet (no dropout), whatever its format.
 
+    Raises EstimatorError naming the file when it cannot be read, holds no critic, or holds a NaN or infinite
+    weight, bias or normalisation constant.
+
     Args:
         path: rsl_rl ``.pt`` checkpoint, TorchScript file, or ``.safetensors``.
         activation: hidden activation; None means the file's own (safetensors metadata) or elu.
@@ -49,10 +53,18 @@ def load_critic(
     if activation is not None and activation not in ACTIVATIONS:
         raise EstimatorError(f"unknown activation {activation!r}; expected one of {ACTIVATIONS}")
     if path.suffix == ".safetensors":
-        return _from_safetensors(path, activation, normalizer_eps)
-    if _is_torchscript(path):
-        return _from_torchscript(path, activation or "elu")
-    return _from_checkpoint(path, activation or "elu", normalizer_eps)
+        net = _from_safetensors(path, activation, normalizer_eps)
+    elif _is_torchscript(path):
+        net = _from_torchscript(path, activation or "elu")
+    else:
+        net = _from_checkpoint(path, activation or "elu", normalizer_eps)
+    problem = net_problem(net, "critic")
+    if problem:
+        raise EstimatorError(
+            f"{path}: {problem} (layers counted over the critic's Linear layers from 0); a critic with non-finite "
+            "weights or normalisation constants cannot be used"
+        )
+    return net
 
 
 def critic_from_state_dict(

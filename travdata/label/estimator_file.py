@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib.resources import files
@@ -44,6 +45,13 @@ BUILTIN_FILE = "estimator.safetensors"
 BUILTIN_FILES = {"value": BUILTIN_FILE, "sysid": "sysid.safetensors", "tracking": "tracking.safetensors"}
 """Shipped estimators under travdata/label/assets, by method."""
 BUILTIN_NAMES = ("builtin", "builtin:value", "builtin:sysid", "builtin:tracking")
+MIN_PASSES = 2
+MAX_PASSES = 100_000
+"""Range of the MC-dropout passes n (the paper uses 20): at least 2 for a standard deviation; at 10^5 the
+sampling error of sigma (about sigma / sqrt(2n)) is 0.2 % of sigma, and the run time grows linearly with n (the
+inference mode closed_form gives the n -> infinity limit at the cost of one pass)."""
+MAX_SEED = 2**63 - 1
+"""Largest seed of the dropout masks (torch.manual_seed takes 64-bit seeds; JSON readers agree up to 2^63)."""
 
 
 @dataclass(frozen=True)
@@ -71,8 +79,17 @@ class EstimatorFile:
             raise EstimatorError(f"unknown estimator method {self.method!r}; expected one of {METHODS}")
         if self.inference not in INFERENCE_MODES:
             raise EstimatorError(f"unknown inference mode {self.inference!r}; expected one of {INFERENCE_MODES}")
-        if self.passes < 2:
-            raise EstimatorError(f"passes must be at least 2, got {self.passes}")
+        check_passes(self.passes, "passes")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed <= MAX_SEED:
+            raise EstimatorError(f"seed must be an integer in [0, 2^63 - 1], got {self.seed!r}")
+        if not (math.isfinite(self.gains.a) and math.isfinite(self.gains.b)):
+            raise EstimatorError(
+                f"gains a and b must be finite, got a={self.gains.a}, b={self.gains.b} (w1 = clip(a - b sigma, 0, 1))"
+            )
+        for name, net in (("v_terrain", self.v_terrain), ("v_flat", self.v_flat)):
+            problem = net_problem(net, name) if net is not None else None
+            if problem:
+                raise EstimatorError(problem)
         if self.method in ("value", "sysid") and self.critic_input is None:
             raise EstimatorError(f"a {self.method!r} estimator needs a critic input spec")
         if self.method == "value":
@@ -139,9 +156,13 @@ class EstimatorFile:
         if not tensors:
             tensors["placeholder"] = np.zeros(1, np.float32)  # safetensors files need one tensor
         path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)  # like every travdata writer: missing parents are created
         tmp = path.with_name(f".{path.name}.tmp")
-        save_file(tensors, str(tmp), metadata={HEADER_KEY: json.dumps(head, sort_keys=True)})
-        tmp.replace(path)
+        try:
+            save_file(tensors, str(tmp), metadata={HEADER_KEY: json.dumps(head, sort_keys=True)})
+            tmp.replace(path)
+        finally:
+            tmp.unlink(missing_ok=True)
         return file_sha256(path)
 
 
@@ -200,9 +221,49 @@ def load_estimator(name: str | Path) -> LoadedEstimator:
     return LoadedEstimator(estimator, path, file_sha256(path))
 
 
+def check_passes(passes: object, what: str = "passes") -> int:
+    """`passes` as an int in [MIN_PASSES, MAX_PASSES]; EstimatorError saying the range otherwise."""
+    if not isinstance(passes, int) or isinstance(passes, bool) or not MIN_PASSES <= passes <= MAX_PASSES:
+        raise EstimatorError(
+            f"{what} (MC-dropout passes n) must be an integer from {MIN_PASSES} to {MAX_PASSES}, got {passes!r}; "
+            "the paper uses 20 (inference closed_form gives the n -> infinity limit)"
+        )
+    return passes
+
+
+def net_problem(net: ValueNet, name: str) -> str | None:
+    """What makes `net` unusable (a NaN or infinite weight, bias or normalisation constant), or None.
+
+    Tensors are named as the estimator file stores them (``<name>.layers.<i>.weight``, ``<name>.normalizer.std``).
+    """
+    arrays = {}
+    for i, (w, b) in enumerate(net.linear_layers()):
+        arrays[f"{name}.layers.{i}.weight"], arrays[f"{name}.layers.{i}.bias"] = w.numpy(), b.numpy()
+    norm = net.normalizer()
+    if norm is not None:
+        arrays[f"{name}.normalizer.mean"], arrays[f"{name}.normalizer.std"] = norm.mean.numpy(), norm.std.numpy()
+        if not (math.isfinite(norm.eps) and norm.eps >= 0):
+            return f"{name}: normaliser eps must be finite and >= 0, got {norm.eps}"
+    for key, arr in arrays.items():
+        problem = _nonfinite(key, arr)
+        if problem:
+            return problem
+    if norm is not None and bool((norm.std.numpy() + norm.eps <= 0).any()):
+        return f"{name}.normalizer.std + eps must be > 0 for every input (the normaliser divides by it)"
+    return None
+
+
 def estimator_from_parts(head: Mapping, tensors: Mapping[str, np.ndarray], where: str) -> EstimatorFile:
-    """Build an EstimatorFile from a header dict and named arrays, checking the header against the weights."""
+    """Build an EstimatorFile from a header dict and named arrays, checking the header against the weights.
+
+    Every tensor must be finite; the header's numbers are checked by the schema and by EstimatorFile.
+    """
     from travdata.schemas import validate
+
+    for key, arr in tensors.items():
+        problem = _nonfinite(key, arr)
+        if problem:
+            raise EstimatorError(f"{where}: {problem}; the file is damaged or was saved from a diverged training run")
 
     try:
         validate(head, "estimator", f"estimator header of {where}")
@@ -217,6 +278,13 @@ def estimator_from_parts(head: Mapping, tensors: Mapping[str, np.ndarray], where
     v_terrain = _net_from_parts("v_terrain", head.get("v_terrain"), tensors, where)
     v_flat = _net_from_parts("v_flat", head.get("v_flat"), tensors, where)
     sysid = SysIdModel.from_parts(head["sysid"], tensors) if "sysid" in head else None
+    try:
+        return _estimator_file(head, spec, v_flat, v_terrain, sysid)
+    except EstimatorError as exc:
+        raise EstimatorError(f"{where}: {exc}") from exc
+
+
+def _estimator_file(head: Mapping, spec, v_flat, v_terrain, sysid) -> EstimatorFile:
     return EstimatorFile(
         method=head["method"],
         track=TrackSpec.from_dict(head["t_track"]),
@@ -240,6 +308,14 @@ def file_sha256(path: str | Path) -> str:
         for block in iter(lambda: stream.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def _nonfinite(key: str, arr) -> str | None:
+    values = np.asarray(arr)
+    if values.dtype.kind not in "fc":
+        return None
+    bad = int((~np.isfinite(values)).sum())
+    return f"tensor {key} holds {bad} non-finite values (NaN or inf)" if bad else None
 
 
 def _net_header(net, with_dropout: bool) -> dict:
@@ -295,11 +371,15 @@ __all__ = [
     "FORMAT_VERSION",
     "HEADER_KEY",
     "INFERENCE_MODES",
+    "MAX_PASSES",
     "METHODS",
+    "MIN_PASSES",
     "EstimatorFile",
     "LoadedEstimator",
+    "check_passes",
     "estimator_from_parts",
     "file_sha256",
     "load_estimator",
+    "net_problem",
     "resolve_estimator_path",
 ]

@@ -28,8 +28,11 @@ import torch
 import torch.nn.functional as F
 
 from travdata.errors import EstimatorError
-from travdata.label.estimator_file import INFERENCE_MODES
+from travdata.label.estimator_file import INFERENCE_MODES, check_passes
 from travdata.label.network import ValueNet
+
+MAX_CHUNK_VALUES = 1 << 24
+"""Most per-pass values (masks or outputs) one chunk of frames may hold: 64 MiB of float32."""
 
 
 @dataclass(frozen=True)
@@ -56,15 +59,21 @@ def mc_dropout(
         mode: one of INFERENCE_MODES.
         passes: n, the number of dropout samples (ignored by closed_form); at least 2.
         seed: seed of the dropout masks; the same seed gives the same masks in naive and trunk_once.
-        batch_size: frames per chunk (bounds memory: trunk_once holds passes x batch x H values).
+        batch_size: frames per chunk, at most; trunk_once holds passes x chunk x H mask values (naive chunks
+            the same way) and trunk_shared chunk x passes outputs, so the chunk shrinks to keep that under
+            MAX_CHUNK_VALUES (64 MiB of float32) however many passes are asked for.
     """
     if mode not in INFERENCE_MODES:
         raise EstimatorError(f"unknown inference mode {mode!r}; expected one of {INFERENCE_MODES}")
-    if mode != "closed_form" and passes < 2:
-        raise EstimatorError(f"MC dropout needs at least 2 passes for a standard deviation, got {passes}")
+    if mode != "closed_form":
+        check_passes(passes)
     xt = torch.as_tensor(x, dtype=torch.float32)
     if xt.ndim != 2 or xt.shape[1] != net.input_size:
         raise EstimatorError(f"V_terrain expects inputs of shape (N, {net.input_size}), found {tuple(xt.shape)}")
+    hidden = net.head.weight.shape[1]
+    # naive chunks like trunk_once so that both draw the same masks in the same order for any input size
+    per_frame = {"trunk_once": passes * hidden, "naive": passes * hidden, "trunk_shared": passes}.get(mode, 1)
+    batch_size = max(1, min(batch_size, MAX_CHUNK_VALUES // per_frame))
     means, stds = [], []
     with torch.no_grad(), torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
@@ -139,4 +148,4 @@ def _closed_form(net: ValueNet, x: torch.Tensor) -> tuple[torch.Tensor, torch.Te
     return mean, var.sqrt()
 
 
-__all__ = ["INFERENCE_MODES", "McDropoutResult", "mc_dropout", "plain_forward"]
+__all__ = ["INFERENCE_MODES", "MAX_CHUNK_VALUES", "McDropoutResult", "mc_dropout", "plain_forward"]

@@ -25,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from travdata.errors import FeatureSpecError, TravdataError
+from travdata.errors import ConfigError, FeatureSpecError, TravdataError
 from travdata.io.output_dir import check_output_dir
 from travdata.label.compose import Traversability
 from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
-from travdata.label.estimator_file import LoadedEstimator
+from travdata.label.estimator_file import INFERENCE_MODES, MAX_SEED, LoadedEstimator, check_passes
 from travdata.label.estimators import check_features, make_estimator
 from travdata.label.rewards import REWARD_WIDTHS, RewardWeights, planner_rewards
 
@@ -59,7 +59,17 @@ class RelabelSettings:
     inference: str | None = None
     """naive | trunk_once | closed_form; None uses the estimator file's."""
     passes: int | None = None
+    """MC-dropout passes n, MIN_PASSES..MAX_PASSES; None uses the estimator file's."""
     seed: int | None = None
+    """Seed of the dropout masks, 0..2^63-1; None uses the estimator file's."""
+
+    def __post_init__(self) -> None:
+        if self.inference is not None and self.inference not in INFERENCE_MODES:
+            raise ConfigError(f"--inference {self.inference!r} is not one of {', '.join(INFERENCE_MODES)}")
+        if self.passes is not None:
+            check_passes(self.passes, "--passes")
+        if self.seed is not None and not 0 <= self.seed <= MAX_SEED:
+            raise ConfigError(f"--seed must be in [0, 2^63 - 1], got {self.seed}")
 
 
 @dataclass(frozen=True)
