@@ -143,7 +143,8 @@ class McapLogReader:
             for topic in sorted(set(wanted) & set(self._unreadable)):
                 raise UnknownMessageTypeError(
                     f"{', '.join(str(p) for p in self.paths)}: topic {topic} cannot be decoded: "
-                    f"{self._unreadable[topic]}"
+                    f"{self._unreadable[topic]}. Map another topic to its role, or record the log with the type's "
+                    "package installed (or as ROS1/ROS2 messages)"
                 )
         return self._merged(wanted, decode)
 

@@ -140,7 +140,8 @@ class RosbagsLogReader:
         wanted = set(topics)
         for topic in sorted(wanted & set(self._unreadable)):
             raise UnknownMessageTypeError(
-                f"{self._describe()}: topic {topic} cannot be decoded: {self._unreadable[topic]}"
+                f"{self._describe()}: topic {topic} cannot be decoded: {self._unreadable[topic]}. "
+                "Map another topic to its role, or record the log with the type's package installed"
             )
         return self._messages([c for _i, c in self._connections if c.topic in wanted])
 

@@ -65,7 +65,7 @@ def register_definitions(definitions: Mapping[Hashable, Definition], ros1: bool)
     `unreadable` with the reason and the others are still registered.
     """
     result = RegisteredTypes(get_typestore(Stores.EMPTY))
-    known = set(result.store.fielddefs)
+    parsed: dict[Hashable, tuple[str, dict[str, Any], bool]] = {}
     for key, definition in definitions.items():
         msgtype = ros2_type_name(definition.msgtype)
         try:
@@ -76,6 +76,44 @@ def register_definitions(definitions: Mapping[Hashable, Definition], ros1: bool)
         except Exception as exc:  # rosbags' parsers raise several types on malformed text; keep the reason
             result.unreadable[key] = f"the message definition of {msgtype} does not parse ({_one_line(exc)})"
             continue
+        parsed[key] = (msgtype, typs, builtin)
+    if not _register_all(result.store, [typs for _m, typs, _b in parsed.values()]):
+        _register_each(result, parsed)
+    for key, (msgtype, _typs, builtin) in parsed.items():
+        if key in result.unreadable:
+            continue
+        why = _digest_mismatch(result.store, msgtype, definitions[key].digest, ros1)
+        if why:
+            result.unreadable[key] = (
+                f"no message definition of {msgtype} is stored and travdata's built-in one {why}" if builtin
+                else f"the message definition of {msgtype} {why}"
+            )
+        elif builtin:
+            result.builtin.add(key)
+    return result
+
+
+def _register_all(store: Typestore, parsed: list[dict[str, Any]]) -> bool:
+    """Register every parsed definition at once (one code generation, the common case); False when they
+    conflict, leave a type undefined or do not register, and nothing was registered."""
+    merged: dict[str, Any] = {}
+    for typs in parsed:
+        for name, tree in typs.items():
+            if merged.setdefault(name, tree) != tree:
+                return False
+    if _referenced(merged) - set(merged) - set(store.fielddefs):
+        return False
+    try:
+        store.register(merged)
+    except Exception:  # any failure is found, with its reason, by registering one definition at a time
+        return False
+    return True
+
+
+def _register_each(result: RegisteredTypes, parsed: Mapping[Hashable, tuple[str, dict[str, Any], bool]]) -> None:
+    """Register definitions one at a time, listing each that cannot be registered with the reason."""
+    known = set(result.store.fielddefs)
+    for key, (msgtype, typs, _builtin) in parsed.items():
         undefined = sorted(_referenced(typs) - set(typs) - known)
         if undefined:
             result.unreadable[key] = (
@@ -88,16 +126,6 @@ def register_definitions(definitions: Mapping[Hashable, Definition], ros1: bool)
             result.unreadable[key] = f"the message definition of {msgtype} does not register ({_one_line(exc)})"
             continue
         known |= set(typs)
-        why = _digest_mismatch(result.store, msgtype, definition.digest, ros1)
-        if why:
-            result.unreadable[key] = (
-                f"no message definition of {msgtype} is stored and travdata's built-in one {why}" if builtin
-                else f"the message definition of {msgtype} {why}"
-            )
-            continue
-        if builtin:
-            result.builtin.add(key)
-    return result
 
 
 def _one_line(exc: BaseException, limit: int = 160) -> str:
