@@ -262,8 +262,9 @@ def _check_finite(columns: Mapping[str, np.ndarray], episode: np.ndarray, src: P
             ep = int(episode[row])
             frame = row - int(np.flatnonzero(episode == ep)[0])
             raise FeatureSpecError(
-                f"dataset {src}: feature {name!r} is NaN or infinite in {int(bad.sum())} frames (first: episode "
-                f"{ep}, frame {frame}); relabelling needs finite inputs: fix or drop those frames and convert again"
+                f"dataset {src}: feature {name!r} is NaN or infinite in {int(bad.sum())} of {len(bad)} frames "
+                f"(first: episode {ep}, frame {frame}); relabelling needs finite inputs: fix or drop those frames "
+                "and convert again"
             )
 
 
