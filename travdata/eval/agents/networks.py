@@ -40,8 +40,46 @@ class EnsembleLinear(nn.Module):
         if members is not None:
             weight, bias = weight.index_select(0, members), bias.index_select(0, members)
         if x.dim() == 2:
-            return torch.matmul(x, weight) + bias
+            # a shared input becomes a stride-0 batch: one baddbmm, no broadcast add afterwards
+            x = x.expand(weight.shape[0], *x.shape)
         return torch.baddbmm(bias, x, weight)
+
+
+class _LayerNormReLU(torch.autograd.Function):
+    """relu(LayerNorm(x) * weight + bias) for x (k, B, F) with per-member weight and bias (k, 1, F).
+
+    Written out because the composed version (layer_norm, addcmul, relu) costs about ten passes over the
+    (k, B, F) activations forward and backward, which on a CPU take as long as the layer's matrix multiply.
+    Here each member is one native LayerNorm call with its affine fused (forward), and one native backward
+    that returns the input, gain and offset gradients together; the ReLU is applied in place.
+    """
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, eps: float) -> torch.Tensor:
+        k, b, f = x.shape
+        out, mean, rstd = torch.empty_like(x), x.new_empty(k, b, 1), x.new_empty(k, b, 1)
+        for i in range(k):
+            torch.ops.aten.native_layer_norm.out(
+                x[i], (f,), weight[i, 0], bias[i, 0], eps, out0=out[i], out1=mean[i], out2=rstd[i]
+            )
+        out.relu_()
+        ctx.save_for_backward(x, weight, bias, mean, rstd, out)
+        return out
+
+    @staticmethod
+    def backward(ctx, grad_out: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        x, weight, bias, mean, rstd, out = ctx.saved_tensors
+        k, _, f = x.shape
+        grad = torch.ops.aten.threshold_backward(grad_out, out, 0.0)
+        dx, dw, db = torch.empty_like(x), torch.empty_like(weight), torch.empty_like(bias)
+        # all three outputs always: the out= overload cannot skip one, and the gain/offset sums are cheap
+        for i in range(k):
+            torch.ops.aten.native_layer_norm_backward.out(
+                grad[i], x[i], (f,), mean[i], rstd[i], weight[i, 0], bias[i, 0], [True, True, True],
+                out0=dx[i], out1=dw[i, 0], out2=db[i, 0],
+            )  # fmt: skip
+        need = ctx.needs_input_grad
+        return dx if need[0] else None, dw if need[1] else None, db if need[2] else None, None
 
 
 class EnsembleLayerNorm(nn.Module):
@@ -53,33 +91,55 @@ class EnsembleLayerNorm(nn.Module):
         self.weight = nn.Parameter(torch.ones(n, 1, features))
         self.bias = nn.Parameter(torch.zeros(n, 1, features))
 
+    def _affine(self, members: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+        if members is None:
+            return self.weight, self.bias
+        return self.weight.index_select(0, members), self.bias.index_select(0, members)
+
     def forward(self, x: torch.Tensor, members: torch.Tensor | None = None) -> torch.Tensor:
         """Normalise x (k, B, features) and apply the members' affine parameters."""
-        weight, bias = self.weight, self.bias
-        if members is not None:
-            weight, bias = weight.index_select(0, members), bias.index_select(0, members)
+        weight, bias = self._affine(members)
         return torch.addcmul(bias, F.layer_norm(x, x.shape[-1:], eps=self.eps), weight)
+
+    def relu(self, x: torch.Tensor, members: torch.Tensor | None = None, scale: float = 1.0) -> torch.Tensor:
+        """relu(self(scale * x)) in one fused step; `scale` is folded into eps (LayerNorm ignores a scale)."""
+        weight, bias = self._affine(members)
+        return _LayerNormReLU.apply(x, weight, bias, self.eps / (scale * scale))
 
 
 DROPOUT_RESOLUTION = 32768
 """Dropout rates are rounded to a multiple of 1 / DROPOUT_RESOLUTION (0.01 becomes 328 / 32768)."""
 
 
-def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None) -> torch.Tensor:
-    """Inverted dropout whose mask comes from `generator`, so runs and resumed runs repeat exactly.
+def dropout_threshold(p: float) -> int:
+    """Signed 16-bit lanes below this value are dropped: P(drop) = round(p * DROPOUT_RESOLUTION) / 32768."""
+    return -32768 + 2 * round(p * DROPOUT_RESOLUTION)
 
-    The mask is cut from 64-bit random words, four 15-bit uniform lanes per word: on CPU this is about
-    4x cheaper than one float from torch.rand per element, which otherwise costs as much as the layer's
-    matrix multiply (DroQ's critics are dropout-bound without it; see bench/agents.py).
+
+def dropout_mask(shape: tuple[int, ...], p: float, generator: torch.Generator | None, device) -> torch.Tensor:
+    """A bool tensor of `shape`, True where an element is dropped (probability p, rounded as above).
+
+    The mask is cut from 64-bit random words, four signed 16-bit lanes per word, compared once: on CPU
+    this is several times cheaper than one float from torch.rand per element, which otherwise costs as
+    much as the layer's matrix multiply (DroQ's critics are dropout-bound without it; see bench/agents.py).
     """
+    n = math.prod(shape)
+    words = torch.empty((n + 3) // 4, dtype=torch.int64, device=device).random_(generator=generator)
+    return words.view(torch.int16)[:n].view(shape) < dropout_threshold(p)
+
+
+def dropout_scale(p: float) -> float:
+    """The inverted-dropout factor 1 / (1 - p) for p rounded as `dropout_threshold` rounds it."""
+    keep = DROPOUT_RESOLUTION - round(p * DROPOUT_RESOLUTION)
+    return DROPOUT_RESOLUTION / keep
+
+
+def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None) -> torch.Tensor:
+    """Inverted dropout whose mask comes from `generator`, so runs and resumed runs repeat exactly."""
     if p <= 0.0:
         return x
-    n = x.numel()
-    words = torch.empty((n + 3) // 4, dtype=torch.int64, device=x.device).random_(generator=generator)
-    lanes = words.view(torch.int16)[:n].view(x.shape) & 0x7FFF
-    threshold = round(p * DROPOUT_RESOLUTION)
-    keep = lanes >= threshold
-    return torch.where(keep, x * (DROPOUT_RESOLUTION / (DROPOUT_RESOLUTION - threshold)), 0.0)
+    drop = dropout_mask(tuple(x.shape), p, generator, x.device)
+    return x.masked_fill(drop, 0.0).mul_(dropout_scale(p))
 
 
 class EnsembleCritic(nn.Module):
@@ -118,13 +178,16 @@ class EnsembleCritic(nn.Module):
         critic evaluation during training, targets included).
         """
         x = torch.cat([obs, action], dim=-1)
+        drop = train and self.dropout > 0.0
+        scale = dropout_scale(self.dropout) if drop else 1.0
         for i, layer in enumerate(self.layers):
-            x = layer(x, members)
-            if train:
-                x = seeded_dropout(x, self.dropout, generator)
+            x = layer(x, members)  # a fresh tensor that no backward needs: safe to change in place
+            if drop:
+                x.masked_fill_(dropout_mask(tuple(x.shape), self.dropout, generator, x.device), 0.0)
             if self.norms is not None:
-                x = self.norms[i](x, members)
-            x = F.relu(x)
+                x = self.norms[i].relu(x, members, scale)  # the dropout scale goes into eps
+            else:
+                x = x.mul_(scale).relu_() if drop else x.relu_()
         return self.head(x, members).squeeze(-1)
 
 
@@ -159,13 +222,18 @@ class TanhGaussianActor(nn.Module):
         return action, logp
 
     def sample_and_mode(
-        self, obs: torch.Tensor, generator: torch.Generator | None = None
+        self, obs: torch.Tensor, generator: torch.Generator | None = None, eps: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """`sample` plus the mode tanh(mean) from the same forward pass (SAC + BC needs both)."""
+        """`sample` plus the mode tanh(mean) from the same forward pass (SAC + BC needs both).
+
+        `eps` (B, action_dim), standard normal, is the sample's noise when given (drawn ahead by the
+        learner); otherwise it is drawn from `generator`.
+        """
         mean, log_std = self._mean_log_std(obs)
         std = log_std.exp()
-        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
-        pre = mean + std * eps
+        if eps is None:
+            eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
+        pre = torch.addcmul(mean, std, eps)
         action = torch.tanh(pre)
         gauss_logp = (-0.5 * eps.pow(2) - log_std - 0.5 * math.log(2.0 * math.pi)).sum(-1)
         # log(1 - tanh(x)^2) written stably as 2 * (log 2 - x - softplus(-2x)).
@@ -192,6 +260,9 @@ __all__ = [
     "EnsembleLinear",
     "TanhGaussianActor",
     "Temperature",
+    "dropout_mask",
+    "dropout_scale",
+    "dropout_threshold",
     "mlp",
     "seeded_dropout",
 ]

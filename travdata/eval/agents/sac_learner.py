@@ -5,11 +5,16 @@ subset of `num_min_qs` target critics, only those evaluated), a Polyak update of
 then one actor step and one temperature step on the last minibatch. The actor maximises the ensemble mean
 Q (RLPD); with `bc_weight > 0` its loss is rescaled by bc_weight / mean|Q| and an MSE to the offline actions
 is added (TD3+BC's normalisation).
+
+Every variant runs the same fused path: the Gaussian noise of all UTD steps and their target subsets are
+drawn in one call before the loop (`draw_noise`), Adam is PyTorch's fused kernel, the targets are averaged
+in place over all parameters at once, and metrics stay tensors until one host transfer at the end.
 """
 
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +33,26 @@ from travdata.eval.agents.checkpoint import (
 )
 from travdata.eval.agents.config import SACConfig, config_to_dict
 from travdata.eval.agents.errors import CheckpointError
+from travdata.eval.agents.memory import keep_freed_memory
 from travdata.eval.agents.networks import EnsembleCritic, TanhGaussianActor, Temperature
+
+
+@dataclass(frozen=True)
+class UpdateNoise:
+    """The random draws of one `update` call except dropout masks, made in one go before the loop."""
+
+    next_eps: torch.Tensor
+    """(utd_ratio, B, action_dim) standard normal noise of the next-action samples in the TD targets."""
+    actor_eps: torch.Tensor
+    """(B, action_dim) noise of the actor step's action samples."""
+    target_members: torch.Tensor | None
+    """(utd_ratio, num_min_qs) int64 target critics per critic step; None when all of them are used."""
+
+
+def adam(params, lr: float, device: str) -> torch.optim.Adam:
+    """Adam with PyTorch's fused kernel where the device has one (CPU: 0.8 ms per RLPD step instead of 3.6)."""
+    fused = torch.device(device).type in ("cpu", "cuda")
+    return torch.optim.Adam(params, lr=lr, fused=fused or None)
 
 
 class SACLearner:
@@ -54,6 +78,7 @@ class SACLearner:
         SAC's 2, after about a minute of compiling; so it is off by default and worth it only for long RLPD
         runs. Results match eager mode up to floating-point rounding.
         """
+        keep_freed_memory()
         self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
         self.generator = torch.Generator(device=device).manual_seed(config.seed)
         self.encoder = encoder.to(device) if encoder is not None else None
@@ -74,10 +99,10 @@ class SACLearner:
         self._target_params = list(self.target_critic.parameters())
         self.temperature = Temperature(config.init_temperature).to(device)
         self.target_entropy = -config.target_entropy_scale * action_dim
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.actor_opt = adam(self.actor.parameters(), config.actor_lr, device)
         critic_params = [*self.critic.parameters(), *(encoder.parameters() if encoder is not None else [])]
-        self.critic_opt = torch.optim.Adam(critic_params, lr=config.critic_lr)
-        self.temperature_opt = torch.optim.Adam(self.temperature.parameters(), lr=config.temperature_lr)
+        self.critic_opt = adam(critic_params, config.critic_lr, device)
+        self.temperature_opt = adam(self.temperature.parameters(), config.temperature_lr, device)
         self.steps = 0
         if compile_networks:
             self.critic.forward = torch.compile(self.critic.forward, dynamic=False)
@@ -98,43 +123,46 @@ class SACLearner:
         """Rows `update` expects: utd_ratio minibatches of batch_size."""
         return self.config.batch_size * self.config.utd_ratio
 
-    def _target_members(self) -> torch.Tensor | None:
-        n, k = self.config.num_qs, self.config.num_min_qs
-        if k == n:
-            return None
-        return torch.randperm(n, generator=self.generator, device=self.device)[:k]
-
     def _features(self, obs: torch.Tensor) -> torch.Tensor:
         return obs if self.encoder is None else self.encoder(obs)
 
-    def _critic_step(self, mb: Batch) -> dict[str, torch.Tensor]:
+    def draw_noise(self) -> UpdateNoise:
+        """The Gaussian noise and target subsets of one `update` call, from the learner's generator."""
+        cfg, gen = self.config, self.generator
+        utd, b, a = cfg.utd_ratio, cfg.batch_size, self.action_dim
+        eps = torch.randn((utd + 1, b, a), generator=gen, device=self.device)
+        members = None
+        if cfg.num_min_qs < cfg.num_qs:
+            draws = torch.rand((utd, cfg.num_qs), generator=gen, device=self.device)
+            members = draws.argsort(dim=1)[:, : cfg.num_min_qs]  # a uniform k-subset per step
+        return UpdateNoise(next_eps=eps[:utd], actor_eps=eps[utd], target_members=members)
+
+    def _critic_step(self, mb: Batch, eps: torch.Tensor, members: torch.Tensor | None, alpha: torch.Tensor):
         cfg = self.config
         with torch.no_grad():
-            alpha = self.temperature()
             next_feat = self._features(mb.next_obs)
-            next_action, next_logp = self.actor.sample(next_feat, self.generator)
-            members = self._target_members()
-            next_q = self.target_critic(next_feat, next_action, members, self.generator).min(dim=0).values
+            next_action, next_logp, _ = self.actor.sample_and_mode(next_feat, eps=eps)
+            next_q = self.target_critic(next_feat, next_action, members, self.generator).amin(dim=0)
             if cfg.backup_entropy:
-                next_q = next_q - alpha * next_logp
-            target = mb.reward + cfg.gamma * (1.0 - mb.done) * next_q
+                next_q = next_q.sub_(alpha * next_logp)
+            target = torch.addcmul(mb.reward, (1.0 - mb.done).mul_(cfg.gamma), next_q)
         q = self.critic(self._features(mb.obs), mb.action, None, self.generator)
-        loss = (q - target).pow(2).mean()
+        loss = (q - target).square_().mean()
         self.critic_opt.zero_grad(set_to_none=True)
         loss.backward()
         self.critic_opt.step()
         with torch.no_grad():
             # one fused multi-tensor op instead of a Python loop over parameters
             torch._foreach_lerp_(self._target_params, self._online_params, cfg.tau)
-        return {"losses/critic": loss.detach(), "train/q_mean": q.detach().mean()}
+        return loss.detach(), q.detach().mean()
 
-    def _actor_step(self, mb: Batch) -> dict[str, torch.Tensor]:
+    def _actor_step(self, mb: Batch, eps: torch.Tensor) -> dict[str, torch.Tensor]:
         cfg = self.config
         with torch.no_grad():
             feat = self._features(mb.obs)  # the actor does not train the encoder (DrQ convention)
         self.critic.requires_grad_(False)
         try:
-            action, logp, mode = self.actor.sample_and_mode(feat, self.generator)
+            action, logp, mode = self.actor.sample_and_mode(feat, eps=eps)
             q = self.critic(feat, action, None, self.generator).mean(dim=0)
             alpha = self.temperature().detach()
             loss = (alpha * logp - q).mean()
@@ -158,16 +186,29 @@ class SACLearner:
         metrics["train/alpha"] = self.temperature().detach()
         return metrics
 
-    def update(self, batch: Batch) -> dict[str, float]:
-        """One learner step on `batch_rows` rows (utd_ratio minibatches); returns float metrics."""
+    def apply_update(self, batch: Batch, noise: UpdateNoise) -> dict[str, torch.Tensor]:
+        """`update` with its noise given and its metrics left as 0-d tensors (no host synchronisation).
+
+        Dropout masks, where the config has dropout, still come from the learner's generator.
+        """
         b, utd = self.config.batch_size, self.config.utd_ratio
         if len(batch) != b * utd:
             raise ValueError(f"SACLearner.update needs {b * utd} rows (batch x utd), got {len(batch)}")
+        with torch.no_grad():
+            alpha = self.temperature()  # fixed during the critic steps: the temperature moves after them
         for i in range(utd):
-            metrics = self._critic_step(batch.slice(i * b, (i + 1) * b))
-        metrics |= self._actor_step(batch.slice((utd - 1) * b, utd * b))
+            members = None if noise.target_members is None else noise.target_members[i]
+            loss, q_mean = self._critic_step(batch.slice(i * b, (i + 1) * b), noise.next_eps[i], members, alpha)
+        metrics = {"losses/critic": loss, "train/q_mean": q_mean}
+        metrics |= self._actor_step(batch.slice((utd - 1) * b, utd * b), noise.actor_eps)
         self.steps += 1
-        return {k: float(v) for k, v in metrics.items()}
+        return metrics
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One learner step on `batch_rows` rows (utd_ratio minibatches); returns float metrics."""
+        metrics = self.apply_update(batch, self.draw_noise())
+        values = torch.stack(list(metrics.values())).tolist()  # the call's only host synchronisation
+        return dict(zip(metrics, values, strict=True))
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
@@ -224,4 +265,4 @@ class SACLearner:
         return learner
 
 
-__all__ = ["SACLearner"]
+__all__ = ["SACLearner", "UpdateNoise", "adam"]
