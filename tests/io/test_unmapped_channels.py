@@ -68,9 +68,10 @@ def _broken_ros1msg_channel(writer: McapWriter) -> int:
     return writer.register_channel(EXTRA, "ros1", schema)
 
 
-def _copy_rosbag2(src: Path, dst: Path, storage: str, empty_type: str | None = None) -> Path:
-    """`src` rewritten with rosbags' rosbag2 Writer plus a /extra connection whose definition is empty, as
-    rosbag2 records a type it cannot find; `empty_type` also empties the definition of that existing type."""
+def _copy_rosbag2(src: Path, dst: Path, storage: str, empty_type: str | None = None, extra_msgdef: str = "") -> Path:
+    """`src` rewritten with rosbags' rosbag2 Writer plus a /extra connection whose definition is `extra_msgdef`
+    (empty: as rosbag2 records a type it cannot find) under a hash of zeros; `empty_type` also empties the
+    definition of that existing type."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
@@ -79,7 +80,7 @@ def _copy_rosbag2(src: Path, dst: Path, storage: str, empty_type: str | None = N
         for conn in reader.connections:
             msgdef = "" if conn.msgtype == empty_type else conn.msgdef.data
             conns[conn.id] = writer.add_connection(conn.topic, conn.msgtype, msgdef=msgdef, rihs01=conn.digest)
-        extra = writer.add_connection(EXTRA, EXTRA_TYPE, msgdef="", rihs01="RIHS01_" + "0" * 64)
+        extra = writer.add_connection(EXTRA, EXTRA_TYPE, msgdef=extra_msgdef, rihs01="RIHS01_" + "0" * 64)
         for t_ns in EXTRA_TIMES_NS:
             writer.write(extra, t_ns, b"\x00\x01\x00\x00\x07\x00\x00\x00")
         for conn, t_ns, raw in reader.messages():
@@ -123,6 +124,9 @@ CASES: dict[str, tuple[str, Callable[[Path, Path], Path], str]] = {
                                          "no message definition"),
     "rosbag2-mcap-empty-definition": ("rosbag2-mcap", lambda s, d: _copy_rosbag2(s, d / "bag", "mcap"),
                                       "is empty"),
+    "rosbag2-hash-mismatch": ("rosbag2-mcap",
+                              lambda s, d: _copy_rosbag2(s, d / "bag", "mcap", extra_msgdef="int32 count\n"),
+                              "does not match the type hash"),
     "ros1-empty-definition": ("ros1", lambda s, d: _copy_ros1(s, d / "log.bag", ""), "is empty"),
     "ros1-garbled-definition": ("ros1", lambda s, d: _copy_ros1(s, d / "log.bag", "float64 x\n][ not a msg {"),
                                 "my_robot_msgs/msg/Custom"),
@@ -189,3 +193,21 @@ def test_empty_definition_of_a_standard_type_falls_back_to_the_builtin_one(tmp_p
     expected = gyro(np.array([0.0]))[0]
     got = [first.angular_velocity.x, first.angular_velocity.y, first.angular_velocity.z]
     assert np.allclose(got, expected)
+
+
+def test_ros2idl_channel_beside_a_protobuf_one_decodes(tmp_path: Path) -> None:
+    log = tmp_path / "idl.mcap"
+    idl = "=" * 80 + "\nIDL: my_msgs/msg/Ping\nmodule my_msgs { module msg { struct Ping { int32 count; }; }; };\n"
+    with log.open("wb") as stream:
+        writer = McapWriter(stream)
+        writer.start(profile="ros2", library="travdata tests")
+        ping = writer.register_channel("/ping", "cdr", writer.register_schema("my_msgs/msg/Ping", "ros2idl",
+                                                                                idl.encode()))
+        extra = _protobuf_channel(writer)
+        for count in range(3):
+            writer.add_message(ping, T0_NS + count, b"\x00\x01\x00\x00" + count.to_bytes(4, "little"), T0_NS)
+            writer.add_message(extra, T0_NS + count, b"\x08\x01", T0_NS)
+        writer.finish()
+    with open_log(discover_log(log)) as reader:
+        assert list(reader.unreadable_topics()) == [EXTRA]
+        assert [m.decode().count for m in reader.messages(["/ping"])] == [0, 1, 2]
