@@ -239,3 +239,19 @@ def test_tracking_baseline_writes_tracking_error_as_cost(dataset_root, tmp_path)
     c = _columns(_load(out))
     np.testing.assert_allclose(c["traversability.cost"], c["traversability.track"])
     assert np.all(c["traversability.weight"] == 0)
+
+
+def test_a_killed_relabels_staging_is_removed_by_the_next_one_and_a_running_ones_kept(
+    dataset_root, estimator_path, tmp_path
+):
+    import os
+    import subprocess
+    import sys
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / f".out.partial-{int(dead.stdout)}-deadbeef"
+    running = tmp_path / f".out.partial-{os.getpid()}-cafecafe"
+    for folder in (stale, running):
+        (folder / "data").mkdir(parents=True)
+    relabel_dataset(dataset_root, tmp_path / "out", load_estimator(estimator_path))
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([running.name, "out", estimator_path.name])

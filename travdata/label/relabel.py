@@ -15,6 +15,7 @@ next.reward, next.done. Labels from an earlier relabel are replaced.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import time
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from travdata.errors import ConfigError, FeatureSpecError, TravdataError
+from travdata.io.convert_many import remove_stale_staging
 from travdata.io.output_dir import check_output_dir
 from travdata.label.compose import Traversability
 from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
@@ -123,9 +125,12 @@ def relabel_dataset(
         for name, arr in values.items()
     }
     remove = [name for name in ADDED_FEATURES if name in dataset.meta.features]
-    tag = uuid.uuid4().hex[:8]
+    # Staging names as the converter's (`.<name>.partial-<pid>-<random>`), so a killed run's are found and removed
+    # by the next write to `out`; the moved-aside old dataset (`.old-`) is the user's data and never removed so.
+    remove_stale_staging(out)
+    tag = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
     tmp = out.parent / f".{out.name}.partial-{tag}"
-    stage = out.parent / f".{out.name}.stage-{tag}"
+    stage = out.parent / f".{out.name}.partial-{tag}-stage"
     created = _make_parents(out.parent)
     done = False
     try:
