@@ -148,3 +148,23 @@ def test_lerobots_episode_tools_keep_the_added_features_stats(datasets, tmp_path
     np.testing.assert_allclose(stored["mean"], [values.mean()], rtol=1e-5, atol=1e-6)
     depth = _stored_stats(tmp_path / "kept", F.DEPTH)
     assert 1.0 < depth["max"][0] < 3.0
+
+
+def test_a_dataset_without_videos_gets_stats_for_every_feature(tmp_path):
+    from label_builders import make_dataset
+
+    from travdata.label.compose import TrackSpec
+    from travdata.label.estimator_file import EstimatorFile
+
+    src = make_dataset(tmp_path / "plain", episodes=2, frames=8, with_video=False)
+    est = tmp_path / "track.safetensors"
+    EstimatorFile(method="tracking", track=TrackSpec()).save(est)
+    relabel_dataset(src, tmp_path / "out", load_estimator(est))
+    ds = _load(tmp_path / "out")
+    stats = json.loads((tmp_path / "out" / "meta" / "stats.json").read_text())
+    assert set(stats) == set(ds.meta.features) - {"task"}
+    done = np.asarray(ds.hf_dataset["next.done"], np.float64)
+    assert stats["next.done"]["count"] == [16] and stats["next.done"]["max"] == [bool(done.max())]
+    for key in ("traversability.cost", F.VELOCITY):
+        values = np.stack([np.asarray(v, np.float64).reshape(-1) for v in ds.hf_dataset[key]])
+        np.testing.assert_allclose(stats[key]["mean"], values.mean(0), rtol=1e-5, atol=1e-6)
