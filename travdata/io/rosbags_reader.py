@@ -55,8 +55,10 @@ class RosbagsLogReader:
                 self._readers.append(reader)
         except (Ros1ReaderError, Ros2ReaderError, OSError, ValueError, KeyError, IndexError) as exc:
             self.close()
+            # rosbags raises a bare KeyError on a value it has no entry for (e.g. a protobuf schema in mcap storage)
+            why = f"unsupported value {exc} in the log's records" if isinstance(exc, KeyError) else str(exc)
             raise CorruptLogError(
-                f"cannot open {self._describe()} as {format_name}: {exc or type(exc).__name__}. "
+                f"cannot open {self._describe()} as {format_name}: {why or type(exc).__name__}. "
                 "Is the file complete (not truncated) and of this format?"
             ) from exc
         self._connections: list[tuple[int, Connection]] = [
