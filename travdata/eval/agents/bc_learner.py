@@ -18,7 +18,9 @@ from travdata.eval.agents.checkpoint import (
     save_checkpoint,
 )
 from travdata.eval.agents.config import BCConfig, config_to_dict
+from travdata.eval.agents.memory import keep_freed_memory
 from travdata.eval.agents.networks import TanhGaussianActor
+from travdata.eval.agents.optim import adam
 
 
 class BCLearner:
@@ -29,12 +31,13 @@ class BCLearner:
     """
 
     def __init__(self, obs_dim: int, action_dim: int, config: BCConfig, device: str = "cpu") -> None:
+        keep_freed_memory()
         self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
         self.generator = torch.Generator(device=device).manual_seed(config.seed)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(config.seed)
             self.actor = TanhGaussianActor(obs_dim, action_dim, config.hidden_dims).to(device)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
+        self.actor_opt = adam(self.actor.parameters(), config.lr, device)
         self.steps = 0
 
     @property

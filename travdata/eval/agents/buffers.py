@@ -119,6 +119,10 @@ class ReplayBuffer:
         """The transitions at integer indices `idx` (each < len(self)) as a dict of arrays."""
         return {name: arr[idx] for name, arr in self._data.items()}
 
+    def get_field(self, name: str, idx: np.ndarray) -> np.ndarray:
+        """One field (a name in FIELDS) at integer indices `idx` of any shape: shape idx.shape + field's."""
+        return self._data[name][idx]
+
     def save(self, path: Path) -> None:
         """Write the stored transitions to a safetensors file (ring order is kept)."""
         tensors = {name: np.ascontiguousarray(arr[: self._size]) for name, arr in self._data.items()}
@@ -184,26 +188,31 @@ class MixedSampler:
 
     def sample(self, size: int) -> Batch:
         """A batch of `size` rows: offline rows first, then online rows, uniformly drawn with replacement."""
-        n_off, n_on = self.split(size)
-        parts, masks = [], []
-        for buf, n, flag in ((self.offline, n_off, 1.0), (self.online, n_on, 0.0)):
+        return self.sample_updates(size, 1)
+
+    def sample_updates(self, batch_size: int, utd_ratio: int) -> Batch:
+        """`utd_ratio` minibatches of `batch_size` stacked into one batch (each keeps the offline share).
+
+        One index draw per buffer covers all minibatches, and each field is gathered and handed to torch
+        once: minibatch i is rows [i * batch_size, (i + 1) * batch_size), offline rows first within it.
+        """
+        n_off, n_on = self.split(batch_size)
+        draws = []
+        for buf, n, which in ((self.offline, n_off, "offline"), (self.online, n_on, "online")):
             if n == 0:
                 continue
             assert buf is not None  # guaranteed by the ratio checks in __init__
             if len(buf) == 0:
-                which = "offline" if flag else "online"
                 raise ValueError(f"cannot sample {n} rows from an empty {which} buffer")
-            parts.append(buf.get(self.rng.integers(0, len(buf), size=n)))
-            masks.append(np.full(n, flag, np.float32))
-        arrays = {name: np.concatenate([p[name] for p in parts]) for name in FIELDS}
-        return batch_from_arrays(arrays, np.concatenate(masks), self.device)
-
-    def sample_updates(self, batch_size: int, utd_ratio: int) -> Batch:
-        """`utd_ratio` minibatches of `batch_size` stacked into one batch (each keeps the offline share)."""
-        minis = [self.sample(batch_size) for _ in range(utd_ratio)]
-        if utd_ratio == 1:
-            return minis[0]
-        return Batch(*(torch.cat([getattr(m, f) for m in minis]) for f in (*FIELDS, "offline")))
+            draws.append((buf, self.rng.integers(0, len(buf), size=(utd_ratio, n))))
+        arrays = {}
+        for name in FIELDS:
+            # (utd, n_off + n_on, ...) flattened: the minibatches stay contiguous and in order
+            rows = [buf.get_field(name, idx) for buf, idx in draws]
+            arrays[name] = np.concatenate(rows, axis=1).reshape(batch_size * utd_ratio, *rows[0].shape[2:])
+        offline = np.zeros((utd_ratio, batch_size), np.float32)
+        offline[:, :n_off] = 1.0
+        return batch_from_arrays(arrays, offline.reshape(-1), self.device)
 
     def rng_state(self) -> dict[str, Any]:
         """The generator state as JSON-ready data (for checkpoints)."""

@@ -48,7 +48,14 @@ def load_optimizer(
             state.setdefault(int(pid), {})[name] = value
     if sorted(state) != groups["state_ids"]:
         raise CheckpointError(f"optimiser '{prefix}': saved state ids {groups['state_ids']} != found {sorted(state)}")
-    opt.load_state_dict({"state": state, "param_groups": groups["param_groups"]})
+    # hyper-parameters come from the checkpoint, the implementation switches from the running code: a
+    # checkpoint written before Adam became fused resumes on the fused kernel too
+    implementation = ("fused", "foreach", "capturable", "differentiable")
+    param_groups = [
+        {**saved, **{k: live[k] for k in implementation if k in live}}
+        for saved, live in zip(groups["param_groups"], opt.param_groups, strict=False)
+    ]
+    opt.load_state_dict({"state": state, "param_groups": param_groups})
 
 
 def save_checkpoint(path: Path, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:

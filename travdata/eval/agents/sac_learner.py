@@ -35,6 +35,7 @@ from travdata.eval.agents.config import SACConfig, config_to_dict
 from travdata.eval.agents.errors import CheckpointError
 from travdata.eval.agents.memory import keep_freed_memory
 from travdata.eval.agents.networks import EnsembleCritic, TanhGaussianActor, Temperature
+from travdata.eval.agents.optim import adam
 
 
 @dataclass(frozen=True)
@@ -47,12 +48,6 @@ class UpdateNoise:
     """(B, action_dim) noise of the actor step's action samples."""
     target_members: torch.Tensor | None
     """(utd_ratio, num_min_qs) int64 target critics per critic step; None when all of them are used."""
-
-
-def adam(params, lr: float, device: str) -> torch.optim.Adam:
-    """Adam with PyTorch's fused kernel where the device has one (CPU: 0.8 ms per RLPD step instead of 3.6)."""
-    fused = torch.device(device).type in ("cpu", "cuda")
-    return torch.optim.Adam(params, lr=lr, fused=fused or None)
 
 
 class SACLearner:
@@ -265,4 +260,4 @@ class SACLearner:
         return learner
 
 
-__all__ = ["SACLearner", "UpdateNoise", "adam"]
+__all__ = ["SACLearner", "UpdateNoise"]
