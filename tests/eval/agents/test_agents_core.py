@@ -225,3 +225,18 @@ def test_checkpoint_missing_an_entry_is_a_checkpoint_error(name: str, tmp_path: 
     (tmp_path / "ckpt" / "state.json").write_text(json.dumps(state))
     with pytest.raises(CheckpointError, match="obs_dim"):
         load_learner(tmp_path / "ckpt")
+
+
+@pytest.mark.parametrize("ratio", [0.0, 0.5, 1.0])
+def test_sample_updates_keeps_the_offline_share_in_every_minibatch(ratio: float) -> None:
+    offline, online = filled(50, 0), filled(60, 1)
+    batch = MixedSampler(offline, online, ratio, seed=0).sample_updates(16, 4)
+    n_off = round(ratio * 16)
+    off_rows = {tuple(r) for r in offline.get(np.arange(50))["obs"].round(5)}
+    on_rows = {tuple(r) for r in online.get(np.arange(60))["obs"].round(5)}
+    for i in range(4):
+        mb = batch.slice(16 * i, 16 * (i + 1))
+        got = [tuple(r) for r in mb.obs.numpy().round(5)]
+        assert mb.offline.tolist() == [1.0] * n_off + [0.0] * (16 - n_off)
+        assert all(r in off_rows for r in got[:n_off]) and all(r in on_rows for r in got[n_off:])
+    assert len({tuple(r) for r in batch.obs.numpy().round(5)}) > 16, "minibatches must not repeat one draw"
