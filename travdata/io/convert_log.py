@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
 import logging
+import math
+import numbers
 import shutil
 import time
 from collections.abc import Callable
@@ -11,9 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
-from travdata.errors import CorruptLogError
-from travdata.io.convert_plan import IMAGE_ROLES, LogPlan, plan_frames, read_samples, resolve_topics
-from travdata.io.dataset_features import DepthStorage, lerobot_features
+from travdata.errors import ConfigError, CorruptLogError
+from travdata.io.convert_plan import (
+    IMAGE_ROLES,
+    LogPlan,
+    plan_frames,
+    read_samples,
+    resolve_topics,
+    skipped_topics,
+)
+from travdata.io.dataset_features import DepthStorage, array_bytes_per_frame, lerobot_features
 from travdata.io.decode import DecodeError, decoder_for
 from travdata.io.features import DEPTH, RGB
 from travdata.io.mapping import TopicMapping
@@ -21,16 +31,40 @@ from travdata.io.open_log import LogFiles, open_log
 from travdata.io.timefmt import format_time_ns
 
 TASK = "navigate to the goal"
+MAX_FPS = 240
+"""Highest frame rate a converted dataset can have: LeRobot's colour video codec (SVT-AV1) refuses more."""
+ARRAY_EPISODE_BYTES = 24 * 2**20
+"""Array (non-video) feature bytes one LeRobot episode may hold. LeRobot's writer keeps a whole episode in
+memory and converts it at save time with about 16 copies' worth of transient memory (stacking, statistics,
+the Arrow table and its fingerprint), so float32 depth at 640x480 would cost about 20 MB per frame. Longer
+runs of frames are written as several consecutive episodes (LogSummary.episode_continues says which)."""
 
 
 @dataclass(frozen=True)
 class ConvertOptions:
-    """Settings shared by every log of one conversion."""
+    """Settings shared by every log of one conversion, checked when built (ConfigError)."""
 
     fps: float = 5.0
+    """Output frame rate, a whole number from 1 to MAX_FPS: LeRobot stores fps as an integer (info.json,
+    timestamps frame_index / fps, the video time base), so a fractional rate could not be stored as sampled."""
     depth: DepthStorage = field(default_factory=DepthStorage)
     task: str = TASK
     robot_type: str = "go1"
+
+    def __post_init__(self) -> None:
+        fps = self.fps
+        if isinstance(fps, bool) or not isinstance(fps, numbers.Real) or not math.isfinite(fps) or fps <= 0:
+            raise ConfigError(f"fps must be a finite number above 0, not {fps!r}")
+        if fps != int(fps):
+            raise ConfigError(
+                f"fps must be a whole number of frames per second (LeRobot stores fps as an integer), not {fps:g}; "
+                f"use {max(1, math.floor(fps))} or {math.ceil(fps)}"
+            )
+        if fps > MAX_FPS:
+            raise ConfigError(f"fps {fps:g} is above {MAX_FPS}, the most LeRobot's colour video codec (SVT-AV1) "
+                              "accepts; resample to a lower --fps")
+        if not isinstance(self.depth, DepthStorage):
+            raise ConfigError(f"depth must be a DepthStorage, not {type(self.depth).__name__}")
 
 
 @dataclass
@@ -51,6 +85,23 @@ class LogSummary:
     reordered: dict[str, int]
     duplicates: dict[str, int]
     features: list[str] = field(default_factory=list)
+    episode_continues: list[bool] = field(default_factory=list)
+    """Per episode: True when it continues the previous one without a gap (a run longer than LeRobot's
+    writer can hold in memory, split; see ARRAY_EPISODE_BYTES)."""
+    depth_out_of_range_pixels: int = 0
+    """Pixels beyond the depth video's range [0, max_m] in kept frames, stored clipped to max_m."""
+    depth_out_of_range_frames: int = 0
+    """Kept frames with at least one such pixel."""
+    depth_max_seen_m: float | None = None
+    """Largest finite depth in kept frames, metres (None without depth)."""
+    suggested_depth_max_m: float | None = None
+    """A --depth-max-m that fits every kept frame (the largest depth rounded up to 10 cm); None if none clipped."""
+    clock_by_role: dict[str, str] = field(default_factory=dict)
+    """Role -> 'header', 'log' or 'log+offset' (log time shifted onto the header clock); travdata.io.clock."""
+    clock_notes: list[str] = field(default_factory=list)
+    """Plain-text notes on the clocks (zero stamps, shifted topics)."""
+    skipped_topics: dict[str, str] = field(default_factory=dict)
+    """Unmapped topics that cannot be decoded -> why; never read."""
 
 
 ProgressFn = Callable[[int], None]
@@ -66,36 +117,93 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     with open_log(log) as reader:
         topic_counts = reader.topics()
         resolved = resolve_topics(reader, mapping, topic_counts)
+        skipped = skipped_topics(reader, resolved)
         n_first = sum(topic_counts[t].count for t, _ in resolved.values())
         n_second = sum(topic_counts[resolved[r][0]].count for r in IMAGE_ROLES if r in resolved)
         if total_fn is not None:
             total_fn(n_first + n_second)
-        plans, all_times, count = read_samples(reader, resolved, mapping, on_message)
-        plan = plan_frames(plans, all_times, mapping, options.fps, count)
+        samples = read_samples(reader, resolved, mapping, on_message)
+        plan = plan_frames(samples, mapping, options.fps)
         if not plan.episodes:
             reasons = ", ".join(f"{k}: {v}" for k, v in plan.drop_reasons.items()) or "the topics never overlap"
+            clocks = "; ".join(f"{r}: {c}" for r, c in plan.clocks.clock_by_role.items())
             raise CorruptLogError(
-                f"{log.files[0]}: no frame survives resampling at {options.fps:g} fps ({reasons}). Loosen "
-                "max_staleness_s in a --mapping file, or check the topics' rates with `travdata convert inspect`."
+                f"{log.files[0]}: no frame survives resampling at {options.fps:g} fps ({reasons}; clocks {clocks}). "
+                "Loosen max_staleness_s in a --mapping file, or check the topics' rates with `travdata convert "
+                "inspect`."
             )
-        features = lerobot_features(plans, options.depth)
-        _write_dataset(reader, plan, features, options, out_dir, repo_id, on_message)
+        features = lerobot_features(samples.roles, options.depth)
+        episodes = split_for_writer(plan.episodes, array_bytes_per_frame(features))
+        depth = _write_dataset(reader, plan, episodes, features, options, out_dir, repo_id, on_message)
     return LogSummary(
         log=log.name,
         files=[str(f) for f in log.files],
         format_name=reader.format_name,
         topics={role: topic for role, (topic, _t) in resolved.items()},
-        messages=count,
-        grid_frames=int(plan.grid_ns.size),
+        messages=samples.message_count,
+        grid_frames=plan.grid_frames,
         frames=plan.kept_frames,
-        episodes=len(plan.episodes),
-        episode_start_ns=[int(plan.grid_ns[a]) for a, _ in plan.episodes],
+        episodes=len(episodes),
+        episode_start_ns=[int(plan.frame_ns[a]) for a, _b, _c in episodes],
         dropped=plan.drop_reasons,
         worst_staleness_s=plan.worst_staleness_s(),
-        reordered={p.topic: p.stream.reordered for p in plans.values() if p.stream.reordered},
-        duplicates={p.topic: p.stream.duplicates for p in plans.values() if p.stream.duplicates},
+        reordered={p.topic: p.stream.reordered for p in samples.roles.values() if p.stream.reordered},
+        duplicates={p.topic: p.stream.duplicates for p in samples.roles.values() if p.stream.duplicates},
         features=list(features),
+        episode_continues=[c for _a, _b, c in episodes],
+        depth_out_of_range_pixels=depth.out_of_range_pixels,
+        depth_out_of_range_frames=depth.out_of_range_frames,
+        depth_max_seen_m=depth.max_seen_m,
+        suggested_depth_max_m=depth.suggested_max_m(),
+        clock_by_role=dict(samples.clocks.clock_by_role),
+        clock_notes=list(samples.clocks.notes),
+        skipped_topics=skipped,
     )
+
+
+def split_for_writer(episodes: list[tuple[int, int]], array_bytes: int,
+                     budget_bytes: int = ARRAY_EPISODE_BYTES) -> list[tuple[int, int, bool]]:
+    """Episodes as (start, stop, continues), runs too large for LeRobot's in-memory episode buffer split evenly.
+
+    `array_bytes` is the per-frame size of the array (non-video) features; video frames stream to the encoder
+    and do not count. `continues` is True for the second and later parts of a split run.
+    """
+    cap = max(1, budget_bytes // array_bytes) if array_bytes else None
+    out: list[tuple[int, int, bool]] = []
+    for start, stop in episodes:
+        parts = 1 if cap is None else math.ceil((stop - start) / cap)
+        bounds = np.linspace(start, stop, parts + 1).round().astype(int)
+        out.extend((int(a), int(b), i > 0) for i, (a, b) in enumerate(itertools.pairwise(bounds)))
+    return out
+
+
+@dataclass
+class DepthRange:
+    """Running count of depth pixels beyond the stored range, over the kept frames."""
+
+    max_m: float
+    clips: bool
+    """Whether the format clips at max_m (the depth video does; float32 arrays keep every value)."""
+    out_of_range_pixels: int = 0
+    out_of_range_frames: int = 0
+    max_seen_m: float | None = None
+
+    def add(self, depth_m: np.ndarray) -> None:
+        """Count one frame (finite values only; 0 marks invalid pixels)."""
+        if depth_m.size:
+            peak = float(depth_m.max())
+            self.max_seen_m = peak if self.max_seen_m is None else max(self.max_seen_m, peak)
+        if self.clips:
+            over = int(np.count_nonzero(depth_m > self.max_m))
+            self.out_of_range_pixels += over
+            self.out_of_range_frames += int(over > 0)
+
+    def suggested_max_m(self) -> float | None:
+        """The largest depth seen rounded up to 10 cm, when anything was clipped."""
+        if not self.out_of_range_pixels or self.max_seen_m is None:
+            return None
+        suggestion = math.ceil(self.max_seen_m * 10) / 10
+        return round(suggestion + 0.1, 1) if suggestion < self.max_seen_m else suggestion
 
 
 def create_lossless_writer(dataset_cls, repo_id: str, **kwargs):
@@ -138,21 +246,22 @@ def depth_encoder_config(max_m: float):
                               extra_options={"x265-params": "lossless=1:log-level=error"})
 
 
-def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOptions, out_dir: Path,
-                   repo_id: str, on_message: ProgressFn | None) -> None:
+def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]], features: dict,
+                   options: ConvertOptions, out_dir: Path, repo_id: str, on_message: ProgressFn | None) -> DepthRange:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     logging.getLogger("lerobot").setLevel(logging.WARNING)
     depth_video = options.depth.fmt == "video" and DEPTH in features
     dataset = create_lossless_writer(
-        LeRobotDataset, repo_id, fps=round(options.fps), features=features, root=out_dir,
+        LeRobotDataset, repo_id, fps=int(options.fps), features=features, root=out_dir,
         robot_type=options.robot_type,
         depth_encoder=depth_encoder_config(options.depth.max_m) if depth_video else None,
     )
+    depth_range = DepthRange(options.depth.max_m, clips=depth_video)
     frames = _ImageFrames(reader, plan, on_message)
     numeric = [(role, key) for role, p in plan.roles.items() for key in p.frame_values if key in features]
     try:
-        for start, stop in plan.episodes:
+        for start, stop, _continues in episodes:
             for k in range(start, stop):
                 images = frames.get(k)
                 frame: dict = {"task": options.task}
@@ -163,6 +272,7 @@ def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOption
                 if "depth" in plan.roles:
                     depth = images["depth"]
                     depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+                    depth_range.add(depth)
                     if depth_video:
                         depth = np.clip(depth, 0.0, options.depth.max_m)
                     frame[DEPTH] = depth[..., None]
@@ -173,6 +283,7 @@ def _write_dataset(reader, plan: LogPlan, features: dict, options: ConvertOption
                 raise CorruptLogError(f"the video encoder dropped frames {dropped}; conversion aborted")
     finally:
         dataset.finalize()
+    return depth_range
 
 
 class _ImageFrames:
@@ -181,16 +292,13 @@ class _ImageFrames:
     def __init__(self, reader, plan: LogPlan, on_message: ProgressFn | None) -> None:
         self._plan = plan
         self._roles = [r for r in IMAGE_ROLES if r in plan.roles]
-        kept = np.zeros(plan.grid_ns.size, dtype=bool)
-        for a, b in plan.episodes:
-            kept[a:b] = True
         self._need: dict[str, dict[int, int]] = {}
         for role in self._roles:
-            ordinals = plan.roles[role].frame_image_ordinal
-            last_use: dict[int, int] = {}
-            for k in np.flatnonzero(kept):
-                last_use[int(ordinals[k])] = int(k)
-            self._need[role] = last_use
+            ordinals = np.asarray(plan.roles[role].frame_image_ordinal, dtype=np.int64)
+            # Last kept frame that uses each message: its image can be released after that frame.
+            reverse_unique, reverse_first = np.unique(ordinals[::-1], return_index=True)
+            last = ordinals.size - 1 - reverse_first
+            self._need[role] = dict(zip(reverse_unique.tolist(), last.tolist(), strict=True))
         topics = {plan.roles[r].topic: r for r in self._roles}
         self._decoders = {r: decoder_for(r, plan.roles[r].msgtype) for r in self._roles}
         self._iter = reader.messages(list(topics)) if topics else iter(())
@@ -239,4 +347,5 @@ class _ImageFrames:
         self._cache[role][ordinal] = image
 
 
-__all__ = ["TASK", "ConvertOptions", "LogSummary", "convert_log", "depth_encoder_config"]
+__all__ = ["ARRAY_EPISODE_BYTES", "MAX_FPS", "TASK", "ConvertOptions", "DepthRange", "LogSummary", "convert_log",
+           "depth_encoder_config", "split_for_writer"]

@@ -1,8 +1,12 @@
 """First pass over one log: which topics feed which roles, every non-image sample, and the frame plan.
 
-The plan says, for each frame of the output grid, whether it is kept (every role within its staleness limit),
-why it was dropped otherwise, which image messages it takes, and how frames group into episodes. Images are
+The plan lists the kept frames of the output grid (every role within its staleness limit), counts the dropped
+ones by reason, says which image message each kept frame takes and how frames group into episodes. Images are
 not decoded here (only their stamps are read); the second pass decodes just the frames the plan keeps.
+
+Planning is sparse: the timeline is first split at silences longer than the mapping's gap_s, frames are built
+only inside the active stretches, and the frames inside silences are counted arithmetically. Memory and time
+grow with the number of messages and kept frames, never with the time span (a week-long gap costs nothing).
 """
 
 from __future__ import annotations
@@ -15,19 +19,20 @@ import numpy as np
 
 from travdata.errors import CorruptLogError, MissingTopicError, TravdataError, UnknownMessageTypeError
 from travdata.io import features as F
+from travdata.io.clock import ClockChoice, RoleTimes, choose_clocks
 from travdata.io.decode import DecodeError, decoder_for, stamp_ns
-from travdata.io.log_types import LogMessage, LogReader, TopicInfo
+from travdata.io.log_types import LogReader, TopicInfo
 from travdata.io.mapping import INTERPOLATION, TopicMapping
 from travdata.io.resample import (
     INF_NS,
     NS,
+    FrameGrid,
     Stream,
+    active_frames,
     episode_runs,
-    frame_grid,
     sample_hold,
     sample_linear,
     sample_nearest,
-    silence_mask,
     sort_stream,
 )
 from travdata.io.timefmt import format_time_ns
@@ -46,54 +51,75 @@ class RolePlan:
     original_index: np.ndarray | None = None
     """For image roles: the message ordinal (on its topic) of each sorted sample."""
     frame_values: dict[str, np.ndarray] = field(default_factory=dict)
-    """Feature -> (n_frames, ...) resampled values (non-image roles)."""
+    """Feature -> (n_kept, ...) resampled values at the kept frames (non-image roles)."""
     frame_image_ordinal: np.ndarray | None = None
-    """Image roles: (n_frames,) message ordinal chosen for each frame."""
+    """Image roles: (n_kept,) message ordinal chosen for each kept frame."""
     staleness_ns: np.ndarray | None = None
-    """(n_frames,) how stale this role is at each frame."""
+    """(n_kept,) how stale this role is at each kept frame."""
     image_shape: tuple[int, ...] | None = None
     joint_names: tuple[str, ...] = ()
 
 
 @dataclass
 class LogPlan:
-    """Everything the second pass needs to write one log's frames."""
+    """Everything the second pass needs to write one log's frames; arrays cover the kept frames only."""
 
     roles: dict[str, RolePlan]
-    grid_ns: np.ndarray
-    keep: np.ndarray
-    drop_reasons: dict[str, int]
+    frame_ns: np.ndarray
+    """(n_kept,) int64 time of each kept frame, on the clocks in `clocks`."""
     episodes: list[tuple[int, int]]
+    """[start, stop) ranges into the kept frames, one per episode, in time order."""
+    grid_frames: int
+    """Frames of the output grid over the span every role covers, counting those inside silences."""
+    drop_reasons: dict[str, int]
+    """Why grid frames were dropped -> how many (those inside silences under 'gap > X s')."""
     message_count: int
+    clocks: ClockChoice | None = None
 
     @property
     def kept_frames(self) -> int:
         """Frames that land in the dataset."""
-        return sum(b - a for a, b in self.episodes)
+        return int(self.frame_ns.size)
 
     def worst_staleness_s(self) -> dict[str, float]:
         """Role -> worst staleness among kept frames, seconds."""
-        kept = np.zeros(self.grid_ns.size, dtype=bool)
-        for a, b in self.episodes:
-            kept[a:b] = True
-        out = {}
-        for role, plan in self.roles.items():
-            if plan.staleness_ns is not None and kept.any():
-                out[role] = float(plan.staleness_ns[kept].max()) / NS
-        return out
+        return {role: float(plan.staleness_ns.max()) / NS for role, plan in self.roles.items()
+                if plan.staleness_ns is not None and plan.staleness_ns.size}
+
+
+@dataclass
+class Samples:
+    """Pass 1's result: every role's sorted samples, all message times on the chosen clocks, the clocks."""
+
+    roles: dict[str, RolePlan]
+    all_times_ns: np.ndarray
+    """(M,) int64 time of every message read, on its role's chosen clock (for silence detection)."""
+    message_count: int
+    clocks: ClockChoice
 
 
 def resolve_topics(reader: LogReader, mapping: TopicMapping,
                    topics: dict[str, TopicInfo] | None = None) -> dict[str, tuple[str, str]]:
     """Role -> (topic, msgtype) for each active role present in the log; raises for missing required roles.
 
-    `topics` is the reader's topic table when the caller already has it.
+    A role takes the first of its mapped topics that the log has and can decode; a mapped topic that the
+    reader cannot decode (`reader.unreadable_topics()`) raises UnknownMessageTypeError naming file, topic and
+    why, unless a later mapped topic of the same role is readable. `topics` is the reader's topic table when
+    the caller already has it.
     """
     topics = reader.topics() if topics is None else topics
+    unreadable = reader.unreadable_topics()
     where = ", ".join(str(p) for p in reader.paths)
     resolved: dict[str, tuple[str, str]] = {}
     for role, rm in mapping.active_roles().items():
-        topic = next((t for t in rm.topics if t in topics), None)
+        present = [t for t in rm.topics if t in topics]
+        topic = next((t for t in present if t not in unreadable), None)
+        if topic is None and present:
+            bad = present[0]
+            raise UnknownMessageTypeError(
+                f"{where}: topic {bad} (mapped to {role}) cannot be decoded: {unreadable[bad]}. Fix the "
+                f"definition when recording, or disable {role} or map another topic with --mapping FILE."
+            )
         if topic is None:
             if rm.required:
                 raise MissingTopicError(
@@ -111,13 +137,19 @@ def resolve_topics(reader: LogReader, mapping: TopicMapping,
     return resolved
 
 
-def _message_time(msg: LogMessage, decoded: Any, use_header: bool) -> int:
-    if not use_header:
-        return msg.log_time_ns
-    stamp = getattr(decoded, "stamp_ns", None)
-    if stamp is None and hasattr(decoded, "header"):
-        stamp = stamp_ns(decoded.header)
-    return int(stamp) if stamp else msg.log_time_ns
+def skipped_topics(reader: LogReader, resolved: dict[str, tuple[str, str]]) -> dict[str, str]:
+    """Topic -> why it cannot be decoded, for every such topic no role uses (they are never read)."""
+    used = {topic for topic, _t in resolved.values()}
+    return {t: why for t, why in sorted(reader.unreadable_topics().items()) if t not in used}
+
+
+def _header_stamp(decoded: Any) -> int | None:
+    """The header stamp of a decoded record or raw message, None when the type has no header."""
+    if hasattr(decoded, "stamp_ns"):
+        return None if decoded.stamp_ns is None else int(decoded.stamp_ns)
+    if hasattr(decoded, "header"):
+        return int(stamp_ns(decoded.header))
+    return None
 
 
 def _role_values(role: str, sample: Any) -> dict[str, np.ndarray]:
@@ -159,25 +191,25 @@ def _joint_values(sample: Any, names: tuple[str, ...], where: str) -> dict[str, 
 
 
 def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mapping: TopicMapping,
-                 on_message: Callable[[int], None] | None = None) -> tuple[dict[str, RolePlan], np.ndarray, int]:
-    """Pass 1: decode every non-image message and the stamps of image messages.
+                 on_message: Callable[[int], None] | None = None) -> Samples:
+    """Pass 1: decode every non-image message and the stamps of image messages, then choose each role's clock.
 
-    Returns role plans with sorted streams, all message times (for silence detection), and the message count.
+    Returns role plans with sorted streams on the chosen clocks (travdata.io.clock), all message times on
+    those clocks (for silence detection), the message count and the clock choice.
     """
-    use_header = mapping.time_source == "header"
     topic_role = {topic: role for role, (topic, _t) in resolved.items()}
     decoders = {role: decoder_for(role, msgtype) for role, (_topic, msgtype) in resolved.items()}
-    times: dict[str, list[int]] = {r: [] for r in resolved}
+    log_times: dict[str, list[int]] = {r: [] for r in resolved}
+    header_times: dict[str, list[int]] = {r: [] for r in resolved}
+    has_header: dict[str, bool] = dict.fromkeys(resolved, True)
     values: dict[str, dict[str, list[np.ndarray]]] = {r: {} for r in resolved}
     plans = {role: RolePlan(role, topic, msgtype) for role, (topic, msgtype) in resolved.items()}
-    all_times: list[int] = []
     count = 0
     for msg in reader.messages(list(topic_role)):
         role = topic_role[msg.topic]
         count += 1
         if on_message is not None and count % 256 == 0:
             on_message(256)
-        all_times.append(msg.log_time_ns)
         where = f"{msg.source}: topic {msg.topic} at {format_time_ns(msg.log_time_ns)}"
         obj = msg.decode()
         try:
@@ -185,20 +217,25 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
                 if plans[role].image_shape is None:
                     image = decoders[role](obj)
                     plans[role].image_shape = tuple(image.shape)
-                t = _message_time(msg, obj, use_header)
-                times[role].append(t)
-                continue
-            sample = decoders[role](obj)
+                sample = obj
+            else:
+                sample = decoders[role](obj)
+            stamp = _header_stamp(sample)
         except DecodeError as exc:
             raise CorruptLogError(f"{where}: {exc}") from exc
-        t = _message_time(msg, sample, use_header)
+        log_times[role].append(msg.log_time_ns)
+        if stamp is None:
+            has_header[role] = False
+        else:
+            header_times[role].append(stamp)
+        if role in IMAGE_ROLES:
+            continue
         if role == "joints":
             if not plans[role].joint_names:
                 plans[role].joint_names = tuple(sample.names)
             row = _joint_values(sample, plans[role].joint_names, where)
         else:
             row = _role_values(role, sample)
-        times[role].append(t)
         for key, v in row.items():
             values[role].setdefault(key, []).append(v)
     if on_message is not None:
@@ -208,71 +245,117 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
             f"{', '.join(str(p) for p in reader.paths)}: the log holds no messages on the mapped topics "
             f"({', '.join(topic_role)}); is it empty?"
         )
+    raw = {
+        role: RoleTimes(plans[role].topic, np.array(log_times[role], dtype=np.int64),
+                        np.array(header_times[role], dtype=np.int64) if has_header[role] else None)
+        for role in resolved
+    }
+    clocks = choose_clocks(raw, mapping.time_source, ", ".join(str(p) for p in reader.paths))
     for role, plan in plans.items():
         stacked = {k: np.stack(v) for k, v in values[role].items()}
-        plan.stream, plan.original_index = sort_stream(np.array(times[role], dtype=np.int64), stacked)
-    return plans, np.array(all_times, dtype=np.int64), count
+        plan.stream, plan.original_index = sort_stream(clocks.times_ns[role], stacked)
+    all_times = np.concatenate([clocks.times_ns[r] for r in resolved]) if resolved else np.zeros(0, np.int64)
+    return Samples(plans, all_times, count, clocks)
 
 
-def plan_frames(plans: dict[str, RolePlan], all_times_ns: np.ndarray, mapping: TopicMapping,
-                fps: float, message_count: int) -> LogPlan:
-    """Sample every role on the frame grid, decide which frames are kept and split them into episodes."""
+def _grid_window(plans: dict[str, RolePlan], mapping: TopicMapping, fps: float) -> FrameGrid:
+    """The grid over the span every role covers: from the latest first sample to the earliest end."""
     active = mapping.active_roles()
-    starts, ends = [], []
+    starts, ends, lasts = [], [], []
     for role, plan in plans.items():
         t = plan.stream.times_ns
         if t.size == 0:
             continue
         starts.append(int(t[0]))
+        lasts.append(int(t[-1]))
         limit = active[role].max_staleness_s
         if INTERPOLATION[role] == "hold":
             ends.append(INF_NS if limit is None else int(t[-1]) + int(limit * NS))
         else:
             ends.append(int(t[-1]))
-    grid = frame_grid(max(starts), min(ends), fps) if starts else np.zeros(0, dtype=np.int64)
-    keep = np.ones(grid.size, dtype=bool)
-    reasons = np.full(grid.size, "", dtype=object)
-    silent = silence_mask(all_times_ns, grid, int(mapping.gap_s * NS))
-    reasons[silent] = f"gap > {mapping.gap_s:g} s"
-    keep &= ~silent
+    if not starts:
+        return FrameGrid(0, -1, fps)
+    # Only hold roles without a limit: the span ends with the last message rather than never.
+    end = min(ends) if min(ends) < INF_NS else max(lasts)
+    return FrameGrid(max(starts), end, fps)
+
+
+def _sample_role(plan: RolePlan, grid: np.ndarray) -> np.ndarray:
+    """Sample one role at the frame times `grid`; fills the plan's per-frame arrays, returns staleness (ns)."""
+    stream = plan.stream
+    mode = INTERPOLATION[plan.role]
+    if mode == "nearest":
+        idx, stale = sample_nearest(stream.times_ns, grid)
+        plan.frame_image_ordinal = plan.original_index[np.clip(idx, 0, None)] if idx.size else idx
+        return stale
+    if mode == "hold":
+        idx, stale = sample_hold(stream.times_ns, grid)
+        plan.frame_values = {k: v[np.clip(idx, 0, None)] for k, v in stream.values.items()}
+        return stale
+    stale = None
+    for key, v in stream.values.items():
+        out, s = sample_linear(stream.times_ns, v, grid, angular=False)
+        if key == F.POSE:
+            yaw, _ = sample_linear(stream.times_ns, v[:, 2], grid, angular=True)
+            out[:, 2] = yaw
+        if key == F.IMU_ORIENTATION:
+            out /= np.linalg.norm(out, axis=1, keepdims=True).clip(1e-12)
+        plan.frame_values[key] = out
+        stale = s
+    return np.full(grid.size, INF_NS) if stale is None else stale
+
+
+def _keep_only(plan: RolePlan, kept: np.ndarray) -> None:
+    """Cut the plan's per-frame arrays down to the kept frames."""
+    plan.frame_values = {k: v[kept] for k, v in plan.frame_values.items()}
+    if plan.frame_image_ordinal is not None:
+        plan.frame_image_ordinal = plan.frame_image_ordinal[kept]
+    if plan.staleness_ns is not None:
+        plan.staleness_ns = plan.staleness_ns[kept]
+
+
+def plan_frames(samples: Samples, mapping: TopicMapping, fps: float) -> LogPlan:
+    """Sample every role on the frame grid, decide which frames are kept and split them into episodes.
+
+    Frames are built only outside silences longer than gap_s (counted under "gap > X s"); each role is then
+    sampled at those frames, a frame staler than a role's limit is dropped ("<role> stale", or "<role>
+    missing" for roles without a limit that have no sample yet), and runs of consecutive kept frames, split at
+    silences, become episodes ("episode shorter than N frames" for runs below min_episode_frames).
+    """
+    plans = samples.roles
+    active = mapping.active_roles()
+    window = _grid_window(plans, mapping, fps)
+    index, in_gaps = active_frames(window, samples.all_times_ns, int(mapping.gap_s * NS))
+    grid = window.times(index)
+    reasons = [f"gap > {mapping.gap_s:g} s"]
+    drop_code = np.zeros(grid.size, dtype=np.int16)  # 0: kept so far, else 1 + index into reasons
     for role in (r for r in active if r in plans):
         plan = plans[role]
-        stream = plan.stream
-        mode = INTERPOLATION[role]
-        if mode == "nearest":
-            idx, stale = sample_nearest(stream.times_ns, grid)
-            plan.frame_image_ordinal = plan.original_index[np.clip(idx, 0, None)] if idx.size else idx
-        elif mode == "hold":
-            idx, stale = sample_hold(stream.times_ns, grid)
-            plan.frame_values = {k: v[np.clip(idx, 0, None)] for k, v in stream.values.items()}
-        else:
-            stale = None
-            for key, v in stream.values.items():
-                out, s = sample_linear(stream.times_ns, v, grid, angular=False)
-                if key == F.POSE:
-                    yaw, _ = sample_linear(stream.times_ns, v[:, 2], grid, angular=True)
-                    out[:, 2] = yaw
-                if key == F.IMU_ORIENTATION:
-                    out /= np.linalg.norm(out, axis=1, keepdims=True).clip(1e-12)
-                plan.frame_values[key] = out
-                stale = s
-            if stale is None:
-                stale = np.full(grid.size, INF_NS)
+        stale = _sample_role(plan, grid)
         plan.staleness_ns = stale
         limit = active[role].max_staleness_s
         bad = stale >= INF_NS if limit is None else stale > int(limit * NS)
-        newly = bad & keep
-        reasons[newly] = f"{role} stale" if limit is not None else f"{role} missing"
-        keep &= ~bad
-    runs_all = episode_runs(keep, np.zeros(grid.size, dtype=bool), 1)
+        reasons.append(f"{role} stale" if limit is not None else f"{role} missing")
+        drop_code[bad & (drop_code == 0)] = len(reasons)
+    keep = drop_code == 0
+    split = np.concatenate([[False], np.diff(index) != 1])
+    runs_all = episode_runs(keep, split, 1)
     runs = [(a, b) for a, b in runs_all if b - a >= mapping.min_episode_frames]
-    drop_reasons: dict[str, int] = {}
-    for r in reasons[~keep]:
-        drop_reasons[r] = drop_reasons.get(r, 0) + 1
+    counts = np.bincount(drop_code, minlength=len(reasons) + 1)
+    counts[1] += in_gaps
+    drop_reasons = {why: int(n) for why, n in zip(reasons, counts[1:], strict=True) if n}
     short = sum(b - a for a, b in runs_all) - sum(b - a for a, b in runs)
     if short:
         drop_reasons[f"episode shorter than {mapping.min_episode_frames} frames"] = short
-    return LogPlan(plans, grid, keep, drop_reasons, runs, message_count)
+    kept = np.concatenate([np.arange(a, b) for a, b in runs]) if runs else np.zeros(0, dtype=np.int64)
+    for plan in plans.values():
+        _keep_only(plan, kept)
+    lengths = np.array([b - a for a, b in runs], dtype=np.int64)
+    stops = np.cumsum(lengths)
+    episodes = [(int(stop - n), int(stop)) for stop, n in zip(stops, lengths, strict=True)]
+    return LogPlan(plans, grid[kept], episodes, window.count, drop_reasons, samples.message_count,
+                   samples.clocks)
 
 
-__all__ = ["IMAGE_ROLES", "LogPlan", "RolePlan", "plan_frames", "read_samples", "resolve_topics"]
+__all__ = ["IMAGE_ROLES", "LogPlan", "RolePlan", "Samples", "plan_frames", "read_samples", "resolve_topics",
+           "skipped_topics"]

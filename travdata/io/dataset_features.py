@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
+import numpy as np
+
+from travdata.errors import ConfigError
 from travdata.io import features as F
 from travdata.io.convert_plan import RolePlan
 
@@ -13,11 +18,20 @@ DEPTH_FORMATS = ("video", "float32")
 
 @dataclass(frozen=True)
 class DepthStorage:
-    """How depth is stored in the dataset."""
+    """How depth is stored in the dataset, checked when built (ConfigError)."""
 
     fmt: str = "video"
+    """One of DEPTH_FORMATS."""
     max_m: float = 8.19
-    """Depth video range is [0, max_m] in 4095 linear steps (2 mm at 8.19 m); 0 m marks invalid pixels."""
+    """Depth video range is [0, max_m] in 4095 linear steps (2 mm at 8.19 m); 0 m marks invalid pixels.
+    Deeper pixels are stored as max_m and counted (LogSummary.depth_out_of_range_pixels)."""
+
+    def __post_init__(self) -> None:
+        if self.fmt not in DEPTH_FORMATS:
+            raise ConfigError(f"depth format must be one of {', '.join(DEPTH_FORMATS)}, not {self.fmt!r}")
+        m = self.max_m
+        if isinstance(m, bool) or not isinstance(m, numbers.Real) or not math.isfinite(m) or m <= 0:
+            raise ConfigError(f"depth max must be a finite number of metres above 0 (e.g. 8.19), not {m!r}")
 
     @property
     def step_m(self) -> float:
@@ -27,6 +41,12 @@ class DepthStorage:
 
 def _vec(names: list[str]) -> dict:
     return {"dtype": "float32", "shape": (len(names),), "names": names}
+
+
+def array_bytes_per_frame(features: dict[str, dict]) -> int:
+    """Bytes one frame of the non-video features takes in LeRobot's episode buffer (video frames stream)."""
+    return sum(int(np.prod(ft["shape"])) * np.dtype(ft["dtype"]).itemsize
+               for ft in features.values() if ft["dtype"] not in ("video", "image", "string"))
 
 
 def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[str, dict]:
@@ -70,4 +90,4 @@ def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[st
     return feats
 
 
-__all__ = ["DEPTH_FORMATS", "DepthStorage", "lerobot_features"]
+__all__ = ["DEPTH_FORMATS", "DepthStorage", "array_bytes_per_frame", "lerobot_features"]

@@ -52,13 +52,81 @@ def sort_stream(times_ns: np.ndarray, values: Mapping[str, np.ndarray]) -> tuple
     return stream, kept
 
 
+@dataclass(frozen=True)
+class FrameGrid:
+    """The output grid start, start + 1/fps, ... up to and including end, described without materialising it.
+
+    Frame k is at `start_ns + round(k * period_ns)`. A grid over weeks holds billions of frames; callers ask
+    for the few they need (`times`) and count the rest (`count_at_or_before`), so memory never grows with the
+    time span.
+    """
+
+    start_ns: int
+    end_ns: int
+    fps: float
+
+    @property
+    def period_ns(self) -> float:
+        """Frame period in nanoseconds (not rounded)."""
+        return NS / self.fps
+
+    @property
+    def count(self) -> int:
+        """Frames in [start_ns, end_ns]."""
+        if self.end_ns < self.start_ns:
+            return 0
+        return int(np.floor((self.end_ns - self.start_ns) / self.period_ns + 1e-9)) + 1
+
+    def times(self, k: np.ndarray) -> np.ndarray:
+        """(N,) int64 times of frames `k` (int array)."""
+        return self.start_ns + np.round(np.asarray(k, dtype=np.int64) * self.period_ns).astype(np.int64)
+
+    def count_at_or_before(self, t_ns: np.ndarray) -> np.ndarray:
+        """(N,) number of frames at or before each time in `t_ns`, i.e. the index of the first frame after it."""
+        t = np.asarray(t_ns, dtype=np.int64)
+        n = self.count
+        offset = (t - self.start_ns).astype(np.float64)
+        k = np.clip(np.floor(offset / self.period_ns + 1e-9).astype(np.int64) + 1, 0, n)
+        for _ in range(4):  # the float estimate is off by at most one frame; fix it exactly
+            down = (k > 0) & (self.times(np.maximum(k - 1, 0)) > t)
+            up = (k < n) & (self.times(np.minimum(k, max(n - 1, 0))) <= t)
+            if not (down.any() or up.any()):
+                break
+            k = k - down + up
+        return k
+
+
 def frame_grid(start_ns: int, end_ns: int, fps: float) -> np.ndarray:
-    """Frame times start, start + 1/fps, ... up to and including end (int64 ns)."""
-    if end_ns < start_ns:
-        return np.zeros(0, dtype=np.int64)
-    period_ns = NS / fps
-    count = int(np.floor((end_ns - start_ns) / period_ns + 1e-9)) + 1
-    return start_ns + np.round(np.arange(count) * period_ns).astype(np.int64)
+    """Frame times start, start + 1/fps, ... up to and including end (int64 ns), materialised."""
+    grid = FrameGrid(start_ns, end_ns, fps)
+    return grid.times(np.arange(grid.count))
+
+
+def active_frames(grid: FrameGrid, all_times_ns: np.ndarray, gap_ns: int) -> tuple[np.ndarray, int]:
+    """Indices of the frames of `grid` outside every silence longer than `gap_ns`, and how many fall inside one.
+
+    A silence is an open interval between two consecutive message times (over all topics) further apart than
+    `gap_ns`; the frames strictly inside it are counted, never listed, so a week-long gap costs nothing. The
+    result is what `~silence_mask(...)` selects on the dense grid, in increasing order.
+    """
+    n = grid.count
+    t = np.unique(np.asarray(all_times_ns, dtype=np.int64))
+    if n == 0:
+        return np.zeros(0, dtype=np.int64), 0
+    holes = np.flatnonzero(np.diff(t) > gap_ns) if t.size > 1 else np.zeros(0, dtype=np.int64)
+    first_inside = grid.count_at_or_before(t[holes])
+    after_inside = grid.count_at_or_before(t[holes + 1] - 1)
+    sizes = np.maximum(after_inside - first_inside, 0)
+    first_inside, after_inside = first_inside[sizes > 0], after_inside[sizes > 0]
+    starts = np.concatenate([[0], after_inside])
+    stops = np.concatenate([first_inside, [n]])
+    lengths = np.maximum(stops - starts, 0)
+    keep = lengths > 0
+    starts, lengths = starts[keep], lengths[keep]
+    total = int(lengths.sum())
+    # Concatenated aranges: each segment's frames start + 0, 1, ..., length - 1.
+    offsets = np.repeat(starts - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths)
+    return np.arange(total, dtype=np.int64) + offsets, int(sizes.sum())
 
 
 def sample_nearest(times_ns: np.ndarray, grid_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -120,40 +188,36 @@ def sample_linear(times_ns: np.ndarray, values: np.ndarray, grid_ns: np.ndarray,
 def silence_mask(all_times_ns: np.ndarray, grid_ns: np.ndarray, gap_ns: int) -> np.ndarray:
     """True for frames inside a silence longer than `gap_ns` on every topic (the log stopped, then resumed)."""
     t = np.unique(np.asarray(all_times_ns, dtype=np.int64))
+    grid_ns = np.asarray(grid_ns, dtype=np.int64)
     if t.size < 2:
         return np.zeros(grid_ns.size, dtype=bool)
-    holes = np.flatnonzero(np.diff(t) > gap_ns)
-    mask = np.zeros(grid_ns.size, dtype=bool)
-    for h in holes:
-        mask |= (grid_ns > t[h]) & (grid_ns < t[h + 1])
-    return mask
+    right = np.searchsorted(t, grid_ns, side="left")  # t[right - 1] < frame <= t[right]
+    inner = (right > 0) & (right < t.size)
+    r = np.clip(right, 1, t.size - 1)
+    return inner & (t[r] - t[r - 1] > gap_ns) & (grid_ns < t[r])
 
 
 def episode_runs(keep: np.ndarray, split_before: np.ndarray, min_frames: int) -> list[tuple[int, int]]:
     """[start, stop) frame ranges of consecutive kept frames, also split where `split_before` is True.
 
-    Runs shorter than `min_frames` are dropped.
+    Runs shorter than `min_frames` are dropped. Vectorised: cost grows with the number of frames, not runs.
     """
-    runs: list[tuple[int, int]] = []
-    start = None
-    for i in range(keep.size):
-        if keep[i] and start is not None and split_before[i]:
-            runs.append((start, i))
-            start = None
-        if keep[i] and start is None:
-            start = i
-        elif not keep[i] and start is not None:
-            runs.append((start, i))
-            start = None
-    if start is not None:
-        runs.append((start, keep.size))
-    return [(a, b) for a, b in runs if b - a >= min_frames]
+    keep = np.asarray(keep, dtype=bool)
+    split = np.asarray(split_before, dtype=bool)
+    previous = np.concatenate([[False], keep[:-1]])
+    begins = np.flatnonzero(keep & (~previous | split))
+    following = np.concatenate([keep[1:], [False]])
+    split_next = np.concatenate([split[1:], [False]])
+    ends = np.flatnonzero(keep & (~following | split_next)) + 1
+    return [(int(a), int(b)) for a, b in zip(begins, ends, strict=True) if b - a >= min_frames]
 
 
 __all__ = [
     "INF_NS",
     "NS",
+    "FrameGrid",
     "Stream",
+    "active_frames",
     "episode_runs",
     "frame_grid",
     "sample_hold",
