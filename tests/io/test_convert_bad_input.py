@@ -62,7 +62,9 @@ def test_missing_required_topic_names_file_and_topic(tmp_path: Path) -> None:
 def test_unknown_message_type_names_topic_and_type(tmp_path: Path) -> None:
     log = sample_log(tmp_path, "mcap", SPEC)
     mapping_file = tmp_path / "mapping.yaml"
-    mapping_file.write_text(yaml.safe_dump({"roles": {"odometry": {"topics": ["/imu/data"]}}}))
+    # The IMU topic feeds odometry instead (imu disabled: one topic feeds one role).
+    roles = {"odometry": {"topics": ["/imu/data"]}, "imu": {"enabled": False}}
+    mapping_file.write_text(yaml.safe_dump({"roles": roles}))
     out = tmp_path / "out"
     with pytest.raises(UnknownMessageTypeError) as err:
         convert([log], out, mapping=load_mapping(path=mapping_file))
@@ -122,7 +124,7 @@ def test_skip_bad_converts_the_good_logs(tmp_path: Path) -> None:
     bad = sample_log(tmp_path, "mcap", SPEC, name="bad", edit=lambda topic, t, m: None if topic == "/odom" else m)
     out = tmp_path / "out"
     result = convert([good, bad], out, skip_bad=True)
-    assert list(result.failed) == ["bad.mcap"] and "/odom" in result.failed["bad.mcap"]
+    assert list(result.failed) == [str(bad)] and "/odom" in result.failed[str(bad)]
     assert len(load(out)) == result.summaries[0].frames > 0
 
 
