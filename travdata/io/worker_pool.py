@@ -124,6 +124,12 @@ class ParentBoundPool:
         return self
 
     def __exit__(self, exc_type: object, *rest: object) -> None:
+        if exc_type is not None:
+            # Leaving on an error or Ctrl-C: stop the running jobs too, instead of waiting for them to finish.
+            # ProcessPoolExecutor has no public way to do that before Python 3.14 (terminate_workers).
+            processes = getattr(self._pool, "_processes", None) or {}
+            for process in list(processes.values()):
+                process.kill()
         self._pool.shutdown(wait=True, cancel_futures=exc_type is not None)
         self._queue.close()
 
