@@ -204,22 +204,22 @@ def summary_notes(summaries, failed: dict[str, str]) -> list[tuple[str, str]]:
     notes: list[tuple[str, str]] = []
     for s in summaries:
         clocks: dict[str, list[str]] = {}
-        for role, clock in getattr(s, "clock_by_role", {}).items():
+        for role, clock in s.clock_by_role.items():
             clocks.setdefault(clock, []).append(role)
         if clocks:
             notes.append(("clock", f"{s.log}: " + "; ".join(f"{c} for {', '.join(r)}" for c, r in clocks.items())))
-        pixels = getattr(s, "depth_out_of_range_pixels", 0)
+        pixels = s.depth_out_of_range_pixels
         if pixels:
-            seen = getattr(s, "depth_max_seen_m", None)
+            seen = s.depth_max_seen_m
             deepest = f" (deepest {seen:.2f} m)" if seen is not None else ""
-            suggested = getattr(s, "suggested_depth_max_m", None)
+            suggested = s.suggested_depth_max_m
             fix = f"pass --depth-max-m {suggested:g}" if suggested is not None else "raise --depth-max-m"
             notes.append(("depth", f"{s.log}: {pixels} depth pixels in {s.depth_out_of_range_frames} of {s.frames} "
                                    f"frames lay beyond the depth video's range and were clipped{deepest}; {fix} "
                                    f"(or --depth-format float32) to keep them"))
-        notes.extend(("note", f"{s.log}: {note}") for note in getattr(s, "clock_notes", []))
+        notes.extend(("note", f"{s.log}: {note}") for note in s.clock_notes)
         notes.extend(("skipped topic", f"{s.log}: {topic} is not mapped and cannot be decoded ({why})")
-                     for topic, why in getattr(s, "skipped_topics", {}).items())
+                     for topic, why in s.skipped_topics.items())
         notes.extend(("note", f"{s.log}: {n} messages on {topic} had stamps running backwards; reordered")
                      for topic, n in s.reordered.items())
     notes.extend(("failed", f"{path}: {err}") for path, err in failed.items())

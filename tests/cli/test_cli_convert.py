@@ -111,3 +111,85 @@ def test_skip_bad_lists_every_failed_log_by_its_path(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     failed = [line for line in result.output.splitlines() if line.startswith("failed: ")]
     assert [line.split(": ")[1] for line in failed] == [str(p) for p in bad]
+
+
+def _summary_of(out: Path) -> dict:
+    """The log's summary as recorded in the dataset's meta/travdata.json."""
+    from travdata.io.convert_many import read_provenance
+
+    (summary,) = read_provenance(out)["logs"]
+    return summary
+
+
+def _note_lines(output: str, kind: str) -> list[str]:
+    return [line for line in output.splitlines() if line.startswith(f"{kind}: ")]
+
+
+def test_summary_reports_clipped_depth_and_the_range_that_fits(tmp_path: Path) -> None:
+    log = write_sample_log(tmp_path / "s.mcap", "mcap", SampleLogSpec(duration_s=2.0))  # depth 1.0 m to ~1.8 m
+    out = tmp_path / "ds"
+    result = runner.invoke(app, ["convert", "logs", str(log), "--out", str(out), "--depth-max-m", "1.2"])
+    assert result.exit_code == 0, result.output
+    recorded = _summary_of(out)
+    assert recorded["depth_out_of_range_pixels"] > 0 and recorded["suggested_depth_max_m"] >= 1.2
+    (line,) = _note_lines(result.output, "depth")
+    assert line.startswith("depth: s.mcap: ")
+    assert f"{recorded['depth_out_of_range_pixels']} depth pixels in {recorded['depth_out_of_range_frames']} " in line
+    assert f"--depth-max-m {recorded['suggested_depth_max_m']:g}" in line
+
+
+def test_summary_is_silent_about_depth_that_fits(tmp_path: Path) -> None:
+    log = write_sample_log(tmp_path / "s.mcap", "mcap", SampleLogSpec(duration_s=2.0))
+    result = runner.invoke(app, ["convert", "logs", str(log), "--out", str(tmp_path / "ds")])
+    assert result.exit_code == 0, result.output
+    assert _summary_of(tmp_path / "ds")["depth_out_of_range_pixels"] == 0
+    assert not _note_lines(result.output, "depth")
+
+
+def test_summary_says_which_clock_each_role_used(tmp_path: Path) -> None:
+    log = write_sample_log(tmp_path / "s.mcap", "mcap", SampleLogSpec(duration_s=2.0))
+    result = runner.invoke(app, ["convert", "logs", str(log), "--out", str(tmp_path / "ds")])
+    assert result.exit_code == 0, result.output
+    clock_by_role = _summary_of(tmp_path / "ds")["clock_by_role"]
+    (line,) = _note_lines(result.output, "clock")
+    assert clock_by_role["odometry"] == "header" and clock_by_role["command"] != "header"  # /cmd_vel has no header
+    for clock in set(clock_by_role.values()):
+        roles = ", ".join(r for r, c in clock_by_role.items() if c == clock)
+        assert f"{clock} for {roles}" in line
+
+
+def _with_protobuf_channel(src: Path, dst: Path, topic: str) -> Path:
+    """`src` copied with mcap's Writer plus one protobuf channel, which travdata cannot decode."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with src.open("rb") as stream, dst.open("wb") as sink:
+        reader = make_reader(stream)
+        writer = Writer(sink)
+        writer.start(profile=reader.get_header().profile, library="travdata tests")
+        schema = writer.register_schema("robot.Battery", "protobuf", b"\n\x0dbattery.proto")
+        extra = writer.register_channel(topic, "protobuf", schema)
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for sch, channel, message in reader.iter_messages(log_time_order=True):
+            if sch.id not in schemas:
+                schemas[sch.id] = writer.register_schema(sch.name, sch.encoding, sch.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                               schemas[sch.id], channel.metadata)
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
+            if channel.topic == "/odom":
+                writer.add_message(extra, message.log_time, b"\x08\x01", message.log_time)
+        writer.finish()
+    return dst
+
+
+def test_summary_lists_unmapped_topics_it_could_not_decode(tmp_path: Path) -> None:
+    plain = write_sample_log(tmp_path / "plain.mcap", "mcap", SampleLogSpec(duration_s=2.0))
+    log = _with_protobuf_channel(plain, tmp_path / "robot.mcap", "/battery[state]")
+    result = runner.invoke(app, ["convert", "logs", str(log), "--out", str(tmp_path / "ds")])
+    assert result.exit_code == 0, result.output
+    skipped = _summary_of(tmp_path / "ds")["skipped_topics"]
+    assert list(skipped) == ["/battery[state]"]
+    (line,) = _note_lines(result.output, "skipped topic")
+    assert line.startswith("skipped topic: robot.mcap: /battery[state] ") and skipped["/battery[state]"] in line
