@@ -131,8 +131,15 @@ def convert_logs_command(
     from travdata.io.mapping import load_mapping
     from travdata.io.open_log import group_logs
 
-    # Every option and the mapping are checked before a log is opened.
-    options = ConvertOptions(fps=fps, depth=DepthStorage(DepthFormat(depth_format).value, depth_max_m))
+    # Every option and the mapping are checked before a log is opened; a refused value names its option.
+    try:
+        depth = DepthStorage(DepthFormat(depth_format).value, depth_max_m)
+    except ConfigError as exc:
+        raise ConfigError(f"--depth-max-m {depth_max_m:g}: {exc}") from None
+    try:
+        options = ConvertOptions(fps=fps, depth=depth)
+    except ConfigError as exc:
+        raise ConfigError(f"--fps {fps:g}: {exc}") from None
     topic_mapping = load_mapping(Preset(preset).value, mapping)
     if time_source is not None:
         topic_mapping = replace(topic_mapping, time_source=TimeSource(time_source).value)

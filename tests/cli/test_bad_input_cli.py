@@ -90,6 +90,27 @@ def test_bad_benchmark_config_is_one_line_naming_it(tmp_path: Path, capsys, monk
 
 
 @pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (["--fps", "0"], ("--fps 0", "above 0")),
+        (["--fps", "nan"], ("--fps nan", "finite")),
+        (["--fps", "inf"], ("--fps inf", "finite")),
+        (["--fps", "1000"], ("--fps 1000", "lower --fps")),
+        (["--fps", "2.5"], ("--fps 2.5", "use 2 or 3")),
+        (["--depth-max-m", "0"], ("--depth-max-m 0", "above 0")),
+        (["--depth-max-m", "nan"], ("--depth-max-m nan", "finite")),
+        (["--depth-max-m", "-1"], ("--depth-max-m -1", "above 0")),
+    ],
+)
+def test_bad_convert_value_is_one_line_before_the_logs_are_opened(tmp_path: Path, capsys, monkeypatch,
+                                                                  args: list[str], fragments: tuple[str, ...]) -> None:
+    outcome = run_cli(["convert", "logs", tmp_path / "missing.mcap", "--out", tmp_path / "ds", *args],
+                      capsys, monkeypatch)
+    assert_one_line_error(outcome, *fragments)
+    assert tree_state(tmp_path) == {str(tmp_path): None}
+
+
+@pytest.mark.parametrize(
     ("args", "option"),
     [
         (["--workers", "0"], "--workers"),
