@@ -84,6 +84,7 @@ DAMAGE = {
     "truncated episodes": (lambda r: _truncate(r / "meta/episodes/chunk-000/file-000.parquet"),
                            ["meta/episodes/chunk-000/file-000.parquet", "not a readable parquet file"]),
     "no video": (lambda r: (r / VIDEO).unlink(), [str(VIDEO), "is missing"]),
+    "truncated video": (lambda r: _truncate(r / VIDEO), [str(VIDEO), "(truncated?)"]),
     "NaN velocity": (_nan_velocity,
                      ["'observation.velocity'", "NaN or infinite in 1 of 10 frames", "episode 0, frame 3"]),
 }
@@ -97,6 +98,21 @@ def test_damaged_dataset_is_one_line_naming_it(dataset: Path, tmp_path: Path, ca
     before = tree_state(tmp_path)
     outcome = run_cli(_relabel(dataset, out), capsys, monkeypatch)
     assert_one_line_error(outcome, str(dataset), *fragments)
+    assert tree_state(tmp_path) == before
+
+
+def test_a_truncated_video_is_one_line_from_a_real_process(dataset: Path, tmp_path: Path):
+    """As a subprocess, so that libav's own notes (written to the process's stderr by C code) would show."""
+    import subprocess
+    import sys
+
+    _truncate(dataset / VIDEO)
+    before = tree_state(tmp_path)
+    done = subprocess.run([sys.executable, "-m", "travdata.cli.app", *_relabel(dataset, tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert lines[0].startswith("error: ") and str(VIDEO) in lines[0] and str(dataset) in lines[0]
     assert tree_state(tmp_path) == before
 
 

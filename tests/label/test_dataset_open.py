@@ -53,8 +53,10 @@ DAMAGE = {
     "no data": (lambda r: (r / DATA).unlink(), "data/ holds no parquet file"),
     "truncated episodes": (lambda r: _truncate(r / EPISODES), f"{EPISODES} is not a readable parquet file"),
     "no tasks": (lambda r: (r / "meta/tasks.parquet").unlink(), "meta/tasks.parquet is missing"),
-    "no video": (lambda r: (r / VIDEO).unlink(), f"{VIDEO} (episode 0's observation.images.rgb video) is missing"),
-    "empty video": (lambda r: (r / VIDEO).write_bytes(b""), f"{VIDEO} (episode 0's observation.images.rgb video) is"),
+    "no video": (lambda r: (r / VIDEO).unlink(), f"{VIDEO} (the observation.images.rgb video) is missing"),
+    "empty video": (lambda r: (r / VIDEO).write_bytes(b""), f"{VIDEO} (the observation.images.rgb video) is empty"),
+    "truncated video": (lambda r: _truncate(r / VIDEO), "ends at 2.40 s but its episodes need 4.80 s"),
+    "not a video": (lambda r: (r / VIDEO).write_text("hello"), "is not a readable video"),
 }
 
 

@@ -7,8 +7,8 @@ traceback. So every open of a local dataset in travdata goes through `open_local
 
 * checks the folder first (`check_local_dataset`): meta/info.json readable and v3.0, the episode, task and data
   parquet files present and readable (footers read, so a truncated file is caught), the frame count in agreement,
-  and every data and video file an episode names present; each problem is one TravdataError naming the dataset
-  and the file;
+  and every data and video file an episode names present (videos read to their last packet); each problem is
+  one TravdataError naming the dataset and the file;
 * opens it with the Hub switched off (`hub_offline`), so a check this module lacks still ends in an error and
   never in a download; and
 * opens depth in the unit the dataset stores it in unless asked otherwise, so the statistics LeRobot holds in
@@ -132,8 +132,9 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
 
     Raises DatasetFileError (one line naming the dataset and the file) for: no folder or no meta/info.json,
     info.json unreadable or not v3, no episodes, a missing or unreadable (e.g. truncated) parquet file, a frame
-    count that disagrees with info.json, and a data or video file that an episode names but that is missing
-    or empty. Reads parquet footers and the episode table only, never frames.
+    count that disagrees with info.json, and a data or video file that an episode names but that is missing,
+    empty or (videos) unreadable or shorter than its episodes. Reads parquet footers, the episode table and the
+    videos' packets (one read of each file, no decoding), never frames.
     """
     import pyarrow.parquet as pq
 
@@ -158,8 +159,9 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
     video_keys = [k for k, f in info["features"].items() if f.get("dtype") == "video"]
     wanted = ["episode_index", "data/chunk_index", "data/file_index"]
     if check_videos:
-        wanted += [f"videos/{k}/{part}" for k in video_keys for part in ("chunk_index", "file_index")]
+        wanted += [f"videos/{k}/{part}" for k in video_keys for part in ("chunk_index", "file_index", "to_timestamp")]
     episodes = 0
+    videos: dict[Path, tuple[float, str]] = {}  # video file -> (latest episode end in it, first episode's name)
     for path in episode_files:
         _parquet_rows(root, path)
         try:
@@ -170,15 +172,18 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
             ) from exc
         episodes += table.num_rows
         for row in table.to_pylist():
-            _check_named_file(root, info["data_path"], row, "data", {}, f"episode {row['episode_index']}'s data")
+            _check_named_file(root, info["data_path"], row, "data", {}, f"episode {row['episode_index']}'s data",
+                              videos)
             for key in video_keys if check_videos else ():
                 _check_named_file(root, info.get("video_path") or "", row, f"videos/{key}", {"video_key": key},
-                                  f"episode {row['episode_index']}'s {key} video")
+                                  f"the {key} video", videos)
     if episodes != info["total_episodes"]:
         raise DatasetFileError(
             f"dataset {root}: meta/episodes/ lists {episodes} episodes but meta/info.json says "
             f"{info['total_episodes']}"
         )
+    for path, (end_s, what) in videos.items():
+        _check_video(root, path, what, end_s, float(info["fps"]))
     return info
 
 
@@ -223,7 +228,9 @@ def _parquet_rows(root: Path, path: Path) -> int:
         raise DatasetFileError(f"dataset {root}: {rel} is not a readable parquet file (truncated?): {exc}") from exc
 
 
-def _check_named_file(root: Path, template: str, row: dict, prefix: str, extra: dict, what: str) -> None:
+def _check_named_file(
+    root: Path, template: str, row: dict, prefix: str, extra: dict, what: str, videos: dict[Path, tuple[float, str]]
+) -> None:
     chunk, index = row.get(f"{prefix}/chunk_index"), row.get(f"{prefix}/file_index")
     if chunk is None or index is None:
         raise DatasetFileError(f"dataset {root}: meta/episodes/ does not say where {what} is stored")
@@ -236,6 +243,44 @@ def _check_named_file(root: Path, template: str, row: dict, prefix: str, extra: 
         raise DatasetFileError(f"dataset {root}: {rel} ({what}) is missing")
     if path.stat().st_size == 0:
         raise DatasetFileError(f"dataset {root}: {rel} ({what}) is empty")
+    if prefix.startswith("videos/"):
+        end_s = float(row.get(f"{prefix}/to_timestamp") or 0.0)
+        videos[path] = (max(end_s, videos[path][0]), videos[path][1]) if path in videos else (end_s, what)
+
+
+def _check_video(root: Path, path: Path, what: str, end_s: float, fps: float) -> None:
+    """Read the file's packets (no decoding) and require them to reach `end_s`, the last episode's end in it.
+
+    A truncated MP4 fails either way: without its index (written last) it does not open; with the index in
+    front (faststart) its packets stop early. Costs one read of the file, far less than decoding it.
+    """
+    import av
+    import av.logging
+
+    rel = path.relative_to(root)
+    level = av.logging.get_level()
+    # libav would print its own notes on a damaged file ("partial file") beside travdata's one line: silence
+    # it for the check. PyAV cannot report whether libav's printer was on, so a None level stays silent after.
+    av.logging.set_level(None)
+    try:
+        with av.open(str(path)) as container:
+            if not container.streams.video:
+                raise DatasetFileError(f"dataset {root}: {rel} ({what}) holds no video stream")
+            stream = container.streams.video[0]
+            reached_s = 0.0
+            for packet in container.demux(stream):
+                if packet.size and packet.pts is not None:
+                    reached_s = max(reached_s, float((packet.pts + (packet.duration or 0)) * stream.time_base))
+    except (av.FFmpegError, OSError, ValueError) as exc:
+        raise DatasetFileError(f"dataset {root}: {rel} ({what}) is not a readable video (truncated?): {exc}") from exc
+    finally:
+        if level is not None:
+            av.logging.set_level(level)
+    if reached_s < end_s - 0.5 / fps:
+        raise DatasetFileError(
+            f"dataset {root}: {rel} ({what}) ends at {reached_s:.2f} s but its episodes need {end_s:.2f} s "
+            "(truncated?)"
+        )
 
 
 __all__ = [
