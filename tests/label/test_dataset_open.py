@@ -124,3 +124,14 @@ def test_an_intact_dataset_opens_with_depth_stats_in_the_stored_unit(dataset_roo
     assert ds.meta.total_frames == 48
     assert ds.meta.stats["action"]["max"].tolist() == stored["action"]["max"]
     assert no_network == []
+
+
+def test_numeric_readers_do_not_read_videos_but_need_them_present(dataset_root, tmp_path, no_network):
+    root = tmp_path / "ds"
+    shutil.copytree(dataset_root, root)
+    _truncate(root / VIDEO)
+    assert open_local_dataset(root, check_videos=False).meta.total_episodes == 2
+    (root / VIDEO).unlink()
+    with pytest.raises(DatasetFileError, match="is missing"):
+        open_local_dataset(root, check_videos=False)
+    assert no_network == []

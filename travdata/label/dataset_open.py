@@ -133,8 +133,8 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
     Raises DatasetFileError (one line naming the dataset and the file) for: no folder or no meta/info.json,
     info.json unreadable or not v3, no episodes, a missing or unreadable (e.g. truncated) parquet file, a frame
     count that disagrees with info.json, and a data or video file that an episode names but that is missing,
-    empty or (videos) unreadable or shorter than its episodes. Reads parquet footers, the episode table and the
-    videos' packets (one read of each file, no decoding), never frames.
+    empty or (videos, with `check_videos`) unreadable or shorter than its episodes. Reads parquet footers, the
+    episode table and, with `check_videos`, the videos' packets (one read of each file, no decoding); never frames.
     """
     import pyarrow.parquet as pq
 
@@ -158,8 +158,7 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
         )
     video_keys = [k for k, f in info["features"].items() if f.get("dtype") == "video"]
     wanted = ["episode_index", "data/chunk_index", "data/file_index"]
-    if check_videos:
-        wanted += [f"videos/{k}/{part}" for k in video_keys for part in ("chunk_index", "file_index", "to_timestamp")]
+    wanted += [f"videos/{k}/{part}" for k in video_keys for part in ("chunk_index", "file_index", "to_timestamp")]
     episodes = 0
     videos: dict[Path, tuple[float, str]] = {}  # video file -> (latest episode end in it, first episode's name)
     for path in episode_files:
@@ -174,7 +173,7 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
         for row in table.to_pylist():
             _check_named_file(root, info["data_path"], row, "data", {}, f"episode {row['episode_index']}'s data",
                               videos)
-            for key in video_keys if check_videos else ():
+            for key in video_keys:  # LeRobot goes to the Hub for a missing one even if no frame is read
                 _check_named_file(root, info.get("video_path") or "", row, f"videos/{key}", {"video_key": key},
                                   f"the {key} video", videos)
     if episodes != info["total_episodes"]:
@@ -182,7 +181,7 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
             f"dataset {root}: meta/episodes/ lists {episodes} episodes but meta/info.json says "
             f"{info['total_episodes']}"
         )
-    for path, (end_s, what) in videos.items():
+    for path, (end_s, what) in videos.items() if check_videos else ():
         _check_video(root, path, what, end_s, float(info["fps"]))
     return info
 
@@ -194,8 +193,8 @@ def open_local_dataset(root: str | Path, depth_unit: str | None = None, check_vi
         root: the dataset's root folder (holding meta/info.json).
         depth_unit: unit depth frames are returned in ('m' or 'mm'); None, the unit the dataset stores, keeps
             `dataset.meta.stats` equal to meta/stats.json (use None when writing a dataset from this one).
-        check_videos: also require every video file the episodes name (False for readers of numeric columns
-            only, which never decode a frame).
+        check_videos: also read every video file to its last packet (False for readers of numeric columns
+            only, which never decode a frame; the files must exist and be non-empty either way).
 
     Raises DatasetFileError naming the dataset and what is wrong; never downloads or writes into `root`.
     """

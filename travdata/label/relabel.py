@@ -157,8 +157,9 @@ def relabel_dataset(
     return RelabelReport(out, len(episode), int(np.unique(episode).size), time.perf_counter() - t0, record)
 
 
-open_dataset = open_local_dataset
-"""The one way travdata opens a local dataset (kept under this name for the label package's readers)."""
+def open_dataset(root: str | Path):
+    """A local dataset for reading its numeric columns (videos must exist but are not read), via open_local_dataset."""
+    return open_local_dataset(root, check_videos=False)
 
 
 def write_dataset_stats(root: Path, source: Path | None = None) -> None:
