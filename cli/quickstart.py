@@ -36,14 +36,15 @@ def quickstart(
     log = out / "train_human.mcap"
     spec = generate_scene("train", None, 0)
     console.rule("1/3 record a simulated run (training scene, human teleop stand-in)")
-    summary = record(log, scene=spec, demonstrator="human", seconds=seconds, fmt="mcap", seed=0,
-                     camera=CameraConfig(width=64, height=48))
+    camera = CameraConfig(width=64, height=48)
+    summary = record(log, scene=spec, demonstrator="human", seconds=seconds, fmt="mcap", seed=0, camera=camera)
     console.print(f"wrote {summary.path}: {summary.seconds:.1f} s, goals reached {summary.goals_reached}, "
                   f"pool time {summary.pool_time_s:.1f} s, collisions {summary.collision_count}")
     console.rule("2/3 convert it to a LeRobot v3.0 dataset")
+    # The depth video's range is the simulated camera's (10 m), so no depth is clipped.
     convert_logs_command(
         logs=[log], out=out / "dataset", preset="go1", mapping=None, fps=5.0, workers=1, executor="inline",
-        ray_address=None, depth_format="video", depth_max_m=8.19, time_source=None, skip_bad=False,
+        ray_address=None, depth_format="video", depth_max_m=camera.max_depth_m, time_source=None, skip_bad=False,
         overwrite=overwrite,
     )
     console.rule("3/3 draw the run over the scene")
