@@ -290,3 +290,14 @@ def test_import_overwrite_replaces_an_existing_file(tmp_path, capsys, monkeypatc
     assert outcome.exit_code == 0, outcome.stderr
     assert f"wrote {out}" in outcome.stdout  # the name as given, no markup interpreted
     assert load_estimator(out).estimator.provenance["imported_critic"] == str(critic)
+
+
+@pytest.mark.parametrize("which", ["--out", "--report"])
+def test_fit_refuses_an_existing_output_before_any_rollout(tmp_path, capsys, monkeypatch, which):
+    out, report = tmp_path / "fit[red].safetensors", tmp_path / "report.json"
+    (out if which == "--out" else report).write_text("older")
+    before = tree_state(tmp_path)
+    outcome = run_cli(["estimator", "fit", "--out", str(out), "--report", str(report), "--episodes", "1"],
+                      capsys, monkeypatch)
+    assert_one_line_error(outcome, f"{which} {out if which == '--out' else report} already exists")
+    assert tree_state(tmp_path) == before
