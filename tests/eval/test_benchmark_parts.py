@@ -137,15 +137,15 @@ def test_profile_overrides_refuse_unknown_fields() -> None:
 
 
 def test_config_file_is_validated(tmp_path: Path) -> None:
-    from travdata.eval.benchmark.config_file import load_overrides
+    from travdata.eval.benchmark.profile import config_overrides
 
     good = tmp_path / "good.yaml"
     good.write_text("online_steps: 50\nhidden: [16, 16]\n")
-    assert load_overrides(good) == {"online_steps": 50, "hidden": (16, 16)}
+    assert config_overrides(good) == {"online_steps": 50, "hidden": (16, 16)}
     bad = tmp_path / "bad.yaml"
     bad.write_text(json.dumps({"online_step": 50}))
     with pytest.raises(ConfigError, match="benchmark_config schema"):
-        load_overrides(bad)
+        config_overrides(bad)
 
 
 def test_cli_runs_as_a_real_subprocess_and_refuses_an_unknown_study(tmp_path: Path) -> None:
@@ -154,4 +154,5 @@ def test_cli_runs_as_a_real_subprocess_and_refuses_an_unknown_study(tmp_path: Pa
 
     cmd = [sys.executable, "-m", "travdata.cli.app", "benchmark", "methods", "--study", "nope", "--out", str(tmp_path)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
-    assert done.returncode == 2 and "unknown study 'nope'" in done.stderr
+    # --study is a choice: Typer refuses it before any work, naming the option and the value.
+    assert done.returncode == 2 and "'nope'" in done.stderr and "--study" in done.stderr
