@@ -255,3 +255,13 @@ def test_a_killed_relabels_staging_is_removed_by_the_next_one_and_a_running_ones
         (folder / "data").mkdir(parents=True)
     relabel_dataset(dataset_root, tmp_path / "out", load_estimator(estimator_path))
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([running.name, "out", estimator_path.name])
+
+
+def test_overwrite_never_replaces_a_dataset_that_holds_the_estimator_file(relabelled, tmp_path, dataset_root):
+    report, _, est_path = relabelled
+    out = tmp_path / "old"
+    shutil.copytree(report.out, out)
+    shutil.copyfile(est_path, out / "est.safetensors")
+    with pytest.raises(ConfigError, match="contains the input"):
+        relabel_dataset(dataset_root, out, load_estimator(out / "est.safetensors"), overwrite=True)
+    assert (out / "est.safetensors").read_bytes() == est_path.read_bytes()

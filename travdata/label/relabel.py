@@ -103,7 +103,8 @@ def relabel_dataset(
     from lerobot.datasets.dataset_tools import modify_features
 
     t0 = time.perf_counter()
-    check_output_dir(Path(out), inputs=[Path(src)], overwrite=overwrite, what="--out")
+    # The estimator file counts as an input too: --overwrite must not replace a dataset folder that holds it.
+    check_output_dir(Path(out), inputs=[Path(src), estimator.path], overwrite=overwrite, what="--out")
     src, out = Path(src).resolve(), Path(out).absolute()
     dataset = open_local_dataset(src)
     est = make_estimator(estimator.estimator, settings.inference, settings.passes, settings.seed)
