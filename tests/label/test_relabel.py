@@ -214,8 +214,9 @@ def test_output_must_be_new_and_apart_from_the_input(dataset_root, estimator_pat
         "same": dataset_root,
         "inside": dataset_root / "sub",
         "around": dataset_root.parent,
-        "exists": tmp_path,
+        "exists": tmp_path / "notes",
     }[where]
+    (tmp_path / "notes").mkdir()
     before = sorted(dataset_root.rglob("*"))
     with pytest.raises(ConfigError, match=message):
         relabel_dataset(dataset_root, out, load_estimator(estimator_path), overwrite=where != "exists")
