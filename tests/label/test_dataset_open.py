@@ -49,6 +49,7 @@ DAMAGE = {
     "info.json a list": (lambda r: (r / "meta/info.json").write_text("[]"), "not a JSON object"),
     "old format": (lambda r: _set_info(r, codebase_version="v2.1"), "LeRobot format v2.1"),
     "frame count": (lambda r: _set_info(r, total_frames=7), "says 7"),
+    "fps text": (lambda r: _set_info(r, fps="ten"), "fps is 'ten'"),
     "truncated data": (lambda r: _truncate(r / DATA), f"{DATA} is not a readable parquet file"),
     "no data": (lambda r: (r / DATA).unlink(), "data/ holds no parquet file"),
     "truncated episodes": (lambda r: _truncate(r / EPISODES), f"{EPISODES} is not a readable parquet file"),

@@ -19,6 +19,7 @@ traceback. So every open of a local dataset in travdata goes through `open_local
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -97,6 +98,9 @@ def read_info(root: Path) -> dict[str, Any]:
         )
     if not isinstance(info["features"], dict) or not all(isinstance(f, dict) for f in info["features"].values()):
         raise DatasetFileError(f"dataset {root}: meta/info.json 'features' is not an object of feature objects")
+    fps = info["fps"]
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not math.isfinite(fps) or fps <= 0:
+        raise DatasetFileError(f"dataset {root}: meta/info.json fps is {fps!r}, not a positive frame rate")
     for key in ("total_episodes", "total_frames", "total_tasks"):
         if key in info and (not isinstance(info[key], int) or isinstance(info[key], bool) or info[key] < 0):
             raise DatasetFileError(f"dataset {root}: meta/info.json {key} is {info[key]!r}, not a count")
@@ -160,7 +164,7 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
     wanted = ["episode_index", "data/chunk_index", "data/file_index"]
     wanted += [f"videos/{k}/{part}" for k in video_keys for part in ("chunk_index", "file_index", "to_timestamp")]
     episodes = 0
-    videos: dict[Path, tuple[float, str]] = {}  # video file -> (latest episode end in it, first episode's name)
+    videos: dict[Path, tuple[float, str]] = {}  # video file -> (latest episode end in it, what it is)
     for path in episode_files:
         _parquet_rows(root, path)
         try:
