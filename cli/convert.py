@@ -7,6 +7,7 @@ from enum import StrEnum
 from pathlib import Path
 
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
@@ -77,25 +78,48 @@ FOLDER_FORMATS = (LogFormat.ROSBAG2, LogFormat.ROSBAG2_MCAP)
 @app.command("inspect")
 def inspect_logs(
     logs: list[Path] = typer.Argument(..., help="Log files or folders (.bag, .mcap, .db3, rosbag2 folder, folder of split bags)."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object per log (a JSON list) instead of tables."),
 ) -> None:
-    """Print each topic's message type, count, rate, first and last time."""
-    from travdata.io.open_log import group_logs, open_log
+    """Print each topic's message type, count, rate, size, serialisation, image encoding, first and last time.
+
+    Topics travdata cannot decode (protobuf or json channels, a missing or empty message definition) are marked;
+    `convert logs` skips them unless the mapping names them.
+    """
+    import json
+
+    from travdata.io.log_inventory import inventory
+    from travdata.io.open_log import group_logs
     from travdata.io.timefmt import format_time_ns
 
-    for log in group_logs(logs):
-        with open_log(log) as reader:
-            topics = reader.topics(with_times=True)
-            table = Table(title=f"{log.name} — {reader.format_name}", title_justify="left")  # plain: console
-            for col in ("topic", "type", "count", "rate (Hz)", "first (s)", "last (s)"):
-                table.add_column(col, justify="left" if col in ("topic", "type") else "right")
-            for info in topics.values():
-                rate = f"{info.rate_hz:.1f}" if info.rate_hz else "-"
-                table.add_row(info.name, info.msgtype, str(info.count), rate, _secs(info.first_ns),
-                              _secs(info.last_ns))
-            console.print(table)
-            starts = [i.first_ns for i in topics.values() if i.first_ns is not None]
-            if starts:
-                console.print(f"  starts {format_time_ns(min(starts))}")
+    inventories = [inventory(log) for log in group_logs(logs)]
+    if as_json:
+        typer.echo(json.dumps([inv.to_json() for inv in inventories], indent=2))
+        return
+    for inv in inventories:
+        # plain text (console has markup off); light borders so a wide topic table still fits 140 columns
+        table = Table(title=f"{inv.log} — {inv.format_name}", title_justify="left", box=box.SIMPLE_HEAD)
+        starts = [t.first_ns for t in inv.topics if t.first_ns is not None]
+        start_ns = min(starts) if starts else None
+        columns = ("topic", "type", "count", "Hz", "MB", "wire", "image", "first (+s)", "last (+s)")
+        for col in columns:
+            # topic and type never wrap or truncate (grep-able); the other columns give way
+            keep_whole = col in ("topic", "type")
+            numeric = col in ("count", "Hz", "MB", "first (+s)", "last (+s)")
+            table.add_column(col, justify="right" if numeric else "left", no_wrap=keep_whole,
+                             overflow="ignore" if keep_whole else "fold")
+        for t in inv.topics:
+            table.add_row(
+                t.topic, t.msgtype, str(t.count), f"{t.rate_hz:.1f}" if t.rate_hz else "-",
+                "-" if t.total_bytes is None else f"{t.total_bytes / 1e6:.2f}", t.serialization or "-",
+                t.image_encoding or "-", _since(t.first_ns, start_ns), _since(t.last_ns, start_ns),
+            )
+        console.print(table)
+        if start_ns is not None:
+            console.print(f"  starts {format_time_ns(start_ns)} (first/last count from here; wire: how the log "
+                          "serialises the topic; image: pixel encoding or compression of the first message)")
+        for t in inv.topics:
+            if t.unreadable:
+                console.print(f"  not decodable, skipped unless mapped: {t.topic} ({t.unreadable})")
 
 
 @app.command("logs")
@@ -172,8 +196,8 @@ def convert_logs_command(
     _print_summary(result)
 
 
-def _secs(t_ns: int | None) -> str:
-    return "-" if t_ns is None else f"{t_ns / 1e9:.3f}"
+def _since(t_ns: int | None, start_ns: int | None) -> str:
+    return "-" if t_ns is None or start_ns is None else f"{(t_ns - start_ns) / 1e9:.3f}"
 
 
 def _print_summary(result) -> None:

@@ -7,6 +7,7 @@ converts. A mapped topic whose definition is broken: exit 2, one line naming fil
 
 from __future__ import annotations
 
+import json
 import math
 import sqlite3
 from pathlib import Path
@@ -142,6 +143,11 @@ def test_inspect_lists_an_undecodable_channel(tmp_path: Path, capsys: pytest.Cap
     outcome = run_cli(["convert", "inspect", str(log)], capsys, monkeypatch)
     assert outcome.exit_code == 0, outcome.stderr
     assert EXTRA in outcome.stdout and "/odom" in outcome.stdout
+    assert f"not decodable, skipped unless mapped: {EXTRA}" in outcome.stdout
+    outcome = run_cli(["convert", "inspect", "--json", str(log)], capsys, monkeypatch)
+    topics = {t["topic"]: t for t in json.loads(outcome.stdout)[0]["topics"]}
+    assert topics[EXTRA]["serialization"] == "protobuf" and topics[EXTRA]["unreadable"]
+    assert topics["/odom"]["unreadable"] is None and topics["/odom"]["serialization"] == "cdr"
 
 
 def test_mapped_topic_with_a_broken_definition_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -37,6 +38,29 @@ def test_inspect_lists_topics_with_rates(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "/odom" in result.output and "nav_msgs/msg/Odometry" in result.output and "50.0" in result.output
     assert "s[bold].bag" in result.output  # the log's name as given, not read as markup
+
+
+@pytest.mark.parametrize(("compressed", "rgb", "depth"), [(False, "rgb8", "16UC1"),
+                                                            (True, "jpeg", "16UC1; compressedDepth png")])
+def test_inspect_json_gives_sizes_serialisation_and_image_encodings(tmp_path: Path, compressed: bool, rgb: str,
+                                                                   depth: str) -> None:
+    spec = SampleLogSpec(duration_s=2.0, compressed_images=compressed)
+    log = write_sample_log(tmp_path / "s.mcap", "mcap", spec)
+    result = runner.invoke(app, ["convert", "inspect", "--json", str(log)])
+    assert result.exit_code == 0, result.output
+    (inv,) = json.loads(result.output)
+    topics = {t["topic"]: t for t in inv["topics"]}
+    suffix = ("/compressed", "/compressedDepth") if compressed else ("", "")
+    assert topics["/camera/color/image_raw" + suffix[0]]["image_encoding"] == rgb
+    assert topics["/camera/depth/image_rect_raw" + suffix[1]]["image_encoding"] == depth
+    odom = topics["/odom"]
+    assert odom["image_encoding"] is None and odom["serialization"] == "cdr" and odom["unreadable"] is None
+    assert odom["count"] == 100 and odom["last_ns"] > odom["first_ns"]
+    # Each topic's bytes are the sum of its serialised messages: a raw image carries at least its pixels.
+    assert all(t["total_bytes"] > 0 for t in inv["topics"])
+    colour = topics["/camera/color/image_raw" + suffix[0]]
+    if not compressed:
+        assert colour["total_bytes"] >= colour["count"] * spec.width * spec.height * 3
 
 
 def test_sample_log_then_convert_prints_a_summary_with_names_as_given(tmp_path: Path) -> None:
