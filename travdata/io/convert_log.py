@@ -23,7 +23,7 @@ from travdata.io.convert_plan import (
     resolve_topics,
     skipped_topics,
 )
-from travdata.io.dataset_features import DepthStorage, array_bytes_per_frame, lerobot_features
+from travdata.io.dataset_features import DepthStorage, buffered_bytes_per_frame, lerobot_features
 from travdata.io.decode import DecodeError, decoder_for
 from travdata.io.features import DEPTH, RGB
 from travdata.io.mapping import TopicMapping
@@ -33,11 +33,15 @@ from travdata.io.timefmt import format_time_ns
 TASK = "navigate to the goal"
 MAX_FPS = 240
 """Highest frame rate a converted dataset can have: LeRobot's colour video codec (SVT-AV1) refuses more."""
-ARRAY_EPISODE_BYTES = 24 * 2**20
-"""Array (non-video) feature bytes one LeRobot episode may hold. LeRobot's writer keeps a whole episode in
-memory and converts it at save time with about 16 copies' worth of transient memory (stacking, statistics,
-the Arrow table and its fingerprint), so float32 depth at 640x480 would cost about 20 MB per frame. Longer
-runs of frames are written as several consecutive episodes (LogSummary.episode_continues says which)."""
+EPISODE_BUFFER_BYTES = 32 * 2**20
+"""Bytes of buffered features (dataset_features.buffered_bytes_per_frame) one LeRobot episode may hold.
+
+LeRobot's writer keeps an episode's array and image features in memory until `save_episode`, then builds its
+table with several transient copies (about 4.5 times the raw bytes for float32 depth images, measured with
+bench/convert_memory.py), so a long run of float32 depth at 640x480 (1.2 MB a frame) would grow without
+bound. Runs longer than this budget are written as consecutive episodes of equal length
+(LogSummary.episode_continues marks them); with the depth video only small vectors are buffered, so the
+budget is about 160000 frames."""
 
 
 @dataclass(frozen=True)
@@ -87,7 +91,7 @@ class LogSummary:
     features: list[str] = field(default_factory=list)
     episode_continues: list[bool] = field(default_factory=list)
     """Per episode: True when it continues the previous one without a gap (a run longer than LeRobot's
-    writer can hold in memory, split; see ARRAY_EPISODE_BYTES)."""
+    writer can hold in memory, split; see EPISODE_BUFFER_BYTES)."""
     depth_out_of_range_pixels: int = 0
     """Pixels beyond the depth video's range [0, max_m] in kept frames, stored clipped to max_m."""
     depth_out_of_range_frames: int = 0
@@ -133,7 +137,7 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
                 "inspect`."
             )
         features = lerobot_features(samples.roles, options.depth)
-        episodes = split_for_writer(plan.episodes, array_bytes_per_frame(features))
+        episodes = split_for_writer(plan.episodes, buffered_bytes_per_frame(features), EPISODE_BUFFER_BYTES)
         depth = _write_dataset(reader, plan, episodes, features, options, out_dir, repo_id, on_message)
     return LogSummary(
         log=log.name,
@@ -161,14 +165,14 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     )
 
 
-def split_for_writer(episodes: list[tuple[int, int]], array_bytes: int,
-                     budget_bytes: int = ARRAY_EPISODE_BYTES) -> list[tuple[int, int, bool]]:
+def split_for_writer(episodes: list[tuple[int, int]], frame_bytes: int,
+                     budget_bytes: int = EPISODE_BUFFER_BYTES) -> list[tuple[int, int, bool]]:
     """Episodes as (start, stop, continues), runs too large for LeRobot's in-memory episode buffer split evenly.
 
-    `array_bytes` is the per-frame size of the array (non-video) features; video frames stream to the encoder
-    and do not count. `continues` is True for the second and later parts of a split run.
+    `frame_bytes` is what LeRobot's writer buffers per frame (dataset_features.buffered_bytes_per_frame).
+    `continues` is True for the second and later parts of a split run.
     """
-    cap = max(1, budget_bytes // array_bytes) if array_bytes else None
+    cap = max(1, budget_bytes // frame_bytes) if frame_bytes else None
     out: list[tuple[int, int, bool]] = []
     for start, stop in episodes:
         parts = 1 if cap is None else math.ceil((stop - start) / cap)
@@ -347,5 +351,5 @@ class _ImageFrames:
         self._cache[role][ordinal] = image
 
 
-__all__ = ["ARRAY_EPISODE_BYTES", "MAX_FPS", "TASK", "ConvertOptions", "DepthRange", "LogSummary", "convert_log",
+__all__ = ["EPISODE_BUFFER_BYTES", "MAX_FPS", "TASK", "ConvertOptions", "DepthRange", "LogSummary", "convert_log",
            "depth_encoder_config", "split_for_writer"]

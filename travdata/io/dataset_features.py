@@ -13,7 +13,9 @@ from travdata.io import features as F
 from travdata.io.convert_plan import RolePlan
 
 DEPTH_FORMATS = ("video", "float32")
-"""video: LeRobot's depth video (12-bit, lossless HEVC over a linear range, metres); float32: exact array."""
+"""video: LeRobot's depth video (12-bit, lossless HEVC over a linear range [0, max_m], metres); float32: exact
+float32 metres in LeRobot's depth-image form (one raw 32-bit TIFF per frame inside the parquet), loaded like the
+video as (1, H, W)."""
 
 
 @dataclass(frozen=True)
@@ -43,10 +45,23 @@ def _vec(names: list[str]) -> dict:
     return {"dtype": "float32", "shape": (len(names),), "names": names}
 
 
-def array_bytes_per_frame(features: dict[str, dict]) -> int:
-    """Bytes one frame of the non-video features takes in LeRobot's episode buffer (video frames stream)."""
-    return sum(int(np.prod(ft["shape"])) * np.dtype(ft["dtype"]).itemsize
-               for ft in features.values() if ft["dtype"] not in ("video", "image", "string"))
+DEPTH_IMAGE_DTYPE = "float32"
+"""Pixel type of the float32 depth format's images (LeRobot writes them as 32-bit float TIFF)."""
+
+
+def buffered_bytes_per_frame(features: dict[str, dict]) -> int:
+    """Bytes of one frame that LeRobot's writer holds in memory until the episode is saved.
+
+    Array features sit in its episode buffer; image features are written to files but read back whole into
+    the episode's table at save time; video frames stream to the encoder and do not count.
+    """
+    total = 0
+    for ft in features.values():
+        if ft["dtype"] == "image":
+            total += int(np.prod(ft["shape"])) * np.dtype(DEPTH_IMAGE_DTYPE).itemsize
+        elif ft["dtype"] not in ("video", "string"):
+            total += int(np.prod(ft["shape"])) * np.dtype(ft["dtype"]).itemsize
+    return total
 
 
 def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[str, dict]:
@@ -61,7 +76,11 @@ def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[st
             feats[F.DEPTH] = {"dtype": "video", "shape": (h, w, 1), "names": ["height", "width", "channels"],
                               "info": {"is_depth_map": True}}
         else:
-            feats[F.DEPTH] = {"dtype": "float32", "shape": (h, w, 1), "names": ["height", "width", "channels"]}
+            # LeRobot's own lossless depth image: float32 metres as a raw TIFF per frame, embedded in the
+            # parquet. Unlike a float32 array feature it streams to disk frame by frame, and its statistics
+            # have the (1, 1, 1) shape LeRobot requires of every observation.images.* feature.
+            feats[F.DEPTH] = {"dtype": "image", "shape": (h, w, 1), "names": ["height", "width", "channels"],
+                              "info": {"is_depth_map": True}}
     if "odometry" in plans:
         feats[F.VELOCITY] = _vec(["vx", "vy", "yaw_rate"])
         feats[F.POSE] = _vec(["x", "y", "yaw"])
@@ -90,4 +109,4 @@ def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[st
     return feats
 
 
-__all__ = ["DEPTH_FORMATS", "DepthStorage", "array_bytes_per_frame", "lerobot_features"]
+__all__ = ["DEPTH_FORMATS", "DepthStorage", "buffered_bytes_per_frame", "lerobot_features"]
