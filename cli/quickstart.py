@@ -37,7 +37,8 @@ def quickstart(
     spec = generate_scene("train", None, 0)
     console.rule("1/3 record a simulated run (training scene, human teleop stand-in)")
     camera = CameraConfig(width=64, height=48)
-    summary = record(log, scene=spec, demonstrator="human", seconds=seconds, fmt="mcap", seed=0, camera=camera)
+    summary = record(log, scene=spec, demonstrator="human", seconds=seconds, fmt="mcap", seed=0, camera=camera,
+                     overwrite=overwrite)
     console.print(f"wrote {summary.path}: {summary.seconds:.1f} s, goals reached {summary.goals_reached}, "
                   f"pool time {summary.pool_time_s:.1f} s, collisions {summary.collision_count}")
     console.rule("2/3 convert it to a LeRobot v3.0 dataset")

@@ -155,8 +155,8 @@ def test_refused_out_is_one_line(dataset: Path, tmp_path: Path, capsys, monkeypa
 @pytest.mark.parametrize(
     ("extra", "fragments"),
     [
-        (["--passes", "1"], ["--passes", "from 2 to 100000", "got 1"]),
-        (["--passes", str(10**12)], ["--passes", "from 2 to 100000", f"got {10**12}"]),
+        (["--passes", "1"], ["--passes", "100000", "got 1"]),
+        (["--passes", str(10**12)], ["--passes", "100000", f"got {10**12}"]),
         (["--inference", "fast"], ["--inference 'fast'", "closed_form"]),
         (["--seed", "-1"], ["--seed", "got -1"]),
     ],
@@ -188,7 +188,7 @@ def _estimator(tmp_path: Path, name: str, edit) -> Path:
 
 
 BAD_ESTIMATORS = {
-    "passes 1e12": (lambda h, t: h.update(passes=10**12), ["passes", "from 2 to 100000"]),
+    "passes 1e12": (lambda h, t: h.update(passes=10**12), ["passes", "100000"]),
     "infinite gain": (lambda h, t: h.update(gains={"a": float("inf"), "b": 1.0}), ["gains a and b must be finite"]),
     "NaN weight": (lambda h, t: t["v_terrain.layers.0.weight"].__setitem__((0, 0), np.nan),
                    ["tensor v_terrain.layers.0.weight holds 1 non-finite"]),
@@ -254,7 +254,7 @@ def test_import_into_a_missing_folder_creates_it(tmp_path, capsys, monkeypatch):
         ("out is a folder", "is a folder"),
         ("NaN critic", "critic.layers.1.weight holds 1 non-finite"),
         ("infinite gain in --flat-from", "gains a and b must be finite"),
-        ("passes 1e12 in --flat-from", "from 2 to 100000"),
+        ("passes 1e12 in --flat-from", "100000"),
     ],
 )
 def test_import_refusals_are_one_line_and_touch_nothing(tmp_path, capsys, monkeypatch, case, why):

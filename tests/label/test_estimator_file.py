@@ -56,7 +56,7 @@ def _rewrite_header(path, edit):
             r"shape \(32, 40\).*expects \(32, 47\)",
         ),
         (lambda h, t: h.update(gains={"a": float("inf"), "b": 2.0}), r"gains a and b must be finite"),
-        (lambda h, t: h.update(passes=10**12), r"passes .* from 2 to 100000, got 1000000000000"),
+        (lambda h, t: h.update(passes=10**12), r"passes: 1000000000000 is greater than the maximum of 100000"),
         (lambda h, t: t["v_terrain.layers.1.weight"].__setitem__((0, 0), np.nan), r"v_terrain.layers.1.weight holds"),
         (lambda h, t: t["v_flat.layers.0.bias"].__setitem__(0, -np.inf), r"tensor v_flat.layers.0.bias holds 1 "),
     ],

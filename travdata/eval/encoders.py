@@ -28,6 +28,7 @@ from torch.nn import functional as F
 
 from travdata.errors import ConfigError, FeatureSpecError
 from travdata.eval.agents.errors import CheckpointError
+from travdata.label.dataset_open import open_local_dataset
 
 ARTIFACT_KIND = "travdata.encoder/1"
 """Tag stored in an encoder artifact's safetensors metadata."""
@@ -280,9 +281,8 @@ def read_frames(repo_id: str, root: Path, key: str) -> np.ndarray:
     Returns (N, H, W, 3) uint8 for colour, (N, H, W) float32 metres for depth (LeRobot itself returns
     millimetres unless asked for metres). Decoding is slow; go through `EmbeddingCache` so it happens once.
     """
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    dataset = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
+    # Checked first and opened offline: a damaged local dataset is one line, never a Hugging Face Hub request.
+    dataset = open_local_dataset(root, depth_unit="m")
     if key not in dataset.features:
         raise FeatureSpecError(f"{root}: dataset has no feature {key!r}; it has {sorted(dataset.features)}")
     frames = []

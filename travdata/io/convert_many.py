@@ -90,7 +90,9 @@ def _convert_one(index: int, log: LogFiles, mapping: TopicMapping, options: Conv
         return index, summary, None
     except TravdataError as exc:
         shutil.rmtree(part_dir, ignore_errors=True)
-        cause = f" ({type(exc.__cause__).__name__}: {exc.__cause__})" if exc.__cause__ else ""
+        # The cause is added only when the message does not already say it (decode errors are quoted in full).
+        said = exc.__cause__ is None or str(exc.__cause__) in str(exc)
+        cause = "" if said else f" ({type(exc.__cause__).__name__}: {exc.__cause__})"
         return index, None, type(exc)(f"{exc}{cause}")
 
 

@@ -11,6 +11,7 @@ travdata follows the text (sigma), as the issue asks. Numpy only, so the baselin
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -77,9 +78,9 @@ class Gains:
     b: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (self.a > 0 and self.b > 0):
+        if not (math.isfinite(self.a) and math.isfinite(self.b) and self.a > 0 and self.b > 0):
             raise EstimatorError(
-                f"gains a and b must both be positive (paper, Eq. trav_eq), got a={self.a}, b={self.b}"
+                f"gains a and b must be finite and positive (paper, Eq. trav_eq), got a={self.a}, b={self.b}"
             )
 
 

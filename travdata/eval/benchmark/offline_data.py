@@ -85,6 +85,7 @@ def convert(out: Path, logs_dir: Path, source: str, profile: BenchmarkProfile) -
     """Convert the logs of `source` (see SOURCES) into one LeRobot dataset at out/DATASET (5 fps)."""
     from travdata.io.convert_log import ConvertOptions
     from travdata.io.convert_many import convert_logs, quiet_encoders
+    from travdata.io.dataset_features import DepthStorage
     from travdata.io.mapping import load_mapping
     from travdata.io.open_log import group_logs
 
@@ -92,9 +93,9 @@ def convert(out: Path, logs_dir: Path, source: str, profile: BenchmarkProfile) -
         raise ConfigError(f"unknown offline data source {source!r}; choose one of {sorted(SOURCES)}")
     paths = [logs_dir / e["name"] for e in log_plan(profile) if e["demonstrator"] in SOURCES[source]]
     quiet_encoders()
-    result = convert_logs(
-        group_logs(paths), out / DATASET, load_mapping("go1"), ConvertOptions(fps=5.0), workers=1, executor="inline"
-    )
+    # The depth video's range is the simulated camera's, so no recorded depth is clipped (8.19 m clipped 8-10 m).
+    options = ConvertOptions(fps=5.0, depth=DepthStorage(max_m=camera(profile).max_depth_m))
+    result = convert_logs(group_logs(paths), out / DATASET, load_mapping("go1"), options, workers=1, executor="inline")
     return {
         "frames": sum(s.frames for s in result.summaries),
         "episodes": sum(s.episodes for s in result.summaries),
@@ -205,7 +206,8 @@ class OfflineData:
         )[0]
 
     def dataset_key(self, source: str) -> dict:
-        return {"stage": "dataset", "version": 1, "logs": self.logs_key, "source": source}
+        # version 2: depth stored over the camera's 10 m range (version 1 clipped it at 8.19 m)
+        return {"stage": "dataset", "version": 2, "logs": self.logs_key, "source": source}
 
     def dataset(self, source: str) -> Path:
         logs = self.logs()

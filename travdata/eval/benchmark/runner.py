@@ -21,6 +21,7 @@ from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.benchmark.runs import RESULT_FILE, run_budget
 from travdata.eval.benchmark.store import StageStore, digest
 from travdata.eval.benchmark.studies import Cell, expand, study_cells
+from travdata.io.worker_pool import check_executor
 
 RESULTS_FILE = "results.json"
 REPORT_FILE = "report.md"
@@ -50,6 +51,10 @@ class BenchmarkConfig:
     stage_seed: int = 0
     """Seed of the depth planner and the recordings (shared by all runs)."""
     extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        # Refused here, before Stages 2-3 run, not when the runs are handed to the executor minutes later.
+        check_executor(self.executor, self.workers)
 
 
 def _git_commit() -> str | None:
