@@ -2,7 +2,9 @@
 
 Rewards r_goal, r_FoV and r_collision (no terrain term), as the paper's depth planner. The result is two
 artifacts: the learner checkpoint (actor, critics and the image trunk) and the frozen depth encoder
-phi_depth (a safetensors file) that every later planner embeds depth frames with.
+phi_depth (a safetensors file) that every later planner embeds depth frames with. Both come from the
+best-evaluated learning-curve chunk, not the last: SAC's evaluation return can fall late in training, and the
+depth planner's logs are demonstrations for Stage 3.
 """
 
 from __future__ import annotations
@@ -52,7 +54,26 @@ def stage_key(profile: BenchmarkProfile, seed: int) -> dict[str, Any]:
         "curve_episode_s",
     )
     # version 2: training in resumable chunks that end at the learning-curve points.
-    return {"stage": "depth_planner", "version": 2, "seed": seed, **{k: p[k] for k in fields}}
+    # version 3: the best-evaluated chunk's learner is kept, not the last.
+    return {
+        "stage": "depth_planner",
+        "version": 3,
+        "seed": seed,
+        "scene": scene_digest(),
+        **{k: p[k] for k in fields},
+    }
+
+
+def scene_digest() -> str:
+    """SHA-256 of the training scene's specs for the goal sequences Stage 2 trains and evaluates on.
+
+    In the key, so a change of the generated scene (layout, pool friction, goals) changes the stage.
+    """
+    from travdata.eval.benchmark.store import digest
+    from travdata.sim.scene import generate_scene
+
+    specs = {str(k): generate_scene(TRAIN_SCENE, None, k).to_dict() for k in sorted({*TRAIN_GOALS, 0})}
+    return digest(specs)
 
 
 def train_depth_planner(
@@ -67,14 +88,17 @@ def train_depth_planner(
 
     With `resume_dir`, the state after every learning-curve chunk is kept there, and a call that finds one
     continues from it (a long CPU run survives interruptions); the caller removes it once the stage is done.
-    Returns the learning curve (one dict per evaluation) for the stage marker.
+    Without `resume_dir` the state goes to a temporary folder (it also holds the best learner so far).
+    Returns the learning curve (one dict per evaluation) and which chunk was kept, for the stage marker.
     """
+    import tempfile
+
     import torch
 
     from travdata.eval.agents import MixedSampler, ReplayBuffer, sac
     from travdata.eval.agents.offline import PLANNER_STATE_DIM
     from travdata.eval.agents.sac_learner import SACLearner
-    from travdata.eval.benchmark.resume import load_state, train_in_chunks
+    from travdata.eval.benchmark.resume import best_chunk, load_best, load_state, train_in_chunks
     from travdata.eval.encoders import ImageStateEncoder, save_encoder
     from travdata.sim.planner_env import PlannerEnv
 
@@ -84,7 +108,9 @@ def train_depth_planner(
     learner: Any = SACLearner(trunk.obs_dim, 3, config, device, encoder=trunk)
     online = ReplayBuffer(trunk.obs_dim, 3, profile.depth_steps)
     curve: list[dict[str, float]] = []
-    state = load_state(resume_dir, device) if resume_dir is not None else None
+    scratch = tempfile.TemporaryDirectory(prefix="travdata-depth-") if resume_dir is None else None
+    ckpt = Path(resume_dir) if resume_dir is not None else Path(scratch.name) / "state"
+    state = load_state(ckpt, device)
     if state is not None:
         learner, online, curve = state["learner"], state["online"], state["curve"]
         trunk = learner.encoder
@@ -113,14 +139,25 @@ def train_depth_planner(
         seed=seed,
         curve=curve,
         start_chunk=start_chunk,
-        checkpoint=resume_dir,
+        checkpoint=ckpt,
+        keep_best=True,
     )
-    learner.save(out / PLANNER_DIR)
-    assert learner.encoder is not None
-    digest = save_encoder(out / DEPTH_ENCODER_FILE, learner.encoder.conv)
     env.close()
     eval_env.close()
-    return {"curve": curve, "depth_encoder_digest": digest}
+    best = load_best(ckpt, device)
+    best = learner if best is None else best
+    if scratch is not None:
+        scratch.cleanup()
+    best.save(out / PLANNER_DIR)
+    assert best.encoder is not None
+    digest = save_encoder(out / DEPTH_ENCODER_FILE, best.encoder.conv)
+    kept = best_chunk(curve)
+    return {
+        "curve": curve,
+        "kept_chunk": kept,
+        "kept_eval_return": curve[kept]["eval/return"],
+        "depth_encoder_digest": digest,
+    }
 
 
 class DepthPlannerPolicy:
@@ -138,4 +175,12 @@ class DepthPlannerPolicy:
         return self.learner.act(flat, deterministic=True) * self.max_delta
 
 
-__all__ = ["DEPTH_ENCODER_FILE", "PLANNER_DIR", "DepthPlannerPolicy", "depth_spec", "stage_key", "train_depth_planner"]
+__all__ = [
+    "DEPTH_ENCODER_FILE",
+    "PLANNER_DIR",
+    "DepthPlannerPolicy",
+    "depth_spec",
+    "scene_digest",
+    "stage_key",
+    "train_depth_planner",
+]
