@@ -97,6 +97,15 @@ class RobotState:
                 friction[leg] = float(mu[hit].min())
         return touching, friction
 
+    def foot_velocity_xy(self, data: mujoco.MjData) -> np.ndarray:
+        """Horizontal world-frame velocity (4, 2) of each foot sphere's centre, m/s (slip when in contact)."""
+        out = np.empty((4, 2))
+        vel = np.zeros(6)
+        for leg, foot in enumerate(self.feet):
+            mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_GEOM, int(foot), vel, 0)
+            out[leg] = vel[3:5]
+        return out
+
     def state_features(
         self, data: mujoco.MjData, command: Sequence[float], joint_targets: np.ndarray, gait_phase: float
     ) -> dict[str, np.ndarray]:

@@ -2,8 +2,11 @@
 
 Terms (paper, Sec. IV-A): command tracking (planar velocity and yaw rate, Gaussian kernels), following the
 gait reference (feet on the ground exactly when the gait clock says stance), base orientation (tilt), vertical
-base velocity, joint velocity and joint acceleration. As in legged_gym every weight is multiplied by the
-control period, so a return does not depend on the control rate. Arrays may carry any leading batch shape.
+base velocity, base shaking (roll and pitch rates), foot slip (feet sliding while they bear weight, the
+legged_gym ``feet_slip`` idea), joint velocity and joint acceleration. Slip and shaking are what low-friction
+ground does to a trot, so their weights decide how much the critic's return drops on pools. As in legged_gym
+every weight is multiplied by the control period, so a return does not depend on the control rate. Arrays may
+carry any leading batch shape.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ TERMS = (
     "orientation",
     "lin_vel_z",
     "ang_vel_xy",
+    "foot_slip",
     "joint_vel",
     "joint_acc",
 )
@@ -41,6 +45,8 @@ class LocomotionRewardConfig:
     """v_z^2 in (m/s)^2."""
     ang_vel_xy: float = -0.5
     """|w_xy|^2 in (rad/s)^2 (roll and pitch rates: base shaking, the paper's "stabilising the base")."""
+    foot_slip: float = -1.0
+    """Sum over feet in contact of |v_foot_xy|^2 in (m/s)^2."""
     joint_vel: float = -1e-4
     """|qdot|^2 in (rad/s)^2, summed over the 12 joints."""
     joint_acc: float = -2.5e-7
@@ -66,13 +72,15 @@ def reward_terms(
     joint_acceleration: np.ndarray,
     contact: np.ndarray,
     scheduled_stance: np.ndarray,
+    foot_velocity: np.ndarray,
     config: LocomotionRewardConfig | None = None,
 ) -> dict[str, np.ndarray]:
     """Each term's unweighted value, shape (...,), from body-frame quantities.
 
     velocity: (..., 3) body-frame linear velocity m/s; angular_velocity: (..., 3) body-frame rad/s;
     projected_gravity: (..., 3) unit gravity in the body frame; command: (..., 3) (vx, vy, yaw rate);
-    joint_velocity, joint_acceleration: (..., 12); contact, scheduled_stance: (..., 4) booleans per foot.
+    joint_velocity, joint_acceleration: (..., 12); contact, scheduled_stance: (..., 4) booleans per foot;
+    foot_velocity: (..., 4, 2) horizontal world-frame foot velocities m/s.
     """
     cfg = config or LocomotionRewardConfig()
     v = np.asarray(velocity, dtype=np.float64)
@@ -81,7 +89,9 @@ def reward_terms(
     g = np.asarray(projected_gravity, dtype=np.float64)
     lin_err = np.sum((v[..., :2] - cmd[..., :2]) ** 2, axis=-1)
     yaw_err = (w[..., 2] - cmd[..., 2]) ** 2
-    match = np.asarray(contact, dtype=bool) == np.asarray(scheduled_stance, dtype=bool)
+    touching = np.asarray(contact, dtype=bool)
+    match = touching == np.asarray(scheduled_stance, dtype=bool)
+    foot_speed2 = np.sum(np.asarray(foot_velocity, dtype=np.float64) ** 2, axis=-1)
     return {
         "tracking_lin_vel": np.exp(-lin_err / cfg.tracking_sigma),
         "tracking_ang_vel": np.exp(-yaw_err / cfg.tracking_sigma),
@@ -89,6 +99,7 @@ def reward_terms(
         "orientation": np.sum(g[..., :2] ** 2, axis=-1),
         "lin_vel_z": v[..., 2] ** 2,
         "ang_vel_xy": np.sum(w[..., :2] ** 2, axis=-1),
+        "foot_slip": np.sum(np.where(touching, foot_speed2, 0.0), axis=-1),
         "joint_vel": np.sum(np.asarray(joint_velocity, dtype=np.float64) ** 2, axis=-1),
         "joint_acc": np.sum(np.asarray(joint_acceleration, dtype=np.float64) ** 2, axis=-1),
     }

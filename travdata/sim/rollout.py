@@ -1,10 +1,10 @@
 """Seeded locomotion rollouts of the trot controller on flat ground of random friction (policy evaluation).
 
 `collect_locomotion_rollouts` walks the robot alone on a plane: each episode draws a friction (from one of
-several ranges, by default grass-like 0.6-1.0 or pool-like 0.1-0.2, optionally switching once mid-episode),
-a fresh command every couple of seconds, and optional pushes. Every 50 Hz control step it records, *before*
-acting, the critic's feature columns and 47-value input, and *after* the 20 ms of physics, the locomotion
-reward, the measured body velocity, the friction under the feet and whether the robot fell. Use it to fit
+several ranges, by default grass-like 0.6-1.0 or the scenes' pool range 0.05-0.1, optionally switching once
+mid-episode), a fresh command every couple of seconds, and optional pushes. Every 50 Hz control step it
+records, *before* acting, the critic's feature columns and 47-value input, and *after* the 20 ms of physics,
+the locomotion reward, the measured body velocity, the friction under the feet and whether the robot fell. Use it to fit
 V^c (`travdata.sim.critic`), or V_flat / V_terrain in the traversability estimator: set
 ``frictions=((1.0, 1.0),)`` for flat-ground-only data, and read returns from
 `LocomotionRollouts.discounted_returns`.
@@ -22,6 +22,7 @@ from travdata.sim import robot as R
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW, TrotConfig, TrotController
 from travdata.sim.critic_input import RobotState, default_spec, stack_features
 from travdata.sim.locomotion_reward import TERMS, LocomotionRewardConfig, reward_terms, total_reward
+from travdata.sim.scene import POOL_FRICTION_RANGE
 
 FALL_HEIGHT_M = 0.16
 """An episode terminates when the trunk drops below this height..."""
@@ -37,8 +38,9 @@ class RolloutConfig:
     """Number of episodes."""
     episode_s: float = 8.0
     """Episode length in simulated seconds (time limit; an episode ends earlier if the robot falls)."""
-    frictions: tuple[tuple[float, float], ...] = ((0.6, 1.0), (0.1, 0.2))
-    """Friction ranges; each episode picks one range uniformly, then a value uniformly inside it."""
+    frictions: tuple[tuple[float, float], ...] = ((0.6, 1.0), POOL_FRICTION_RANGE)
+    """Friction ranges; each episode picks one range uniformly, then a value uniformly inside it (default:
+    grass-like, and the scenes' pools)."""
     friction_switch_prob: float = 0.3
     """Chance that an episode re-draws its friction once, at a uniformly random time."""
     command_hold_s: tuple[float, float] = (1.5, 3.0)
@@ -185,6 +187,7 @@ def collect_locomotion_rollouts(config: RolloutConfig | None = None) -> Locomoti
                 joint_acceleration=(qd - qd_prev) / dt,
                 contact=contact,
                 scheduled_stance=controller.in_stance,
+                foot_velocity=state.foot_velocity_xy(data),
                 config=cfg.reward,
             )
             qd_prev = qd
