@@ -64,3 +64,9 @@ def test_silence_mask_marks_frames_inside_long_gaps() -> None:
 def test_episode_runs_split_at_dropped_frames_and_drop_short_runs() -> None:
     keep = np.array([1, 1, 1, 0, 1, 0, 1, 1], dtype=bool)
     assert episode_runs(keep, np.zeros(8, dtype=bool), 2) == [(0, 3), (6, 8)]
+
+
+def test_episode_runs_also_split_where_told() -> None:
+    keep = np.array([1, 1, 1, 1, 0, 1, 1], dtype=bool)
+    split = np.array([0, 0, 1, 0, 0, 0, 1], dtype=bool)
+    assert episode_runs(keep, split, 1) == [(0, 2), (2, 4), (5, 6), (6, 7)]

@@ -44,6 +44,11 @@ bound. Runs longer than this budget are written as consecutive episodes of equal
 budget is about 160000 frames."""
 
 
+ENCODER_QUEUE_FRAMES = 4
+"""Frames queued per video stream for LeRobot's streaming encoder (its default, 30, is a second of live
+recording; converting waits for the encoder instead, so a few frames keep it busy at less memory)."""
+
+
 @dataclass(frozen=True)
 class ConvertOptions:
     """Settings shared by every log of one conversion, checked when built (ConfigError)."""
@@ -243,11 +248,15 @@ def create_lossless_writer(dataset_cls, repo_id: str, **kwargs):
 
 
 def depth_encoder_config(max_m: float):
-    """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265."""
+    """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265.
+
+    x265 looks 5 frames ahead instead of 20: lossless coding has no rate control to plan, and at 640x480 that
+    saves about 55 MB of encoder memory (bench/convert_memory.py).
+    """
     from lerobot.configs.video import DepthEncoderConfig
 
     return DepthEncoderConfig(use_log=False, depth_min=0.0, depth_max=max_m,
-                              extra_options={"x265-params": "lossless=1:log-level=error"})
+                              extra_options={"x265-params": "lossless=1:log-level=error:rc-lookahead=5"})
 
 
 def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]], features: dict,
@@ -258,7 +267,7 @@ def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]],
     depth_video = options.depth.fmt == "video" and DEPTH in features
     dataset = create_lossless_writer(
         LeRobotDataset, repo_id, fps=int(options.fps), features=features, root=out_dir,
-        robot_type=options.robot_type,
+        robot_type=options.robot_type, encoder_queue_maxsize=ENCODER_QUEUE_FRAMES,
         depth_encoder=depth_encoder_config(options.depth.max_m) if depth_video else None,
     )
     depth_range = DepthRange(options.depth.max_m, clips=depth_video)
