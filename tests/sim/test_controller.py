@@ -9,6 +9,7 @@ import pytest
 from travdata.errors import ConfigError
 from travdata.sim import robot as R
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW, TrotConfig, TrotController, clamp_command, leg_ik
+from travdata.sim.scene import POOL_FRICTION_RANGE
 from travdata.sim.tracking import track_command, track_random_walk
 
 FLAT_RMSE_LIMIT_M_S = 0.1
@@ -67,7 +68,7 @@ def test_tracks_command_on_flat_ground(command: tuple[float, float, float]) -> N
     assert result.yaw_rmse_rad_s < 0.2
 
 
-@pytest.mark.parametrize("friction", [0.1, 0.15])
+@pytest.mark.parametrize("friction", POOL_FRICTION_RANGE)
 @pytest.mark.parametrize("command", [(0.8, 0.0, 0.0), (0.5, -0.2, -0.5)])
 def test_slippery_ground_degrades_tracking(friction: float, command: tuple[float, float, float]) -> None:
     flat = track_command(command, friction=1.0, seconds=3.0)
@@ -81,7 +82,18 @@ def test_slippery_ground_degrades_tracking(friction: float, command: tuple[float
 @pytest.mark.parametrize("seed", [0, 1])
 def test_slippery_ground_degrades_planner_like_driving(seed: int) -> None:
     flat = track_random_walk(1.0, seconds=15.0, seed=seed)
-    slippery = track_random_walk(0.1, seconds=15.0, seed=seed)
+    slippery = track_random_walk(POOL_FRICTION_RANGE[1], seconds=15.0, seed=seed)
     assert not flat.fell and flat.lin_rmse_m_s < FLAT_RMSE_LIMIT_M_S
     assert slippery.lin_rmse_m_s > 1.3 * flat.lin_rmse_m_s  # measured 2.2x (seed 0), 1.8x (seed 1)
     assert slippery.shake_rad_s > 2.0 * flat.shake_rad_s  # measured 4x, 2.5x
+
+
+@pytest.mark.parametrize("command", [(0.5, 0.0, 0.0), (0.4, 0.1, 0.3), (0.0, 0.0, 0.8)])
+def test_the_slipperiest_pool_is_crossed_at_moderate_speed_without_falling(command: tuple[float, float, float]) -> None:
+    result = track_command(command, friction=POOL_FRICTION_RANGE[0], seconds=4.0)
+    assert not result.fell
+    assert result.slip_m_s > 2.0 * track_command(command, friction=1.0, seconds=4.0).slip_m_s  # it does slip
+
+
+def test_planner_like_driving_on_the_slipperiest_pool_does_not_fall() -> None:
+    assert not track_random_walk(POOL_FRICTION_RANGE[0], seconds=15.0, seed=0).fell

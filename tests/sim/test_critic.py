@@ -88,14 +88,14 @@ def _mean_value(critic: Critic, command: tuple[float, float, float], friction: f
 
 @pytest.mark.parametrize(
     ("command", "friction"),
-    [((0.6, 0.0, 0.0), 0.1), ((0.8, 0.0, 0.0), 0.15), ((0.5, 0.2, 0.5), 0.1)],
+    [((0.6, 0.0, 0.0), 0.1), ((0.8, 0.0, 0.0), 0.075), ((0.5, 0.2, 0.5), 0.05)],
 )
 def test_value_is_lower_on_slippery_ground(
     critic: Critic, command: tuple[float, float, float], friction: float
 ) -> None:
     flat = _mean_value(critic, command, 1.0)
     slippery = _mean_value(critic, command, friction)
-    assert slippery < flat - 0.2  # measured drops 0.6-1.4 (returns ~2.5 on flat ground)
+    assert slippery < 0.7 * flat  # pools cost the critic at least 30 % of its value
 
 
 @pytest.fixture(scope="module")
