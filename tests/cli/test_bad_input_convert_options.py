@@ -1,4 +1,5 @@
-"""`convert logs` options that no dataset can hold: one line naming the option, exit 2, nothing written or touched.
+"""`convert logs` options (and images) that no dataset can hold: one line naming the option, exit 2, nothing written
+or touched.
 
 The frame rate must be a whole number (LeRobot stores fps as an integer, so 2.5 would be sampled every 0.4 s
 but written as 2 fps) and at most what the colour video codec accepts; the depth range must be a positive
@@ -60,3 +61,14 @@ def test_a_whole_fps_written_as_a_float_converts_at_that_rate(log: Path, tmp_pat
     assert outcome.exit_code == 0, outcome.stderr
     info = json.loads((out / "meta" / "info.json").read_text())
     assert info["fps"] == 10
+
+
+def test_images_too_small_for_the_video_codecs_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    # SVT-AV1 dies of SIGFPE on frames under 32 px wide, which took the whole conversion down without a word.
+    log = write_sample_log(tmp_path / "tiny.mcap", "mcap", SampleLogSpec(duration_s=1.0, width=16, height=12))
+    out = tmp_path / "out"
+    before = tree_state(tmp_path)
+    outcome = run_cli(["convert", "logs", str(log), "--out", str(out)], capsys, monkeypatch)
+    assert_one_line_error(outcome, str(log), "/camera/color/image_raw", "16x12", "32x16")
+    assert tree_state(tmp_path) == before

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from travdata.errors import ConfigError, CorruptLogError
+from travdata.errors import ConfigError, CorruptLogError, FeatureSpecError
 from travdata.io.convert_plan import (
     IMAGE_ROLES,
     LogPlan,
@@ -23,7 +23,12 @@ from travdata.io.convert_plan import (
     resolve_topics,
     skipped_topics,
 )
-from travdata.io.dataset_features import DepthStorage, buffered_bytes_per_frame, lerobot_features
+from travdata.io.dataset_features import (
+    DepthStorage,
+    buffered_bytes_per_frame,
+    lerobot_features,
+    video_size_problems,
+)
 from travdata.io.decode import DecodeError, decoder_for
 from travdata.io.features import DEPTH, RGB
 from travdata.io.mapping import TopicMapping
@@ -142,6 +147,9 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
                 "inspect`."
             )
         features = lerobot_features(samples.roles, options.depth)
+        problems = video_size_problems(samples.roles, features)
+        if problems:
+            raise FeatureSpecError(f"{log.files[0]}: {'; '.join(problems)}")
         episodes = split_for_writer(plan.episodes, buffered_bytes_per_frame(features), EPISODE_BUFFER_BYTES)
         depth = _write_dataset(reader, plan, episodes, features, options, out_dir, repo_id, on_message)
     return LogSummary(

@@ -41,6 +41,27 @@ class DepthStorage:
         return self.max_m / 4095.0
 
 
+MIN_VIDEO_WIDTH = 32
+"""Narrowest frame LeRobot's colour codec (SVT-AV1) encodes: narrower frames kill the process (SIGFPE)."""
+MIN_VIDEO_HEIGHT = 16
+"""Lowest frame the depth video codec (x265) opens (it refuses 8 or 12 rows)."""
+
+
+def video_size_problems(plans: dict[str, RolePlan], features: dict[str, dict]) -> list[str]:
+    """One line per image role whose frames are too small for its video codec (checked before encoding)."""
+    problems = []
+    for role, key in (("color", F.RGB), ("depth", F.DEPTH)):
+        if role not in plans or features.get(key, {}).get("dtype") != "video":
+            continue
+        h, w = plans[role].image_shape[:2]
+        if w < MIN_VIDEO_WIDTH or h < MIN_VIDEO_HEIGHT:
+            problems.append(
+                f"topic {plans[role].topic}: {w}x{h} images are too small for LeRobot's video codecs (at least "
+                f"{MIN_VIDEO_WIDTH}x{MIN_VIDEO_HEIGHT})"
+            )
+    return problems
+
+
 def _vec(names: list[str]) -> dict:
     return {"dtype": "float32", "shape": (len(names),), "names": names}
 
@@ -109,4 +130,12 @@ def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[st
     return feats
 
 
-__all__ = ["DEPTH_FORMATS", "DepthStorage", "buffered_bytes_per_frame", "lerobot_features"]
+__all__ = [
+    "DEPTH_FORMATS",
+    "MIN_VIDEO_HEIGHT",
+    "MIN_VIDEO_WIDTH",
+    "DepthStorage",
+    "buffered_bytes_per_frame",
+    "lerobot_features",
+    "video_size_problems",
+]
