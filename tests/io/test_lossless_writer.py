@@ -1,4 +1,5 @@
-"""LeRobot's streaming encoder drops frames when it falls behind; travdata's writer must wait instead."""
+"""LeRobot's streaming encoder drops frames when it falls behind; travdata's writer must wait instead, and report
+an encoder failure as a travdata error."""
 
 from __future__ import annotations
 
@@ -7,8 +8,13 @@ from pathlib import Path
 
 import av
 import numpy as np
+import pytest
+from convert_helpers import convert, sample_log
 
+from travdata.errors import TravdataError
+from travdata.io import convert_log as convert_log_module
 from travdata.io.convert_log import create_lossless_writer, depth_encoder_config
+from travdata.io.sample_log import SampleLogSpec
 
 
 def test_no_frame_is_dropped_when_the_encoder_falls_behind(tmp_path: Path) -> None:
@@ -37,3 +43,14 @@ def test_no_frame_is_dropped_when_the_encoder_falls_behind(tmp_path: Path) -> No
     with av.open(str(video)) as container:
         frames = sum(1 for _ in container.decode(video=0))
     assert frames == n
+
+
+def test_an_encoder_failure_is_a_travdata_error_naming_the_log(tmp_path: Path,
+                                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    # SVT-AV1 refuses more than 240 fps; lift travdata's own check to reach the encoder's failure path.
+    monkeypatch.setattr(convert_log_module, "MAX_FPS", 1000)
+    log = sample_log(tmp_path, "mcap", SampleLogSpec(duration_s=0.5))
+    with pytest.raises(TravdataError) as err:
+        convert([log], tmp_path / "out", fps=300.0)
+    assert str(log) in str(err.value) and "video encoder failed" in str(err.value)
+    assert not (tmp_path / "out").exists()

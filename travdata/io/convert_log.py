@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from travdata.errors import ConfigError, CorruptLogError, FeatureSpecError
+from travdata.errors import ConfigError, CorruptLogError, FeatureSpecError, TravdataError
 from travdata.io.convert_plan import (
     IMAGE_ROLES,
     LogPlan,
@@ -282,29 +282,40 @@ def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]],
     frames = _ImageFrames(reader, plan, on_message)
     numeric = [(role, key) for role, p in plan.roles.items() for key in p.frame_values if key in features]
     try:
-        for start, stop, _continues in episodes:
-            for k in range(start, stop):
-                images = frames.get(k)
-                frame: dict = {"task": options.task}
-                for role, key in numeric:
-                    frame[key] = plan.roles[role].frame_values[key][k].astype(np.float32)
-                if "color" in plan.roles:
-                    frame[RGB] = images["color"]
-                if "depth" in plan.roles:
-                    depth = images["depth"]
-                    depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
-                    depth_range.add(depth)
-                    if depth_video:
-                        depth = np.clip(depth, 0.0, options.depth.max_m)
-                    frame[DEPTH] = depth[..., None]
-                dataset.add_frame(frame)
-            dataset.save_episode()
-            dropped = getattr(getattr(dataset.writer, "_streaming_encoder", None), "_dropped_frames", None) or {}
-            if any(dropped.values()):
-                raise CorruptLogError(f"the video encoder dropped frames {dropped}; conversion aborted")
+        _write_episodes(dataset, frames, plan, episodes, numeric, options, depth_range, depth_video)
+    except RuntimeError as exc:
+        if "Encoder thread" not in str(exc):  # how LeRobot's streaming encoder reports its thread's failure
+            raise
+        where = ", ".join(str(p) for p in reader.paths)
+        raise TravdataError(f"{where}: LeRobot's video encoder failed: {exc}") from exc
     finally:
         dataset.finalize()
     return depth_range
+
+
+def _write_episodes(dataset, frames: _ImageFrames, plan: LogPlan, episodes: list[tuple[int, int, bool]],
+                    numeric: list[tuple[str, str]], options: ConvertOptions, depth_range: DepthRange,
+                    depth_video: bool) -> None:
+    for start, stop, _continues in episodes:
+        for k in range(start, stop):
+            images = frames.get(k)
+            frame: dict = {"task": options.task}
+            for role, key in numeric:
+                frame[key] = plan.roles[role].frame_values[key][k].astype(np.float32)
+            if "color" in plan.roles:
+                frame[RGB] = images["color"]
+            if "depth" in plan.roles:
+                depth = images["depth"]
+                depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+                depth_range.add(depth)
+                if depth_video:
+                    depth = np.clip(depth, 0.0, options.depth.max_m)
+                frame[DEPTH] = depth[..., None]
+            dataset.add_frame(frame)
+        dataset.save_episode()
+        dropped = getattr(getattr(dataset.writer, "_streaming_encoder", None), "_dropped_frames", None) or {}
+        if any(dropped.values()):
+            raise CorruptLogError(f"the video encoder dropped frames {dropped}; conversion aborted")
 
 
 class _ImageFrames:
