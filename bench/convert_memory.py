@@ -2,13 +2,18 @@
 
 Each conversion runs in a fresh child process (inline executor, so the conversion is that process); its peak
 resident set size is the kernel's ru_maxrss for that child (os.wait4), so nothing is sampled and nothing
-is missed. Logs are travdata's sample log; a gap moves every message from the middle of the log on by the gap
-length (header stamps and log times alike), as split recordings days apart or one bad clock jump would.
+is missed ("peak MiB", what `/usr/bin/time -v` reports for `travdata convert logs`). The child also reports
+its own ru_maxrss just before the interpreter tears down ("work MiB"): tearing down torch's and LeRobot's
+modules alone adds about 150 MiB at exit. Logs are travdata's sample log; a gap moves every message from the
+middle of the log on by the gap length (header stamps and log times alike), as split recordings days apart or
+one bad clock jump would.
 
     .venv/bin/python bench/convert_memory.py                      # 15/30/60 s, gaps none/1e6 s/week, 640x480
     .venv/bin/python bench/convert_memory.py --lengths 4 --gap-length 4 --width 64 --height 48   # a smoke run
 
-Prints one table: log length, gap, depth format, frames, episodes, wall time and peak RSS (MiB).
+Prints one table: log length, gap, depth format, frames, episodes, wall time, work and peak RSS. Its first row is
+the floor: a child that only imports what a conversion imports (LeRobot's writer pulls in torch, datasets,
+pyarrow and PyAV), before it reads a log or encodes a frame.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import argparse
 import dataclasses
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -76,6 +82,13 @@ def write_log(path: Path, seconds: float, gap_s: float, width: int, height: int)
 
 def convert_child(log: Path, out: Path, depth_format: str, depth_max_m: float, fps: float) -> None:
     """Child-process entry: convert one log inline and print its summary as one JSON line."""
+    if depth_format == "imports":
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: F401  (the floor: imports only)
+
+        import travdata.io.convert_many  # noqa: F401
+
+        _report({})
+        return
     from travdata.io.convert_log import ConvertOptions
     from travdata.io.convert_many import convert_logs
     from travdata.io.dataset_features import DepthStorage
@@ -85,7 +98,13 @@ def convert_child(log: Path, out: Path, depth_format: str, depth_max_m: float, f
     options = ConvertOptions(fps=fps, depth=DepthStorage(depth_format, depth_max_m))
     result = convert_logs(group_logs([log]), out, load_mapping(), options, executor="inline")
     (s,) = result.summaries
-    print(json.dumps({"frames": s.frames, "episodes": s.episodes, "grid_frames": s.grid_frames}))
+    _report({"frames": s.frames, "episodes": s.episodes, "grid_frames": s.grid_frames})
+
+
+def _report(summary: dict) -> None:
+    """Print the summary with this process's peak RSS so far, as one JSON line."""
+    summary["work_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps(summary), flush=True)
 
 
 def measure(log: Path, out: Path, depth_format: str, depth_max_m: float, fps: float) -> dict:
@@ -124,8 +143,12 @@ def main() -> None:
     work.mkdir(parents=True, exist_ok=True)
     cases = [(length, "none") for length in args.lengths] + [(args.gap_length, gap) for gap in args.gaps]
     print(f"{args.width}x{args.height} RGB-D at {args.fps:g} fps; peak RSS of each conversion's own process")
-    print(f"{'log s':>6} {'gap':>6} {'depth':>8} {'frames':>7} {'episodes':>8} {'wall s':>7} {'peak MiB':>9}")
+    print(f"{'log s':>6} {'gap':>6} {'depth':>8} {'frames':>7} {'episodes':>8} {'wall s':>7} {'work MiB':>9} "
+          f"{'peak MiB':>9}")
     try:
+        r = measure(work / "none.mcap", work / "none", "imports", args.depth_max_m, args.fps)
+        print(f"{'-':>6} {'-':>6} {'imports':>8} {'-':>7} {'-':>8} {r['seconds']:>7.1f} {r['work_mib']:>9.0f} "
+              f"{r['peak_mib']:>9.0f}", flush=True)
         for length, gap in cases:
             log = write_log(work / f"log-{length:g}-{gap.replace(' ', '')}.mcap", length, GAPS[gap], args.width,
                             args.height)
@@ -134,7 +157,8 @@ def main() -> None:
                 r = measure(log, out, fmt, args.depth_max_m, args.fps)
                 shutil.rmtree(out, ignore_errors=True)
                 counts = f"{r.get('frames', '-'):>7} {r.get('episodes', '-'):>8}"
-                line = f"{length:>6g} {gap:>6} {fmt:>8} {counts} {r['seconds']:>7.1f} {r['peak_mib']:>9.0f}"
+                work_mib = f"{r['work_mib']:>9.0f}" if "work_mib" in r else f"{'-':>9}"
+                line = f"{length:>6g} {gap:>6} {fmt:>8} {counts} {r['seconds']:>7.1f} {work_mib} {r['peak_mib']:>9.0f}"
                 print(line + (f"  {r['error']}" if "error" in r else ""), flush=True)
             log.unlink()
     finally:
