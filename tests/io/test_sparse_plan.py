@@ -12,6 +12,7 @@ from convert_helpers import convert, load, sample_log
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 
+from travdata.errors import MissingTopicError
 from travdata.io.convert_plan import plan_frames, read_samples, resolve_topics
 from travdata.io.mapping import load_mapping
 from travdata.io.open_log import discover_log, open_log
@@ -68,22 +69,26 @@ def _log_with_gap(tmp: Path, gap_s: float) -> Path:
         late = log_time_ns >= split_ns
         return _shift_header(message, shift_ns) if late and hasattr(message, "header") else message
 
-    src = sample_log(tmp, "mcap", SPEC, name="src", edit=later)
-    dst = tmp / "gap.mcap"
+    return _rewrite(sample_log(tmp, "mcap", SPEC, name="src", edit=later), tmp / "gap.mcap",
+                    lambda t: t + (shift_ns if t >= split_ns else 0))
+
+
+def _rewrite(src: Path, dst: Path, log_time=lambda t: t, silent_topic: str | None = None) -> Path:
+    """`src` copied with mcap's Writer, log times mapped by `log_time`; `silent_topic` keeps its channel (so the
+    log's index lists it) but loses every message."""
     with src.open("rb") as stream, dst.open("wb") as out:
         reader = make_reader(stream)
         writer = McapWriter(out)
         writer.start(profile=reader.get_header().profile, library="travdata tests")
-        schema_ids: dict[int, int] = {}
-        channel_ids: dict[int, int] = {}
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            if schema.id not in schema_ids:
-                schema_ids[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
-            if channel.id not in channel_ids:
-                channel_ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                                  schema_ids[schema.id], channel.metadata)
-            t = message.log_time + (shift_ns if message.log_time >= split_ns else 0)
-            writer.add_message(channel_ids[channel.id], t, message.data, t)
+        summary = reader.get_summary()
+        schema_ids = {sid: writer.register_schema(sc.name, sc.encoding, sc.data) for sid, sc in summary.schemas.items()}
+        channel_ids = {cid: writer.register_channel(ch.topic, ch.message_encoding, schema_ids[ch.schema_id],
+                                                    ch.metadata)
+                       for cid, ch in summary.channels.items()}
+        for _schema, channel, message in reader.iter_messages(log_time_order=True):
+            if channel.topic != silent_topic:
+                t = log_time(message.log_time)
+                writer.add_message(channel_ids[channel.id], t, message.data, t)
         writer.finish()
     return dst
 
@@ -137,3 +142,18 @@ def test_plan_of_a_normal_log_keeps_every_frame_of_its_span(tmp_path: Path) -> N
     assert len(plan.episodes) == 1
     assert plan.kept_frames + sum(plan.drop_reasons.values()) == plan.grid_frames
     np.testing.assert_array_equal(np.diff(plan.frame_ns), NS // 5)
+
+
+def test_an_optional_topic_without_messages_is_left_out(tmp_path: Path) -> None:
+    log = _rewrite(sample_log(tmp_path, "mcap", SPEC, name="src"), tmp_path / "log.mcap",
+                   silent_topic="/ground_truth")
+    (summary,) = convert([log], tmp_path / "out").summaries
+    assert "ground_truth" not in summary.topics and summary.frames > 0
+    assert not any(f.startswith("ground_truth.") for f in summary.features)
+
+
+def test_a_required_topic_without_messages_is_named(tmp_path: Path) -> None:
+    log = _rewrite(sample_log(tmp_path, "mcap", SPEC, name="src"), tmp_path / "log.mcap", silent_topic="/odom")
+    with pytest.raises(MissingTopicError) as err:
+        convert([log], tmp_path / "out")
+    assert str(log) in str(err.value) and "/odom" in str(err.value) and "no messages" in str(err.value)

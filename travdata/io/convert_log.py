@@ -156,7 +156,7 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
         log=log.name,
         files=[str(f) for f in log.files],
         format_name=reader.format_name,
-        topics={role: topic for role, (topic, _t) in resolved.items()},
+        topics={role: p.topic for role, p in samples.roles.items()},
         messages=samples.message_count,
         grid_frames=plan.grid_frames,
         frames=plan.kept_frames,

@@ -195,7 +195,8 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
     """Pass 1: decode every non-image message and the stamps of image messages, then choose each role's clock.
 
     Returns role plans with sorted streams on the chosen clocks (travdata.io.clock), all message times on
-    those clocks (for silence detection), the message count and the clock choice.
+    those clocks (for silence detection), the message count and the clock choice. A mapped topic that holds no
+    message is an error for a required role and leaves an optional role out.
     """
     topic_role = {topic: role for role, (topic, _t) in resolved.items()}
     decoders = {role: decoder_for(role, msgtype) for role, (_topic, msgtype) in resolved.items()}
@@ -245,16 +246,25 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
             f"{', '.join(str(p) for p in reader.paths)}: the log holds no messages on the mapped topics "
             f"({', '.join(topic_role)}); is it empty?"
         )
+    where = ", ".join(str(p) for p in reader.paths)
+    active = mapping.active_roles()
+    for role in [r for r in resolved if not log_times[r]]:  # listed in the log's index, but never published
+        if active[role].required:
+            raise MissingTopicError(
+                f"{where}: topic {plans[role].topic} (mapped to {role}, required) holds no messages; map another "
+                "topic with --mapping FILE, or check the recording"
+            )
+        del plans[role]
     raw = {
         role: RoleTimes(plans[role].topic, np.array(log_times[role], dtype=np.int64),
                         np.array(header_times[role], dtype=np.int64) if has_header[role] else None)
-        for role in resolved
+        for role in plans
     }
-    clocks = choose_clocks(raw, mapping.time_source, ", ".join(str(p) for p in reader.paths))
+    clocks = choose_clocks(raw, mapping.time_source, where)
     for role, plan in plans.items():
         stacked = {k: np.stack(v) for k, v in values[role].items()}
         plan.stream, plan.original_index = sort_stream(clocks.times_ns[role], stacked)
-    all_times = np.concatenate([clocks.times_ns[r] for r in resolved]) if resolved else np.zeros(0, np.int64)
+    all_times = np.concatenate([clocks.times_ns[r] for r in plans])
     return Samples(plans, all_times, count, clocks)
 
 
