@@ -9,7 +9,8 @@ folder renamed to `out` (an existing dataset at `out`, with --overwrite, is repl
 failure removes the temporary folders, and any parent folder the write created, so no partial output is left.
 
 Added per-frame features: traversability.{cost, value, sigma, track, weight}, reward.{goal, fov, terrain},
-next.reward, next.done. Labels from an earlier relabel are replaced.
+next.reward, next.done (the reward of each 5 Hz step as `travdata.label.rewards` defines it: the function the
+simulator's planner environment scores its steps with). Labels from an earlier relabel are replaced.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from travdata.label.compose import Traversability
 from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
 from travdata.label.estimator_file import INFERENCE_MODES, MAX_SEED, LoadedEstimator, check_passes
 from travdata.label.estimators import check_features, make_estimator
-from travdata.label.rewards import REWARD_WIDTHS, RewardWeights, planner_rewards
+from travdata.label.rewards import REWARD_WIDTHS, RewardWeights, check_offline_weights, planner_rewards
 
 TRAV_FEATURES = {
     "traversability.cost": "cost",
@@ -58,6 +59,7 @@ class RelabelSettings:
     """Overrides of the estimator file's inference settings and the reward weights."""
 
     weights: RewardWeights = field(default_factory=RewardWeights)
+    """The planner reward's weights (the paper's by default; no collision term offline)."""
     inference: str | None = None
     """naive | trunk_once | closed_form; None uses the estimator file's."""
     passes: int | None = None
@@ -66,6 +68,7 @@ class RelabelSettings:
     """Seed of the dropout masks, 0..2^63-1; None uses the estimator file's."""
 
     def __post_init__(self) -> None:
+        check_offline_weights(self.weights)
         if self.inference is not None and self.inference not in INFERENCE_MODES:
             raise ConfigError(f"--inference {self.inference!r} is not one of {', '.join(INFERENCE_MODES)}")
         if self.passes is not None:
@@ -117,7 +120,7 @@ def relabel_dataset(
     columns, episode = read_columns(dataset, list(requirements))
     _check_finite(columns, episode, src)
     trav = est.estimate(columns, episode, float(dataset.meta.fps))
-    rewards = planner_rewards(columns, episode, trav.cost, settings.weights)
+    rewards = planner_rewards(columns, episode, trav.cost, settings.weights, float(dataset.meta.fps))
     values = _feature_values(trav, rewards)
     values = {k: v[_file_order(dataset)] for k, v in values.items()}
 

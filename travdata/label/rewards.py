@@ -1,101 +1,130 @@
-"""The planner's reward terms, computed per frame from a dataset's own columns (paper Eqs. rewards, rewards2).
+"""The planner reward of a dataset's steps: `travdata.io.planner_reward` applied to its own columns.
 
-    r_goal    = v_xy,world . (x_goal - x) + arrive_bonus * arrived      v_world = R(yaw) v_body,xy
-    r_FoV     = v_x (body frame)
-    r_terrain = -T
-    r         = w_goal r_goal + w_fov r_FoV + w_terrain r_terrain        (0.2, 0.02, 0.5 by default)
+Frame t and t+1 of an episode are the two ends of one 5 Hz planner step, as in the simulator's `PlannerEnv`;
+the reward of that step is the shared function's, from observation.pose at both frames, observation.goal
+at frame t, the dataset's frame period and the traversability cost T of frame t. Offline data carry no
+collision detector (the paper drops r_collision for them), so its weight must be 0.
 
-The terms `reward.*` of frame t come from frame t's state. `next.reward` and `next.done` follow LeRobot's
-convention: at frame t they are the reward and the end flag of the step that frame t's action leads to, so
-they are the combined reward of frame t+1 and whether the episode is over there (an arrival, with
-arrived = ||x_goal - x|| < arrive_radius_m, or the episode's last frame). An episode's last frame has no
-successor: its `next.reward` repeats its own reward and its `next.done` is true.
+Arrivals are read from the recorded goal, the way a goal manager publishes it on a real robot as in the
+paper's protocol ("the goal points are switched consecutively after the robot successfully reaches each
+one") and as `travdata sim record` does (the next goal on /goal_pose at the control period of arrival):
+
+* a step arrives when the goal of frame t+1 differs from frame t's (the goal switched during the step);
+* an episode whose run ended at its last goal (the log ends with it; the simulator's recorder then stops at
+  the end of that 5 Hz step) has no next goal to switch to: its last step arrives, and ends the episode as
+  done, when it keeps its goal and its end frame lies within `arrive_radius_m` of that goal.
+
+So the bonus lands on the same step as online, where it fires on the step during which a 50 Hz control
+period came within the goal radius. `next.reward` and `next.done` follow LeRobot's convention: at frame t
+they are the reward of the step from frame t to t+1 and whether the episode ends there (its last goal
+reached; a mid-run arrival only switches the goal, as online). An episode's last frame starts no step: its
+`next.reward` and `reward.*` are 0 and its `next.done` is true. `reward.{goal,fov,terrain}` at frame t are
+the unweighted terms of the same step, so next.reward = w_goal reward.goal + w_fov reward.fov + w_terrain
+reward.terrain. What the offline reward cannot see, and online can: a fall (it ends the online episode as
+terminated; the recording stops there and the episode just ends) and collisions.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import numpy as np
 
 from travdata.errors import ConfigError, FeatureSpecError
 from travdata.io import features as F
+from travdata.io.planner_reward import PlannerRewardWeights, combine, step_terms
+
+RewardWeights = PlannerRewardWeights
+"""The planner reward's weights (one class, `travdata.io.planner_reward.PlannerRewardWeights`)."""
+
+REWARD_FEATURES = (F.POSE, F.GOAL)
+"""Features the reward terms read: pose (3) and goal (2)."""
+REWARD_WIDTHS = {F.POSE: 3, F.GOAL: 2}
+GOAL_SWITCH_M = 1e-6
+"""A goal that moves further than this between two frames has switched."""
 
 
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights and constants of the planner reward; defaults are the paper's."""
-
-    goal: float = 0.2
-    """Weight of r_goal."""
-    fov: float = 0.02
-    """Weight of r_FoV."""
-    terrain: float = 0.5
-    """Weight of r_terrain = -T."""
-    arrive_bonus: float = 10.0
-    """Bonus added to r_goal on arrival."""
-    arrive_radius_m: float = 0.5
-    """Distance to the goal that counts as arrived."""
-
-    def __post_init__(self) -> None:
-        if self.arrive_radius_m <= 0:
-            raise ConfigError(f"arrive_radius_m must be positive, got {self.arrive_radius_m}")
-
-    def to_dict(self) -> dict:
-        """JSON-ready form recorded with a relabelled dataset."""
-        return {
-            "goal": self.goal,
-            "fov": self.fov,
-            "terrain": self.terrain,
-            "arrive_bonus": self.arrive_bonus,
-            "arrive_radius_m": self.arrive_radius_m,
-        }
+def check_offline_weights(weights: PlannerRewardWeights) -> None:
+    """ConfigError when `weights` score something a log cannot show (a collision term)."""
+    if weights.collision != 0.0:
+        raise ConfigError(
+            f"reward weight collision is {weights.collision:g}, but relabelled data have no collision detector "
+            "(the paper drops r_collision for offline data): set it to 0"
+        )
 
 
-REWARD_FEATURES = (F.VELOCITY, F.POSE, F.GOAL)
-"""Features the reward terms read: velocity (3), pose (3) and goal (2)."""
-REWARD_WIDTHS = {F.VELOCITY: 3, F.POSE: 3, F.GOAL: 2}
+def dataset_arrivals(
+    pose: np.ndarray, goal: np.ndarray, episode: np.ndarray, arrive_radius_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(arrived, done), bool (N,) each, of the step from every frame (False at an episode's last frame).
+
+    Args:
+        pose: observation.pose (N, 3) x, y, yaw; goal: observation.goal (N, 2); episode: episode index (N,),
+            frames of an episode contiguous and in time order.
+    """
+    ep = np.asarray(episode).reshape(-1)
+    n = len(ep)
+    has_next = np.zeros(n, dtype=bool)
+    has_next[:-1] = ep[1:] == ep[:-1]
+    into_last = has_next.copy()  # the step into an episode's last frame
+    into_last[:-1] &= ~has_next[1:]
+    into_last[-1:] = False
+    goal = np.asarray(goal, np.float64).reshape(n, -1)[:, :2]
+    pose = np.asarray(pose, np.float64).reshape(n, -1)
+    nxt = np.minimum(np.arange(n) + 1, n - 1)
+    switched = has_next & (np.abs(goal[nxt] - goal).max(axis=1) > GOAL_SWITCH_M)
+    near = np.linalg.norm(pose[nxt, :2] - goal, axis=1) <= arrive_radius_m
+    done = into_last & ~switched & near
+    return switched | done, done
 
 
 def planner_rewards(
-    columns: Mapping[str, np.ndarray], episode: np.ndarray, cost: np.ndarray, weights: RewardWeights
+    columns: Mapping[str, np.ndarray],
+    episode: np.ndarray,
+    cost: np.ndarray,
+    weights: PlannerRewardWeights,
+    fps: float,
 ) -> dict[str, np.ndarray]:
-    """Reward terms (N,) each, keyed by their dataset feature names.
+    """Reward terms and LeRobot's next.* (N,) each, keyed by their dataset feature names.
 
     Args:
-        columns: observation.velocity (N, 3), observation.pose (N, 3), observation.goal (N, 2).
-        episode: episode index per frame (N,), frames of an episode contiguous.
-        cost: traversability cost T (N,).
+        columns: observation.pose (N, 3), observation.goal (N, 2).
+        episode: episode index per frame (N,), frames of an episode contiguous and in time order.
+        cost: traversability cost T (N,) of each frame.
+        fps: the dataset's frame rate (a step lasts 1 / fps seconds).
     """
+    check_offline_weights(weights)
     for name in REWARD_FEATURES:
         if name not in columns:
             raise FeatureSpecError(f"the planner reward needs feature {name!r}, which the dataset lacks")
-    vel = np.asarray(columns[F.VELOCITY], np.float64).reshape(len(cost), -1)
-    pose = np.asarray(columns[F.POSE], np.float64).reshape(len(cost), -1)
-    goal = np.asarray(columns[F.GOAL], np.float64).reshape(len(cost), -1)
-    yaw = pose[:, 2]
-    c, s = np.cos(yaw), np.sin(yaw)
-    v_world = np.stack([c * vel[:, 0] - s * vel[:, 1], s * vel[:, 0] + c * vel[:, 1]], axis=1)
-    to_goal = goal[:, :2] - pose[:, :2]
-    arrived = np.linalg.norm(to_goal, axis=1) < weights.arrive_radius_m
-    r_goal = np.sum(v_world * to_goal, axis=1) + weights.arrive_bonus * arrived
-    r_fov = vel[:, 0]
-    r_terrain = -np.asarray(cost, np.float64)
+    n = len(cost)
+    pose = np.asarray(columns[F.POSE], np.float64).reshape(n, -1)
+    goal = np.asarray(columns[F.GOAL], np.float64).reshape(n, -1)
     ep = np.asarray(episode).reshape(-1)
-    last = np.ones(len(ep), dtype=bool)
+    arrived, done = dataset_arrivals(pose, goal, ep, weights.arrive_radius_m)
+    nxt = np.minimum(np.arange(n) + 1, max(n - 1, 0))
+    terms = step_terms(
+        pose[:, :2], pose[nxt, :2], pose[:, 2], pose[nxt, 2], goal[:, :2], 1.0 / fps, arrived, cost,
+        arrive_bonus=weights.arrive_bonus,
+    )
+    last = np.ones(n, dtype=bool)
     last[:-1] = ep[1:] != ep[:-1]
-    reward = weights.goal * r_goal + weights.fov * r_fov + weights.terrain * r_terrain
-    ended = arrived | last
-    successor = np.arange(len(ep)) + 1
-    successor[last] -= 1  # the last frame of an episode stands for its own successor
+    for name in terms:
+        terms[name] = np.where(last, 0.0, terms[name])
     return {
-        "reward.goal": r_goal,
-        "reward.fov": r_fov,
-        "reward.terrain": r_terrain,
-        "next.reward": reward[successor],
-        "next.done": ended[successor],
+        "reward.goal": terms["goal"],
+        "reward.fov": terms["fov"],
+        "reward.terrain": terms["terrain"],
+        "next.reward": combine(terms, weights),
+        "next.done": done | last,
     }
 
 
-__all__ = ["REWARD_FEATURES", "REWARD_WIDTHS", "RewardWeights", "planner_rewards"]
+__all__ = [
+    "REWARD_FEATURES",
+    "REWARD_WIDTHS",
+    "RewardWeights",
+    "check_offline_weights",
+    "dataset_arrivals",
+    "planner_rewards",
+]

@@ -3,23 +3,26 @@
 Follows the paper's planner POMDP. The action is the change of the velocity command, clamped to
 `max_delta` and then to the controller's command bounds (so the action actually applied may be smaller; it
 is returned in `info["action"]` and becomes the next `prev_action`). One step runs `control_per_step`
-controller periods of 20 ms (10 at 5 Hz) with physics, then renders the head camera once.
+controller periods of 20 ms (10 at 5 Hz) with physics, then renders the head camera once. A step always
+runs its full 1/5 s, also when it reaches the last goal (so its end is a 5 Hz frame of a recorded log);
+only a fall cuts it short.
 
 Observation (a Dict): ``depth`` (m, H, W) metres or its embedding, ``rgb`` (n, H, W, 3) uint8 or its
 embedding, ``velocity`` measured body (vx, vy, yaw rate), ``prev_action`` (3,), ``goal`` the vector to
 the active goal in the body frame (2,). Encoders are pluggable through the `FrameEncoder` protocol.
 
-Reward terms (``info["reward_terms"]``), with x the base position at the start of the step, v_xy the mean
-world-frame velocity over the step, v_x the mean body-frame forward velocity:
-``goal = v_xy . (x_goal - x) + 10 * arrived``, ``fov = v_x``, ``collision = -collided``,
-``terrain = -T`` from an optional `TerrainCost` hook (the traversability estimator); the reward is
-their sum weighted by `RewardWeights` (defaults: the paper's Stage-4 weights plus 1.0 on collisions).
+Reward: `travdata.io.planner_reward`, the same function `travdata relabel rewards` applies to a recorded
+log, from the base pose at the step's start and end, the goal active at its start, the arrival and collision
+flags of its control periods, and T from an optional `TerrainCost` hook evaluated at the step's start (the
+state of the frame the step leaves and the command it tracks, as a dataset row holds them). Terms are in
+``info["reward_terms"]``; weights in `PlannerEnvConfig.weights` (default: the paper's Stage 3-4 weights,
+no collision term; Stage 2 uses `STAGE2_WEIGHTS`).
 """
 
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
@@ -27,13 +30,15 @@ import gymnasium as gym
 import numpy as np
 
 from travdata.errors import ConfigError
+from travdata.io.planner_reward import STAGE2_WEIGHTS, PlannerRewardWeights, combine, step_terms
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
 from travdata.sim.scene import SceneSpec, generate_scene
 from travdata.sim.world import StepTruth, World
 
 PLANNER_HZ = 5.0
-ARRIVAL_BONUS = 10.0
+RewardWeights = PlannerRewardWeights
+"""The planner reward's weights (one class, `travdata.io.planner_reward.PlannerRewardWeights`)."""
 
 
 @runtime_checkable
@@ -49,25 +54,16 @@ class FrameEncoder(Protocol):
     def __call__(self, frames: np.ndarray) -> np.ndarray: ...
 
 
-TerrainCost = Callable[[World], float]
-"""Hook returning the traversability cost T of the step just taken (it may read `world.controller`,
-`world.data`, `world.truth`); r_terrain = -T."""
+TerrainCost = Callable[[World, np.ndarray], float]
+"""Hook returning the traversability cost T of the current state (it may read `world.controller`,
+`world.data`, `world.truth`) under `command`, the command (vx, vy, yaw rate) the coming step tracks; the
+step's r_terrain = -T. It is called once at the start of every step."""
 
 
-def pool_oracle_cost(world: World) -> float:
+def pool_oracle_cost(world: World, command: np.ndarray | None = None) -> float:
     """A privileged stand-in for the estimator: T = 1 on pool ground, 0 on grass (for tests and baselines)."""
     truth = world.truth
     return 1.0 if truth is not None and truth.on_pool else 0.0
-
-
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights of the reward terms (paper: 0.2 goal, 0.02 FoV, 0.5 terrain; collision weight unstated)."""
-
-    goal: float = 0.2
-    fov: float = 0.02
-    collision: float = 1.0
-    terrain: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -90,7 +86,8 @@ class PlannerEnvConfig:
     """Controller periods (20 ms) per planner step: 10 gives 5 Hz."""
     episode_s: float = 120.0
     """Truncation after this much simulated time."""
-    weights: RewardWeights = field(default_factory=RewardWeights)
+    weights: PlannerRewardWeights = field(default_factory=PlannerRewardWeights)
+    """Reward weights; default the paper's Stages 3-4 (no collision term)."""
 
     def __post_init__(self) -> None:
         if self.n_depth < 1 or self.n_rgb < 0:
@@ -181,18 +178,6 @@ def checked_goals(goals: Any, arena_half_m: float) -> np.ndarray:
     return arr
 
 
-def reward_terms(info: Mapping[str, Any], terrain_cost: float = 0.0) -> dict[str, float]:
-    """The four reward terms from a step's `info` (see the module docstring); also used by tests."""
-    v_xy = np.asarray(info["v_xy"], dtype=float)
-    to_goal = np.asarray(info["to_goal"], dtype=float)
-    return {
-        "goal": float(v_xy @ to_goal) + ARRIVAL_BONUS * float(bool(info["arrived_any"])),
-        "fov": float(info["v_x"]),
-        "collision": -float(bool(info["collided_any"])),
-        "terrain": -float(terrain_cost),
-    }
-
-
 class PlannerEnv(gym.Env):
     """The planner environment on one scene; `terrain_cost` plugs in r_terrain (None: 0).
 
@@ -257,56 +242,77 @@ class PlannerEnv(gym.Env):
         return self.obs_builder.build(self.world, self.prev_action), info
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        delta = np.clip(np.asarray(action, dtype=float), -np.asarray(self.config.max_delta), self.config.max_delta)
+        reward, terminated, truncated, info = self.advance(self.command + delta)
+        self._frame = self.world.render()
+        self.obs_builder.push(self._frame)
+        obs = self.obs_builder.build(self.world, self.prev_action)
+        return obs, reward, terminated, truncated, info
+
+    def advance(
+        self,
+        command: np.ndarray,
+        *,
+        on_control: Callable[[StepTruth], None] | None = None,
+        on_physics: Callable[[], None] | None = None,
+    ) -> tuple[float, bool, bool, dict[str, Any]]:
+        """One planner step tracking the absolute `command` (clamped to the controller's bounds); no frame is
+        rendered. Returns (reward, terminated, truncated, info) as `step` does.
+
+        `step` calls it with the previous command plus the clamped action; the recorder calls it with a
+        demonstrator's command. `on_control(truth)` runs after every 20 ms control period and `on_physics`
+        after every physics tick (the recorder's 50 Hz and 200 Hz / camera samplers).
+        """
         cfg = self.config
-        delta = np.clip(np.asarray(action, dtype=float), -np.asarray(cfg.max_delta), np.asarray(cfg.max_delta))
-        command = np.clip(self.command + delta, COMMAND_LOW, COMMAND_HIGH)
+        command = np.clip(np.asarray(command, dtype=float), COMMAND_LOW, COMMAND_HIGH)
         applied = command - self.command
         world = self.world
-        x0 = world.base_xy()
+        x0, yaw0 = world.base_xy(), world.base_yaw()
         goal0 = world.goal_xy
         t0 = world.time_s
+        cost = float(self.terrain_cost(world, command)) if self.terrain_cost is not None else 0.0
         collided = arrived = False
-        vx_sum = 0.0
         truth: StepTruth | None = None
         for _ in range(cfg.control_per_step):
-            truth = world.step(command)
+            truth = world.step(command, on_physics_step=on_physics)
             collided |= truth.collided
             arrived |= truth.arrived
-            vx_sum += float(world.body_velocity()[0])
-            if truth.fallen or world.done:
+            if on_control is not None:
+                on_control(truth)
+            if truth.fallen:
                 break
         assert truth is not None
-        n = max(1, round((world.time_s - t0) / world.control_dt_s))
         dt = world.time_s - t0
+        x1 = world.base_xy()
+        terms = {
+            k: float(v[0])
+            for k, v in step_terms(
+                x0[None], x1[None], yaw0, world.base_yaw(), goal0[None], dt, arrived, cost, collided,
+                cfg.weights.arrive_bonus,
+            ).items()
+        }
+        reward = float(combine(terms, cfg.weights))
         info: dict[str, Any] = {
             **truth.to_info(),
             "x": x0,
             "goal_xy": goal0,
             "to_goal": goal0 - x0,
-            "v_xy": (world.base_xy() - x0) / dt,
-            "v_x": vx_sum / n,
+            "v_xy": (x1 - x0) / dt,
+            "v_x": terms["fov"],
             "collided_any": collided,
             "arrived_any": arrived,
             "command": command.copy(),
             "action": applied.copy(),
             "dt_s": dt,
+            "reward_terms": terms,
+            "terrain_cost": cost,
         }
-        cost = float(self.terrain_cost(world)) if self.terrain_cost is not None else 0.0
-        terms = reward_terms(info, cost)
-        w = cfg.weights
-        reward = w.goal * terms["goal"] + w.fov * terms["fov"] + w.collision * terms["collision"]
-        reward += w.terrain * terms["terrain"]
-        info["reward_terms"] = terms
-        info["terrain_cost"] = cost
         self.command = command
         self.prev_action = applied
         self._steps += 1
-        self._frame = world.render()
-        self.obs_builder.push(self._frame)
-        obs = self.obs_builder.build(world, self.prev_action)
         terminated = bool(world.done or truth.fallen)
         truncated = bool(not terminated and self._steps >= self._max_steps)
-        return obs, float(reward), terminated, truncated, info
+        return reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """The last head-camera colour frame (rgb_array mode)."""
@@ -318,8 +324,8 @@ class PlannerEnv(gym.Env):
 
 
 __all__ = [
-    "ARRIVAL_BONUS",
     "PLANNER_HZ",
+    "STAGE2_WEIGHTS",
     "FrameEncoder",
     "ObservationBuilder",
     "PlannerEnv",
@@ -328,5 +334,4 @@ __all__ = [
     "TerrainCost",
     "goal_in_body",
     "pool_oracle_cost",
-    "reward_terms",
 ]

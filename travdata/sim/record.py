@@ -3,9 +3,20 @@
 A demonstrator drives the robot at 5 Hz through a scene; the log holds what a real Go1 would publish
 (camera 15 Hz, odometry / joints 50 Hz, IMU 200 Hz, commands 5 Hz, goal 1 Hz and on every switch) plus the
 controller's state and ground truth, so `travdata convert logs` ingests it like a real run. Header stamps
-are simulation time plus `STAMP_OFFSET_NS`; each message's log time is its stamp plus 1 ms. Samples are
+are simulation time plus `STAMP_OFFSET_NS`; each message's log time is its stamp plus 1 ms, except /cmd_vel
+(a Twist, no header): it is logged at the instant the planner issues it, so the converter's 5 Hz grid, which
+starts at the first command, falls exactly on the planner steps. Samples are
 taken at physics ticks (2 ms), so 200 Hz IMU stamps alternate 4 ms / 6 ms gaps and camera stamps are the
 first tick at or after each 1/15 s; stamps are always the true simulation time of the sampled state.
+
+The run is an episode of the planner environment (`PlannerEnv.advance` with the demonstrator's commands), so
+its 5 Hz planner steps start at the 5 Hz frames `travdata convert logs` makes of the log (0, 0.2, 0.4 s ...
+of simulation time), and what the environment returned for every step (reward, its terms, termination) is
+kept in `RecordSummary.steps`. The goal on /goal_pose is the one the robot is heading to; on the control
+period that reaches it, the next goal is published at once (the recorded arrival that `travdata relabel
+rewards` reads); after the last goal nothing more is published and the recording stops at the end of that
+planner step. The log always runs one control period (20 ms) past its last planner step, so that every
+stream brackets the last frame and the converter keeps it.
 """
 
 from __future__ import annotations
@@ -26,10 +37,11 @@ from travdata.io.log_writer import LogWriter
 from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
 from travdata.io.output_dir import check_output_file, check_output_log
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
+from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
 from travdata.sim.demonstrators import Demonstrator, PolicyDemonstrator, make_demonstrator
-from travdata.sim.planner_env import ObservationBuilder, PlannerEnvConfig
+from travdata.sim.planner_env import ObservationBuilder, PlannerEnv, PlannerEnvConfig, TerrainCost
 from travdata.sim.scene import SceneSpec, generate_scene
-from travdata.sim.world import World
+from travdata.sim.world import StepTruth, World
 
 STAMP_OFFSET_NS = 1_700_000_000 * 1_000_000_000
 """Simulation time 0 is this ROS time."""
@@ -59,6 +71,22 @@ FRAME_ODOM, FRAME_BASE, FRAME_CAMERA = "odom", "base", "camera"
 
 
 @dataclass(frozen=True)
+class EnvSteps:
+    """What the planner environment returned for each 5 Hz step of a recording, (n,) arrays each.
+
+    Step k runs from simulation time k / 5 s, i.e. from frame k of the log converted at 5 Hz.
+    """
+
+    start_s: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    terms: dict[str, np.ndarray]
+    """Unweighted reward terms (`travdata.io.planner_reward.TERMS`)."""
+    command: np.ndarray
+    """(n, 3) the command each step tracked (what /cmd_vel carries at its start)."""
+
+
+@dataclass(frozen=True)
 class RecordSummary:
     """What a recording produced."""
 
@@ -76,6 +104,8 @@ class RecordSummary:
     fallen: bool = False
     trajectory_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     """Base (x, y) at 50 Hz, for `travdata sim view`."""
+    steps: EnvSteps | None = None
+    """The planner environment's per-step outputs (reward, terms, termination)."""
 
 
 def _git_commit() -> str:
@@ -140,8 +170,8 @@ class _Recorder:
         """ROS time of the current simulation time minus `lag_s`."""
         return STAMP_OFFSET_NS + round((self.world.time_s - lag_s) * 1e9)
 
-    def _put(self, topic: str, stamp_ns: int, message: Any) -> None:
-        self.w.write(topic, TOPICS[topic][0], stamp_ns + LOG_DELAY_NS, message)
+    def _put(self, topic: str, stamp_ns: int, message: Any, delay_ns: int = LOG_DELAY_NS) -> None:
+        self.w.write(topic, TOPICS[topic][0], stamp_ns + delay_ns, message)
         self.counts[topic] += 1
 
     def _vec3(self, v: np.ndarray) -> Any:
@@ -259,7 +289,7 @@ class _Recorder:
             linear=self._vec3((command[0], command[1], 0.0)),
             angular=self._vec3((0.0, 0.0, command[2])),
         )
-        self._put("/cmd_vel", self.stamp_ns(), twist)
+        self._put("/cmd_vel", self.stamp_ns(), twist, delay_ns=0)  # logged as issued: see the module docstring
 
     def goal(self) -> None:
         w = self.w
@@ -287,16 +317,18 @@ def record(
     seed: int = 0,
     camera: CameraConfig = DEFAULT_CAMERA,
     planner_config: PlannerEnvConfig | None = None,
+    terrain_cost: TerrainCost | None = None,
     overwrite: bool = False,
 ) -> RecordSummary:
     """Drive `demonstrator` through `scene` for `seconds` of simulated time and write the log to `out`.
 
     `seed` seeds the demonstrator's noise (the scene has its own seed). Stops early when every goal is
-    reached or the robot falls. Writes `<out>.scene.json` next to the log (scene spec and run settings).
-    `planner_config` sets the observation for a `PolicyDemonstrator` (default: PlannerEnvConfig with
-    this camera). Refuses (ConfigError, before simulating) an existing `out` or scene file unless
-    `overwrite`, and even then anything at `out` that is not a log of this kind (a rosbag2 folder for
-    fmt="rosbag2", a file otherwise).
+    reached (at the end of that planner step) or the robot falls. Writes `<out>.scene.json` next to the log
+    (scene spec and run settings). `planner_config` sets the planner environment the run steps (its reward
+    weights, and the observation a `PolicyDemonstrator` sees; default: PlannerEnvConfig with this camera);
+    `terrain_cost` is its r_terrain hook (None: T = 0). Refuses (ConfigError, before simulating) an existing
+    `out` or scene file unless `overwrite`, and even then anything at `out` that is not a log of this kind (a
+    rosbag2 folder for fmt="rosbag2", a file otherwise).
     """
     out = Path(out)
     _check_path(out, fmt, overwrite)
@@ -305,18 +337,23 @@ def record(
     demo_name = demonstrator if isinstance(demonstrator, str) else type(demonstrator).__name__
     if seconds <= 0:
         raise ConfigError(f"--seconds must be positive, got {seconds}")
-    world = World(spec, camera=camera)
-    world.reset()
+    config = planner_config or PlannerEnvConfig(scene=spec.name, camera=camera)
+    env = PlannerEnv(dataclasses.replace(config, camera=camera), scene=spec, terrain_cost=terrain_cost)
+    world = env.world
+    n_control = round(1.0 / (PLANNER_HZ * world.control_dt_s))
+    if config.control_per_step != n_control:
+        raise ConfigError(f"a recording steps the planner at {PLANNER_HZ:g} Hz: control_per_step must be {n_control}, "
+                          f"got {config.control_per_step}")
+    env.reset()
     demo.reset(world, seed)
     builder = None
     if isinstance(demo, PolicyDemonstrator):
-        builder = ObservationBuilder(planner_config or PlannerEnvConfig(scene=spec.name, camera=camera))
+        builder = ObservationBuilder(config)
         builder.reset(world.render())
     prev_action = np.zeros(3)
-    prev_command = np.zeros(3)
     trajectory: list[tuple[float, float]] = []
+    rows: list[tuple[float, float, bool, dict[str, float], np.ndarray]] = []
     dt_cam, dt_imu, dt_goal = 1.0 / CAMERA_HZ, 1.0 / IMU_HZ, 1.0 / GOAL_HZ
-    n_control = round(1.0 / (PLANNER_HZ * world.control_dt_s))
     eps = 1e-9
     tick_s = float(world.model.opt.timestep)
     with LogWriter(out, fmt) as writer:
@@ -335,31 +372,37 @@ def record(
                 rec.images(world.render(), tick_s)
                 next_cam += dt_cam
 
+        def control(truth: StepTruth) -> None:
+            nonlocal next_goal
+            rec.control_topics()
+            trajectory.append(truth.xy)
+            if truth.arrived or world.time_s >= next_goal - eps:
+                if not world.done:
+                    rec.goal()
+                if world.time_s >= next_goal - eps:
+                    next_goal += dt_goal
+
         rec.control_topics()
         rec.goal()
         next_goal = dt_goal
-        stop = False
+        fallen = False
+        command = np.zeros(3)
         for _ in range(round(seconds * PLANNER_HZ)):
             obs = builder.build(world, prev_action) if builder is not None else None
-            command = np.asarray(demo.command(world, obs), dtype=float)
+            command = np.clip(np.asarray(demo.command(world, obs), dtype=float), COMMAND_LOW, COMMAND_HIGH)
+            start_s = world.time_s
             rec.cmd_vel(command)
-            prev_action, prev_command = command - prev_command, command
-            for _c in range(n_control):
-                truth = world.step(command, on_physics_step=tick)
-                rec.control_topics()
-                trajectory.append(truth.xy)
-                if truth.arrived or world.time_s >= next_goal - eps:
-                    if not world.done:
-                        rec.goal()
-                    if world.time_s >= next_goal - eps:
-                        next_goal += dt_goal
-                if truth.fallen or world.done:
-                    stop = True
-                    break
+            reward, terminated, _truncated, info = env.advance(command, on_control=control, on_physics=tick)
+            command, prev_action = info["command"], info["action"]
+            rows.append((start_s, reward, terminated, info["reward_terms"], command))
             if builder is not None:
                 builder.push(world.render())
-            if stop:
+            fallen = bool(info["fallen"])
+            if terminated:
                 break
+        seconds_run = world.time_s
+        if not fallen:  # one control period more, so the last 5 Hz frame is bracketed by every stream
+            control(world.step(command, on_physics_step=tick))
     truth = world.truth
     assert truth is not None
     sidecar = sidecar_path(out)
@@ -371,7 +414,7 @@ def record(
                 "demonstrator": demo_name,
                 "seed": seed,
                 "format": fmt,
-                "seconds": world.time_s,
+                "seconds": seconds_run,
                 "camera": dataclasses.asdict(camera),
                 "travdata_version": __version__,
                 "git_commit": _git_commit(),
@@ -385,7 +428,7 @@ def record(
         fmt=fmt,
         scene=spec.name,
         demonstrator=demo_name,
-        seconds=world.time_s,
+        seconds=seconds_run,
         messages=dict(rec.counts),
         goals_reached=truth.goals_reached,
         collision_count=truth.collision_count,
@@ -393,9 +436,22 @@ def record(
         path_length_m=truth.path_length_m,
         fallen=truth.fallen,
         trajectory_xy=np.asarray(trajectory, dtype=float).reshape(-1, 2),
+        steps=_env_steps(rows),
+    )
+
+
+def _env_steps(rows: list[tuple[float, float, bool, dict[str, float], np.ndarray]]) -> EnvSteps:
+    names = list(rows[0][3]) if rows else []
+    return EnvSteps(
+        start_s=np.array([r[0] for r in rows], dtype=float),
+        reward=np.array([r[1] for r in rows], dtype=float),
+        terminated=np.array([r[2] for r in rows], dtype=bool),
+        terms={k: np.array([r[3][k] for r in rows], dtype=float) for k in names},
+        command=np.array([r[4] for r in rows], dtype=float).reshape(-1, 3),
     )
 
 
 __all__ = [
-    "LOG_DELAY_NS", "RECORD_FORMATS", "STAMP_OFFSET_NS", "TOPICS", "RecordSummary", "record", "sidecar_path",
+    "LOG_DELAY_NS", "RECORD_FORMATS", "STAMP_OFFSET_NS", "TOPICS", "EnvSteps", "RecordSummary", "record",
+    "sidecar_path",
 ]

@@ -5,7 +5,8 @@ them from a dataset: [depth embeddings, colour embeddings, measured velocity (3)
 in [-1, 1] (3), goal in the body frame (2)]. `FlatPlannerEnv` produces that layout online, so offline and
 online rows mean the same thing. `FarAsMax` makes the simulator's depth convention (no return = 0 m) match
 the recorded dataset's (clipped to the sensor range) before any encoder sees a frame. `OnlineTerrainCost`
-evaluates the same estimator the relabel step used on the live simulator state (r_terrain online).
+evaluates the same estimator the relabel step used on the live simulator state at the start of each planner
+step (r_terrain online, the cost of the frame the step leaves, as offline).
 """
 
 from __future__ import annotations
@@ -136,14 +137,22 @@ class FlatPlannerEnv(gym.Wrapper):
 class OnlineTerrainCost:
     """TerrainCost hook: T of the live simulator state from an estimator file (value, tracking or SysID).
 
-    Builds the same feature columns a converted log has (critic features, measured velocity, command), one
-    row per planner step, and runs the estimator on the recent rows (SysID needs a history window).
+    Called at the start of every planner step with the command that step tracks, it builds the row a
+    converted log holds for that 5 Hz frame (critic features, measured velocity, the command issued at the
+    frame) and runs the estimator on the episode's recent rows (SysID needs a history window), so r_terrain
+    online is the cost the relabel computes for the same frame. `inference` overrides the file's MC-dropout
+    mode. With a sampled mode (naive, trunk_once, trunk_shared) the dropout masks a frame gets depend on its
+    place in the batch, which differs online (a window of `history` rows) and offline (the whole dataset),
+    so the two agree only up to the sampling error of n passes; closed_form, tracking and SysID (within
+    `history` frames) agree to float rounding (tests/label/test_reward_agreement.py measures both).
     """
 
-    def __init__(self, estimator: EstimatorFile, fps: float = 5.0, history: int = 10) -> None:
+    def __init__(
+        self, estimator: EstimatorFile, fps: float = 5.0, history: int = 10, inference: str | None = None
+    ) -> None:
         from travdata.sim.critic_input import RobotState
 
-        self.estimator = make_estimator(estimator)
+        self.estimator = make_estimator(estimator, inference)
         self.fps = fps
         self._rows: deque[dict[str, np.ndarray]] = deque(maxlen=history)
         self._state_cls = RobotState
@@ -151,16 +160,20 @@ class OnlineTerrainCost:
         self._world_id: int | None = None
         self._last_time_s = np.inf
 
-    def __call__(self, world: World) -> float:
+    def __call__(self, world: World, command: np.ndarray) -> float:
         if self._world_id != id(world) or self._state is None:
             self._state = self._state_cls(world.model)
             self._world_id = id(world)
-        if world.time_s < self._last_time_s:  # time went back: a new episode began
+        if world.time_s <= self._last_time_s:  # time went back (or stood still): a new episode began
             self._rows.clear()
         self._last_time_s = world.time_s
         ctrl = world.controller
-        row = self._state.state_features(world.data, ctrl.command, ctrl.joint_targets, ctrl.gait_phase)
+        row = self._state.state_features(world.data, command, ctrl.joint_targets, ctrl.gait_phase)
         row[F.VELOCITY] = world.body_velocity()[None].astype(np.float64)
+        # The trunk's orientation from qpos, as the IMU reports it at this instant: MuJoCo's xquat, which
+        # RobotState reads, still holds the kinematics of one physics tick earlier after mj_step.
+        w, x, y, z = world.base_quat()
+        row[F.IMU_ORIENTATION] = np.array([[x, y, z, w]])
         self._rows.append(row)
         columns = {k: np.concatenate([r[k] for r in self._rows]) for k in row}
         episode = np.zeros(len(self._rows), dtype=np.int64)

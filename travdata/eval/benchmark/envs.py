@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 
 from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.io.planner_reward import OFFLINE_WEIGHTS, STAGE2_WEIGHTS
 from travdata.sim.camera import CameraConfig
-from travdata.sim.planner_env import PlannerEnvConfig, RewardWeights
+from travdata.sim.planner_env import PlannerEnvConfig
 
 TRAIN_SCENE = "train"
 TEST_SCENES = ("sparse", "dense", "unseen")
@@ -32,9 +32,11 @@ def env_config(
 ) -> PlannerEnvConfig:
     """PlannerEnvConfig for `scene`: `profile.frames` frames of each used modality, the profile's bounds.
 
-    `terrain=False` zeroes r_terrain's weight (the depth planner of Stage 2 is trained without it).
+    `terrain=True` gives the paper's Stage 3-4 reward (r_goal, r_FoV, r_terrain; no collision term), the
+    reward `travdata relabel rewards` gives the offline data, so both halves of an RLPD batch are scored
+    alike. `terrain=False` gives the Stage-2 depth planner's (r_goal, r_FoV, r_collision; no terrain term).
     """
-    weights = RewardWeights() if terrain else replace(RewardWeights(), terrain=0.0)
+    weights = OFFLINE_WEIGHTS if terrain else STAGE2_WEIGHTS
     return PlannerEnvConfig(
         scene=scene,
         camera=camera(profile),

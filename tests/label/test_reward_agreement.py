@@ -1,0 +1,143 @@
+"""One reward online and offline: a simulated episode's env rewards equal its converted and relabelled log's.
+
+A greedy run reaches two goals (the first mid-run, the second ends it) across a pool; `travdata.sim.record`
+steps the planner environment and keeps what it returned per step, `convert_logs` turns the log into a 5 Hz
+LeRobot dataset and `relabel_dataset` scores it. Tolerance: 1e-4 on rewards (the dataset stores pose and
+proprioception as float32; measured differences are about 1e-6), exact on done flags and arrivals.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from travdata.eval.benchmark.adapters import OnlineTerrainCost
+from travdata.io import features as F
+from travdata.io.convert_log import ConvertOptions
+from travdata.io.convert_many import convert_logs
+from travdata.io.mapping import load_mapping
+from travdata.io.open_log import group_logs
+from travdata.label.estimator_file import load_estimator
+from travdata.label.relabel import RelabelSettings, open_dataset, read_columns, relabel_dataset
+from travdata.sim.camera import CameraConfig
+from travdata.sim.planner_env import PlannerEnvConfig
+from travdata.sim.record import EnvSteps, record
+from travdata.sim.scene import Pool, SceneSpec
+
+CAMERA = CameraConfig(width=32, height=24)
+SPEC = SceneSpec(
+    name="constructed", seed=0, goal_seed=0, arena_half_m=6.0, start=(0.0, 0.0, 0.0),
+    goals=((1.3, 0.3), (2.0, 1.5)), pools=(Pool("disk", 1.5, 0.8, 0.0, (0.6,), 0.1),),
+)
+REWARD_ATOL = 1e-4
+LABELS = ["next.reward", "next.done", "reward.goal", "reward.fov", "reward.terrain", "timestamp", F.ACTION]
+
+
+class _SideCosts:
+    """The env's terrain hook (builtin, closed form) that also logs T of other estimators on the same state."""
+
+    def __init__(self) -> None:
+        self.main = OnlineTerrainCost(load_estimator("builtin").estimator, inference="closed_form")
+        self.others = {
+            "builtin:tracking": OnlineTerrainCost(load_estimator("builtin:tracking").estimator),
+            "builtin": OnlineTerrainCost(load_estimator("builtin").estimator),  # the file's trunk_once, 20 passes
+        }
+        self.logged: dict[str, list[float]] = {k: [] for k in self.others}
+
+    def __call__(self, world, command) -> float:
+        for name, hook in self.others.items():
+            self.logged[name].append(hook(world, command))
+        return self.main(world, command)
+
+
+def _run(base: Path, seconds: float, hook) -> tuple[EnvSteps, Path]:
+    log = base / "run.mcap"
+    summary = record(
+        log, scene=SPEC, demonstrator="greedy", seconds=seconds, seed=0, camera=CAMERA,
+        planner_config=PlannerEnvConfig(scene=SPEC.name, camera=CAMERA), terrain_cost=hook,
+    )
+    assert not summary.fallen and summary.steps is not None
+    convert_logs(group_logs([log]), base / "dataset", load_mapping("go1"), ConvertOptions(fps=5), executor="inline")
+    return summary.steps, base / "dataset"
+
+
+def _labels(dataset: Path, out: Path, estimator: str, inference: str | None) -> dict[str, np.ndarray]:
+    relabel_dataset(dataset, out, load_estimator(estimator), RelabelSettings(inference=inference))
+    cols, episode = read_columns(open_dataset(out), LABELS)
+    assert np.unique(episode).size == 1
+    return {k: v.reshape(len(v), -1).squeeze(1) if v.ndim > 1 and v.shape[1] == 1 else v for k, v in cols.items()}
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    base = tmp_path_factory.mktemp("agree")
+    hook = _SideCosts()
+    steps, dataset = _run(base, 12.0, hook)
+    labels = _labels(dataset, base / "relabelled", "builtin", "closed_form")
+    return steps, labels, hook, dataset, base
+
+
+def test_frames_line_up_with_the_planner_steps(full_run):
+    steps, labels, *_ = full_run
+    n = len(steps.reward)
+    assert len(labels["timestamp"]) == n + 1  # the frame each step leaves, and the last step's end frame
+    np.testing.assert_allclose(labels["timestamp"][:n], steps.start_s, atol=1e-6)
+    np.testing.assert_allclose(labels[F.ACTION][:n], steps.command, atol=1e-6)  # the command each step tracked
+
+
+def test_every_transitions_reward_equals_the_environments(full_run):
+    steps, labels, *_ = full_run
+    n = len(steps.reward)
+    np.testing.assert_allclose(labels["next.reward"][:n], steps.reward, rtol=0, atol=REWARD_ATOL)
+    for name in ("goal", "fov", "terrain"):
+        np.testing.assert_allclose(labels[f"reward.{name}"][:n], steps.terms[name], rtol=0, atol=REWARD_ATOL)
+    assert np.ptp(steps.terms["terrain"]) > 0.05, "the run must cross ground of different cost"
+    assert not steps.terms["collision"].any()
+
+
+def test_every_transitions_done_flag_equals_the_environments(full_run):
+    steps, labels, *_ = full_run
+    n = len(steps.reward)
+    np.testing.assert_array_equal(labels["next.done"][:n].astype(bool), steps.terminated)
+    assert steps.terminated[-1] and not steps.terminated[:-1].any()  # the run ends at its last goal
+    assert labels["next.done"][n]  # the episode's last frame starts no step
+
+
+def test_the_arrival_bonus_fires_on_the_same_steps(full_run):
+    steps, labels, *_ = full_run
+    n = len(steps.reward)
+    online = np.flatnonzero(steps.terms["goal"] >= 5.0)
+    offline = np.flatnonzero(labels["reward.goal"][:n] >= 5.0)
+    np.testing.assert_array_equal(offline, online)
+    assert len(online) == 2 and online[-1] == n - 1  # a mid-run arrival and the one that ends the run
+
+
+@pytest.mark.parametrize(
+    ("estimator", "mean_tol", "max_tol"),
+    [("builtin:tracking", 1e-5, 1e-5), ("builtin", 0.05, 0.2)],  # builtin measured: mean 0.02, max 0.07 (T ~ 0-1)
+)
+def test_terrain_cost_online_and_offline(full_run, estimator, mean_tol, max_tol):
+    """T the relabel computes for each step's frame vs T the online hook gave at that step's start.
+
+    Deterministic estimators agree to float32 rounding. The file's sampled MC dropout (trunk_once, 20
+    passes) draws a frame's masks by its place in the batch, which differs online and offline: the
+    difference is the sampling error of 20 passes, measured here.
+    """
+    steps, _, hook, dataset, base = full_run
+    n = len(steps.reward)
+    labels = _labels(dataset, base / f"relabelled-{estimator}", estimator, None)
+    diff = np.abs(-labels["reward.terrain"][:n] - np.asarray(hook.logged[estimator]))
+    print(f"{estimator}: |T_online - T_offline| mean {diff.mean():.2e}, max {diff.max():.2e} over {n} steps")
+    assert diff.mean() <= mean_tol and diff.max() <= max_tol
+
+
+def test_a_run_cut_by_its_time_limit_ends_without_done(tmp_path):
+    hook = OnlineTerrainCost(load_estimator("builtin:tracking").estimator)
+    steps, dataset = _run(tmp_path, 1.6, hook)
+    labels = _labels(dataset, tmp_path / "relabelled", "builtin:tracking", None)
+    n = len(steps.reward)
+    assert n == 8 and not steps.terminated.any()
+    np.testing.assert_array_equal(labels["next.done"][:n].astype(bool), steps.terminated)
+    np.testing.assert_allclose(labels["next.reward"][:n], steps.reward, rtol=0, atol=REWARD_ATOL)
