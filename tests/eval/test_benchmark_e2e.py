@@ -11,7 +11,8 @@ from travdata.cli.app import app
 from travdata.schemas import validate
 from typer.testing import CliRunner
 
-from travdata.eval.benchmark.runner import RESULTS_FILE
+from travdata.eval.benchmark.runner import RESULTS_FILE, RESULTS_SCHEMA
+from travdata.eval.benchmark.runs import TENSORBOARD_RUN_DIR
 
 runner = CliRunner()
 pytestmark = pytest.mark.slow
@@ -49,13 +50,47 @@ def test_results_follow_the_schema_and_cover_every_method(methods_run: Path) -> 
         assert run["offline_transitions"] > 10  # recorded, converted and relabelled frames, not a stub
         assert all(len(ep["trajectory"]) > 2 for s in run["scenes"].values() for ep in s["episodes"])
     assert doc["stages"]["depth_planner"]["curve"]
+    assert doc["$schema"] == RESULTS_SCHEMA and {"torch", "mujoco", "lerobot", "gymnasium"} <= set(doc["versions"])
     leftovers = [p.name for p in (methods_run / "stages").iterdir() if p.suffix in (".resume", ".partial", ".tmp")]
     assert not leftovers, f"a finished benchmark left resumable or partial state: {leftovers}"
 
 
-def test_report_has_a_table_orderings_and_pictures(methods_run: Path) -> None:
+def test_every_arm_faces_the_same_goals_and_evaluation_seeds(methods_run: Path) -> None:
+    doc = json.loads((methods_run / RESULTS_FILE).read_text())
+    for scene, design in doc["evaluation"].items():
+        for run in doc["runs"]:
+            episodes = run["scenes"][scene]["episodes"]
+            assert [ep["goal"] for ep in episodes] == design["goals"]
+            assert [ep["eval_seed"] for ep in episodes] == design["eval_seeds"]
+            assert all("contacts_s" in ep and ep["collisions_merged"] <= ep["collisions"] for ep in episodes)
+
+
+def test_results_carry_every_claim_with_its_test_and_power(methods_run: Path) -> None:
+    doc = json.loads((methods_run / RESULTS_FILE).read_text())
+    claims = [c for c in doc["statistics"]["claims"] if c["study"] == "methods"]
+    assert len(claims) == 15
+    for c in claims:
+        assert c["power"]["n_seeds"] == 1 and c["p_value"] is None  # one seed: no seed-level test
+        assert c["verdict"] == "underpowered" and "fewer than 2" in c["reason"]
+        assert c["advantage"]["estimate"] is not None or c["metric"] != "speed_m_s"
+
+
+def test_each_run_has_tensorboard_events(methods_run: Path) -> None:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    for run_dir in (methods_run / "runs").iterdir():
+        acc = EventAccumulator(str(run_dir / TENSORBOARD_RUN_DIR))
+        acc.Reload()
+        tags = acc.Tags()["scalars"]
+        assert "eval/return" in tags and "test/dense/speed_m_s" in tags
+        if not run_dir.name.startswith("bc-"):
+            assert any(t.startswith("losses/") for t in tags)
+
+
+def test_report_has_a_table_claims_and_pictures(methods_run: Path) -> None:
     text = (methods_run / "report.md").read_text()
-    assert "## Study: methods" in text and "| rlpd | dense |" in text and "reproduced" in text
+    assert "## Study: methods" in text and "| rlpd | dense |" in text and "**underpowered**" in text
+    assert "n = 1, no CI" in text and "± 0.00" not in text
     for name in ("methods_curves.png", "methods_sparse_trajectories.png", "methods_unseen_trajectories.png"):
         assert (methods_run / name).stat().st_size > 5000
 

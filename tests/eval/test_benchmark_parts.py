@@ -12,9 +12,10 @@ from travdata.errors import ConfigError
 from travdata.eval.agents import PlannerActionBounds, PlannerColumns, build_transitions
 from travdata.eval.benchmark.adapters import OnlineTerrainCost, far_as_max, flatten_observation
 from travdata.eval.benchmark.offline_data import stacked
-from travdata.eval.benchmark.paper import Ordering
+from travdata.eval.benchmark.paper import PAPER_CLAIMS, Claim
 from travdata.eval.benchmark.profile import get_profile
-from travdata.eval.benchmark.report import check_ordering
+from travdata.eval.benchmark.report import fmt_interval
+from travdata.eval.benchmark.runs import write_tensorboard
 from travdata.eval.benchmark.store import MARKER, StageStore
 
 
@@ -108,27 +109,60 @@ def test_online_tracking_cost_is_the_command_velocity_gap() -> None:
     env.reset(seed=0)
     for _ in range(3):
         env.step(np.array([0.2, 0.0, 0.0], np.float32))
-        t = cost(env.world)
+        t = cost(env.world, env.world.controller.command)
         gap = np.linalg.norm(env.world.controller.command[:2] - env.world.body_velocity()[:2])
         assert t == pytest.approx(gap, rel=1e-6)
     env.close()
 
 
 @pytest.mark.parametrize(
-    ("better", "worse", "higher", "expected"),
-    [(1.0, 2.0, False, "yes"), (2.0, 1.0, False, "no"), (2.0, 1.0, True, "yes"), (1.0, 1.0, False, "tie")],
+    ("interval", "expected"),
+    [
+        ({"estimate": 0.5, "ci_low": None, "ci_high": None, "n_seeds": 1, "n_goals": 1}, "0.50 (n = 1, no CI)"),
+        ({"estimate": 0.5, "ci_low": 0.4, "ci_high": 0.61, "n_seeds": 1, "n_goals": 3}, "0.50 [0.40, 0.61]"),
+        ({"estimate": None, "ci_low": None, "ci_high": None, "n_seeds": 0, "n_goals": 0}, "-"),
+    ],
 )
-def test_ordering_verdict(better: float, worse: float, higher: bool, expected: str) -> None:
-    values = {"s": {"a": {"dense": {"m": [better]}}, "b": {"dense": {"m": [worse]}}}}
-    verdict, _, significance = check_ordering(Ordering("s", "dense", "m", "a", "b", higher), values)
-    assert verdict == expected and significance == "n<2"
+def test_report_never_shows_a_zero_spread_for_one_value(interval: dict, expected: str) -> None:
+    assert fmt_interval(interval) == expected
 
 
-@pytest.mark.parametrize(("worse", "expected"), [([2.0, 2.1, 1.9], "yes"), ([1.0, 3.0, 0.5], "no")])
-def test_ordering_significance_uses_the_seed_spread(worse: list[float], expected: str) -> None:
-    values = {"s": {"a": {"dense": {"m": [1.0, 1.1, 0.9]}}, "b": {"dense": {"m": worse}}}}
-    verdict, _, significance = check_ordering(Ordering("s", "dense", "m", "a", "b"), values)
-    assert verdict == "yes" and significance == expected
+def test_paper_claims_carry_the_stated_magnitudes() -> None:
+    by_id = {c.id: c for c in PAPER_CLAIMS}
+    assert len(by_id) == len(PAPER_CLAIMS)  # ids are unique
+    assert by_id["methods/dense/collisions/rlpd>bc"].paper_pct == 40.0
+    assert by_id["estimator/dense/trav_cost_s/ours>sysid"].paper_pct == 18.0
+    assert by_id["estimator/sparse/trav_cost_s/ours>tracking"].paper_pct == pytest.approx(29.0, abs=0.1)
+    assert by_id["inputs/unseen/trav_cost_s/rgbd>depth"].relative_to == "better"
+    assert by_id["data/sparse/speed_m_s/mixed>human"].paper_pct == pytest.approx(17.4, abs=0.1)
+    assert (
+        "methods/dense/speed_m_s/sac_bc>sac" in by_id and "inputs/unseen/collisions/rgbd>rgb-vs-sparse+dense" in by_id
+    )
+
+
+def test_claim_refuses_an_unknown_reference() -> None:
+    with pytest.raises(ConfigError, match="relative_to"):
+        Claim("methods", "dense", "speed_m_s", "rlpd", "sac", 10.0, relative_to="mean")
+
+
+def test_tensorboard_events_hold_the_curve_and_test_metrics(tmp_path: Path) -> None:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    result = {
+        "spec": {"method": "sac"},
+        "curve": [
+            {"charts/env_steps": 10.0, "eval/return": 1.0, "losses/critic": 0.5},
+            {"charts/env_steps": 20.0, "eval/return": 2.0, "losses/critic": 0.25},
+        ],
+        "scenes": {"dense": {"speed_m_s": 0.4, "trav_cost_success_s": None, "episodes": []}},
+    }
+    out = write_tensorboard(result, tmp_path / "tb")
+    acc = EventAccumulator(str(out))
+    acc.Reload()
+    assert [(e.step, e.value) for e in acc.Scalars("eval/return")] == [(10, 1.0), (20, 2.0)]
+    assert [e.value for e in acc.Scalars("losses/critic")] == [0.5, 0.25]
+    assert [(e.step, round(e.value, 3)) for e in acc.Scalars("test/dense/speed_m_s")] == [(20, 0.4)]
+    assert not (tmp_path / "tb.tmp").exists()
 
 
 def test_profile_overrides_refuse_unknown_fields() -> None:

@@ -1,5 +1,6 @@
-"""report.md and PNGs from a results document: tables (mean +- std over seeds), the paper's figures and
-orderings beside ours, learning curves per study and top-down trajectories per test scene (like Fig. 9)."""
+"""report.md and PNGs from a results document: per study the metrics with hierarchical-bootstrap CIs, the
+paper's claims with their paired tests, Holm-adjusted p-values, power lines and verdicts, learning curves and
+top-down trajectories per test scene (like Fig. 9). Every number comes from the document's `statistics`."""
 
 from __future__ import annotations
 
@@ -10,57 +11,183 @@ from typing import Any
 import numpy as np
 
 from travdata.eval.benchmark.envs import TEST_SCENES
-from travdata.eval.benchmark.evaluation import METRICS
-from travdata.eval.benchmark.paper import PAPER_FIGURES, PAPER_ORDERINGS, Ordering
+from travdata.eval.benchmark.evaluation import METRIC_BY_KEY, METRIC_SPECS, METRICS, PAPER_METRICS, goal_tables
+from travdata.eval.benchmark.stats.resampling import seed_means
 
-LABELS = {"speed_m_s": "speed (m/s)", "trav_cost_s": "trav. cost (s)", "collisions": "collisions", "success": "success"}
+ROBUST_METRICS = tuple(m for m in METRICS if m not in PAPER_METRICS)
 
 
-def seed_values(doc: dict[str, Any]) -> dict[str, dict[str, dict[str, dict[str, list[float]]]]]:
-    """study -> arm -> scene -> metric -> one value per seed (each the mean over that scene's goals)."""
-    out: dict = defaultdict(lambda: defaultdict(lambda: defaultdict(lambda: defaultdict(list))))
-    for run in doc["runs"]:
-        for cell in run["cells"]:
-            for scene, res in run["scenes"].items():
-                for m in METRICS:
-                    out[cell["study"]][cell["arm"]][scene][m].append(float(res[m]))
+def seed_values(doc: dict[str, Any]) -> dict[str, dict[str, dict[str, dict[str, list[float | None]]]]]:
+    """study -> arm -> scene -> metric -> one value per seed (each the mean over that scene's goals, None where
+    the metric is defined for none of them)."""
+    out: dict = {}
+    for study, arms in goal_tables(doc).items():
+        for arm, scenes in arms.items():
+            for scene, metrics in scenes.items():
+                for m, table in metrics.items():
+                    values = [float(v) if np.isfinite(v) else None for v in seed_means(table.values)]
+                    out.setdefault(study, {}).setdefault(arm, {}).setdefault(scene, {})[m] = values
     return out
 
 
-def _fmt(values: list[float]) -> str:
-    if not values:
+def fmt_interval(iv: dict[str, Any] | None, digits: int = 2) -> str:
+    """'0.52 [0.41, 0.60]'; '0.52 (n = 1, no CI)' for a single value; '-' where undefined."""
+    if iv is None or iv.get("estimate") is None:
         return "-"
-    std = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
-    return f"{np.mean(values):.2f} ± {std:.2f}"
+    est = f"{iv['estimate']:.{digits}f}"
+    if iv.get("ci_low") is None:
+        return f"{est} (n = 1, no CI)" if iv["n_seeds"] * iv["n_goals"] < 2 else f"{est} (no CI)"
+    return f"{est} [{iv['ci_low']:.{digits}f}, {iv['ci_high']:.{digits}f}]"
 
 
-def check_ordering(o: Ordering, values: dict) -> tuple[str, str, str]:
-    """(verdict, detail, significance) for one ordering against the seed means.
+def _p(p: float | None) -> str:
+    return "-" if p is None else f"{p:.3g}"
 
-    verdict is 'yes' | 'no' | 'tie' | 'n/a'; significance is 'n<2' with fewer than two seeds per arm,
-    otherwise whether the gap exceeds twice its standard error (sqrt(s_a^2/n_a + s_b^2/n_b)).
-    """
-    arms = values.get(o.study, {})
-    a = arms.get(o.better, {}).get(o.scene, {}).get(o.metric, [])
-    b = arms.get(o.worse, {}).get(o.scene, {}).get(o.metric, [])
-    if not a or not b:
-        return "n/a", "arm not run", "-"
-    ma, mb = float(np.mean(a)), float(np.mean(b))
-    detail = f"{ma:.2f} vs {mb:.2f}"
-    if len(a) < 2 or len(b) < 2:
-        significance = "n<2"
-    else:
-        se = float(np.sqrt(np.var(a, ddof=1) / len(a) + np.var(b, ddof=1) / len(b)))
-        significance = "yes" if abs(ma - mb) > 2.0 * se else "no"
-    if np.isclose(ma, mb, atol=1e-9):
-        return "tie", detail, significance
-    return ("yes" if (ma > mb) == o.higher else "no"), detail, significance
+
+def _num(x: float | None, digits: int = 2) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def _index(rows: list[dict[str, Any]], *keys: str) -> dict[tuple, dict[str, Any]]:
+    return {tuple(r[k] for k in keys): r for r in rows}
+
+
+def _metric_lines() -> list[str]:
+    lines = ["", "## Metrics", ""]
+    for m in METRIC_SPECS:
+        better = "higher" if m.higher_is_better else "lower"
+        tag = " **(paper)**" if m.paper else ""
+        lines.append(f"- `{m.key}`{tag}, {better} is better: {m.description}.")
+    lines += [
+        "",
+        "The paper's figures (Figs. 11-14) correspond to `speed_m_s`, `trav_cost_s` and `collisions`: averages "
+        "over every episode, timed-out ones included. The other metrics are robust forms beside them.",
+    ]
+    return lines
+
+
+def _method_lines(doc: dict[str, Any]) -> list[str]:
+    st = doc["statistics"]["settings"]
+    return [
+        "",
+        "## Statistics",
+        "",
+        f"Paired design: every arm and seed faces the same start, goals and evaluation seeds per scene. Estimates "
+        f"are the mean over learner seeds of each seed's mean over goals; intervals are {st['ci_level']:.0%} "
+        f"percentile intervals of a hierarchical bootstrap ({st['n_boot']} replicates, seeds resampled, then "
+        f"goals within each seed, arms resampled pair-wise; RNG seed {st['rng_seed']}). Each claim is tested by "
+        "an exact paired permutation test over learner seeds (sign flips of each seed's paired difference, "
+        "scipy.stats.permutation_test), with Holm's correction over the claims of its study (statsmodels). "
+        f"Power line: MDE = (z_(1-α/2) + z_power) × bootstrap SE of the paired difference (α {st['alpha']}, "
+        f"power {st['power']:.0%}), against a paper-sized effect (the paper's stated %, or "
+        f"{st['default_effect_pct']:g} % where it states a direction only, of the reference arm's mean). "
+        "IQM and probability of improvement (P(improve): a seed of the claim's better arm beats one of the "
+        "worse arm) are over per-seed values (rliable).",
+        "",
+        "Verdict rule: 'underpowered' with fewer than 2 seeds, or when even the most extreme outcome could not "
+        "reach Holm-adjusted p < α with this many seeds (2 / 2^S × claims); 'reproduced' when Holm-adjusted "
+        "p < α in the paper's direction; 'not reproduced' when significant the other way, or not significant "
+        "although MDE <= the paper-sized effect; otherwise 'underpowered'. Magnitude: whether the effect's CI "
+        "reaches the paper's stated %.",
+        "",
+        "Shared stages: the depth planner (Stage 2), the recorded logs and the relabelled, embedded offline data "
+        f"(Stage 3) are built once from stage seed {doc.get('stage_seed', 0)} and shared by every learner seed "
+        "(content-addressed, so each study and seed reuses them); the intervals therefore cover learner-seed "
+        "and goal variation, not variation of the demonstrations.",
+    ]
+
+
+def _study_lines(doc: dict[str, Any], study: str) -> list[str]:
+    stats = doc["statistics"]
+    summ = _index([r for r in stats["summaries"] if r["study"] == study], "arm", "scene", "metric")
+    arms = list(dict.fromkeys(k[0] for k in summ))
+    seeds = max((r["n_seeds"] for r in summ.values()), default=0)
+    goals = max((r["n_goals"] for r in summ.values()), default=0)
+    lines = ["", f"## Study: {study}", "", f"{seeds} learner seed(s) × {goals} goal(s) per scene.", ""]
+
+    def table(metrics: tuple[str, ...], with_paper: bool) -> list[str]:
+        head = "| arm | scene | " + " | ".join(METRIC_BY_KEY[m].label for m in metrics)
+        out = [head + (" | paper |" if with_paper else " |"), "|---|---|" + "---|" * (len(metrics) + with_paper)]
+        for arm in arms:
+            for scene in TEST_SCENES:
+                if (arm, scene, metrics[0]) not in summ:
+                    continue
+                cells = [fmt_interval(summ[(arm, scene, m)]) for m in metrics]
+                paper = [
+                    f"{METRIC_BY_KEY[m].label} {summ[(arm, scene, m)]['paper'][0]:.2f} ± "
+                    f"{summ[(arm, scene, m)]['paper'][1]:.2f}"
+                    for m in metrics
+                    if summ[(arm, scene, m)].get("paper")
+                ]
+                row = f"| {arm} | {scene} | " + " | ".join(cells)
+                out.append(row + (f" | {'; '.join(paper)} |" if with_paper else " |"))
+        return out
+
+    lines += ["The paper's metrics (estimate [95 % CI]):", "", *table(PAPER_METRICS, True), ""]
+    lines += ["Robust forms:", "", *table(ROBUST_METRICS, False), ""]
+    lines += [
+        "IQM over seeds (paper's metrics):",
+        "",
+        "| arm | scene | " + " | ".join(METRIC_BY_KEY[m].label for m in PAPER_METRICS) + " |",
+        "|---|---|" + "---|" * len(PAPER_METRICS),
+    ]
+    for arm in arms:
+        for scene in TEST_SCENES:
+            if (arm, scene, PAPER_METRICS[0]) in summ:
+                cells = [_num(summ[(arm, scene, m)]["iqm"]) for m in PAPER_METRICS]
+                lines.append(f"| {arm} | {scene} | " + " | ".join(cells) + " |")
+    claims = [c for c in stats["claims"] if c["study"] == study]
+    if claims:
+        lines += [
+            "",
+            "The paper's claims (advantage: the difference in the paper's direction, positive = as claimed):",
+            "",
+            "| claim | paper | effect % [CI] | advantage [CI] | p | p (Holm) | power: MDE vs paper-sized "
+            "(seeds × goals) | P(improve) | verdict | magnitude |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for c in claims:
+            if c["verdict"] == "not run":
+                lines.append(f"| {c['claim']} | {_paper_effect(c)} | - | - | - | - | - | - | not run | - |")
+                continue
+            pw = c["power"]
+            power = f"{_num(pw['mde'], 3)} vs {_num(pw['paper_sized_effect'], 3)} ({pw['n_seeds']} × {pw['n_goals']})"
+            lines.append(
+                f"| {c['claim']} | {_paper_effect(c)} | {fmt_interval(c['effect_pct'], 0)} | "
+                f"{fmt_interval(c['advantage'])} | {_p(c['p_value'])} | {_p(c['p_holm'])} | {power} | "
+                f"{_num(c['probability_of_improvement'])} | **{c['verdict']}** | {c['magnitude']} |"
+            )
+        lines += ["", "Why each verdict:", ""]
+        lines += [f"- {c['claim']}: {c['reason']}. Source: {c['source']}." for c in claims]
+        robust = [(c, m, r) for c in claims for m, r in c.get("robust", {}).items()]
+        if robust:
+            lines += [
+                "",
+                "The same claims on the robust metrics (unadjusted p, for reading beside the paper's metric):",
+                "",
+                "| claim | metric | effect % [CI] | advantage [CI] | p | P(improve) |",
+                "|---|---|---|---|---|---|",
+            ]
+            for c, m, r in robust:
+                lines.append(
+                    f"| {c['claim']} | {m} | {fmt_interval(r['effect_pct'], 0)} | {fmt_interval(r['advantage'])} | "
+                    f"{_p(r['p_value'])} | {_num(r['probability_of_improvement'])} |"
+                )
+    lines += ["", f"![learning curves]({study}_curves.png)", ""]
+    lines += [f"![{s}]({study}_{s}_trajectories.png)" for s in TEST_SCENES]
+    return lines
+
+
+def _paper_effect(c: dict[str, Any]) -> str:
+    if c["paper_effect_pct"] is None:
+        return "direction only"
+    return f"{'≥ ' if c['paper_at_least'] else ''}{c['paper_effect_pct']:.0f} %"
 
 
 def markdown(doc: dict[str, Any]) -> str:
     """The report text."""
-    values = seed_values(doc)
     p = doc["profile"]
+    versions = ", ".join(f"{k} {v}" for k, v in doc.get("versions", {}).items())
     lines = [
         "# travdata benchmark report",
         "",
@@ -69,54 +196,22 @@ def markdown(doc: dict[str, Any]) -> str:
         f"wall time {doc['wall_s'] / 60:.1f} min on {doc['machine']['platform']} "
         f"({doc['machine']['cpus']} CPUs, load {doc['machine'].get('load_avg')}).",
         "",
+        f"Versions: {versions}.",
+        "",
         f"Budgets: depth planner {p['depth_steps']} steps; offline data {p['human_logs']} human + "
         f"{p['depth_logs']} depth-planner logs of {p['log_s']:.0f} s; online {p['online_steps']} planner steps "
         f"per method, UTD {p['utd']}, batch {p['batch']}; BC {p['bc_steps']} gradient steps; "
         f"{p['eval_goals']} goals per test scene, {p['goal_timeout_s']:.0f} s each.",
-        "",
-        "Metrics per test scene, mean ± std over seeds of the per-seed mean over goals: average speed (path "
-        "length / time), traversability cost (seconds on pool ground, ground truth), collisions (contact "
-        "episodes with obstacles), success (goal reached in time). Paper figures are given where the paper "
-        "states them in its text (its bar charts are not readable as numbers).",
     ]
+    lines += _metric_lines()
+    lines += _method_lines(doc)
+    notes = doc["statistics"].get("notes", [])
+    if notes:
+        lines += ["", "Notes:", "", *[f"- {n}" for n in notes]]
     lines += _stage_lines(doc)
-    for study in values:
-        lines += [
-            "",
-            f"## Study: {study}",
-            "",
-            "| arm | scene | " + " | ".join(LABELS[m] for m in METRICS) + " | paper |",
-            "|---|---|" + "---|" * (len(METRICS) + 1),
-        ]
-        for arm, scenes in values[study].items():
-            for scene in TEST_SCENES:
-                if scene not in scenes:
-                    continue
-                paper = [
-                    f"{LABELS[m]} {PAPER_FIGURES[(study, arm, scene, m)][0]:.2f} ± "
-                    f"{PAPER_FIGURES[(study, arm, scene, m)][1]:.2f}"
-                    for m in METRICS
-                    if (study, arm, scene, m) in PAPER_FIGURES
-                ]
-                lines.append(
-                    f"| {arm} | {scene} | "
-                    + " | ".join(_fmt(scenes[scene][m]) for m in METRICS)
-                    + f" | {'; '.join(paper) or ''} |"
-                )
-        orderings = [o for o in PAPER_ORDERINGS if o.study == study]
-        if orderings:
-            lines += [
-                "",
-                "Paper's orderings (significant: the gap exceeds 2 standard errors over seeds):",
-                "",
-                "| claim | reproduced | ours | significant | paper's source |",
-                "|---|---|---|---|---|",
-            ]
-            for o in orderings:
-                verdict, detail, significance = check_ordering(o, values)
-                lines.append(f"| {o.describe()} | {verdict} | {detail} | {significance} | {o.source} |")
-        lines += ["", f"![learning curves]({study}_curves.png)", ""]
-        lines += [f"![{s}]({study}_{s}_trajectories.png)" for s in TEST_SCENES]
+    studies = list(dict.fromkeys(r["study"] for r in doc["statistics"]["summaries"]))
+    for study in studies:
+        lines += _study_lines(doc, study)
     return "\n".join(lines) + "\n"
 
 
@@ -144,12 +239,6 @@ def _stage_lines(doc: dict[str, Any]) -> list[str]:
             f"Relabelled `{cell}` (source/estimator): {summary['frames']} frames, mean T "
             f"{summary['mean_cost']:.3f}, mean w1 {summary['mean_weight']:.2f}."
         )
-    if doc["seeds"] < 3 or doc["profile"]["name"] != "paper":
-        lines += [
-            "",
-            f"Note: profile `{doc['profile']['name']}` with {doc['seeds']} seed(s) is far below the "
-            "paper's budgets; a '± 0.00' means one seed, and orderings at this scale are indicative only.",
-        ]
     return lines
 
 
@@ -254,7 +343,7 @@ def write_report(doc: dict[str, Any], out: Path) -> list[Path]:
     """Write report.md and the PNGs into `out`; returns the files written."""
     out = Path(out)
     written = []
-    for study in seed_values(doc):
+    for study in dict.fromkeys(r["study"] for r in doc["statistics"]["summaries"]):
         written.append(plot_curves(doc, study, out / f"{study}_curves.png"))
         for scene in TEST_SCENES:
             written.append(plot_trajectories(doc, study, scene, out / f"{study}_{scene}_trajectories.png"))
@@ -262,4 +351,4 @@ def write_report(doc: dict[str, Any], out: Path) -> list[Path]:
     return [out / "report.md", *written]
 
 
-__all__ = ["check_ordering", "markdown", "plot_curves", "plot_trajectories", "seed_values", "write_report"]
+__all__ = ["fmt_interval", "markdown", "plot_curves", "plot_trajectories", "seed_values", "write_report"]

@@ -1,31 +1,55 @@
 """`run_benchmark`: Stage 2, Stage 3 and the Stage-4 runs of the chosen studies, resumable, with progress.
 
 Shared stages are built once in the driver (content-addressed under OUT/stages); the runs (cell x seed)
-go to the executor; each finished run leaves OUT/runs/<run id>/result.json, which a rerun reuses. At the
-end OUT/results.json, OUT/report.md and the PNGs are written from every run result of the chosen studies.
+go to the executor; each finished run leaves OUT/runs/<run id>/result.json (and its TensorBoard events),
+which a rerun reuses. At the end OUT/results.json (validated against schemas/benchmark_results.schema.json:
+the paired evaluation design, every run's per-goal episodes, the statistics of `stats.summarise` with a test,
+a power line and a verdict per paper claim, package versions, machine and commit), OUT/report.md and the PNGs
+are written from every run result of the chosen studies. Statistics are recomputed from the stored episodes
+on every call, so a changed metric or test needs no retraining.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import shutil
 import subprocess
 import time
 from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 from travdata.eval.benchmark.profile import BenchmarkProfile
-from travdata.eval.benchmark.runs import RESULT_FILE, run_budget
+from travdata.eval.benchmark.runs import RESULT_FILE, TENSORBOARD_RUN_DIR, run_budget, write_tensorboard
 from travdata.eval.benchmark.store import StageStore, digest
 from travdata.eval.benchmark.studies import Cell, expand, study_cells
 from travdata.io.worker_pool import check_executor
 
 RESULTS_FILE = "results.json"
 REPORT_FILE = "report.md"
-RESULTS_FORMAT = "travdata.benchmark_results/1"
+RESULTS_FORMAT = "travdata.benchmark_results/2"
+RESULTS_SCHEMA = "https://travdata.dev/schemas/benchmark_results.schema.json"
+"""The `$schema` of results.json (schemas/benchmark_results.schema.json's $id)."""
+VERSIONED_PACKAGES = (
+    "travdata",
+    "torch",
+    "mujoco",
+    "lerobot",
+    "gymnasium",
+    "rosbags",
+    "mcap",
+    "numpy",
+    "scipy",
+    "rliable",
+    "tensorboard",
+)
+"""Packages whose installed versions results.json records."""
+TENSORBOARD_DIR = "tensorboard"
+"""OUT/tensorboard/depth_planner: Stage 2's curve as TensorBoard events (each run has its own)."""
 HEAVIEST_FIRST = ("rlpd", "sac_bc", "sac", "bc")
 """Methods by the CPU time one run takes (bench/agents.py: RLPD's UTD-20 updates cost most, BC least)."""
 
@@ -72,13 +96,37 @@ def _git_commit() -> str | None:
     return out.stdout.strip() or None
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
+def _version(package: str = "travdata") -> str:
     try:
-        return version("travdata")
+        return version(package)
     except PackageNotFoundError:
         return "unknown"
+
+
+def package_versions() -> dict[str, str]:
+    """Installed version of every package of VERSIONED_PACKAGES ('unknown' where not installed), and Python's."""
+    return {**{name: _version(name) for name in VERSIONED_PACKAGES}, "python": platform.python_version()}
+
+
+def machine_info() -> dict[str, Any]:
+    """Platform, processor, CPU count and load of this machine."""
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+
+
+def finite_json(value: Any) -> Any:
+    """`value` with every non-finite float replaced by None (JSON has no NaN or infinity)."""
+    if isinstance(value, dict):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite_json(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, Any]:
@@ -87,9 +135,11 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     `progress` is an optional rich.progress.Progress to draw bars on.
     """
     from travdata.eval.benchmark import depth_planner as D
+    from travdata.eval.benchmark.evaluation import evaluation_design, missing_metrics
     from travdata.eval.benchmark.executors import execute
     from travdata.eval.benchmark.offline_data import OfflineData
     from travdata.eval.benchmark.report import write_report
+    from travdata.eval.benchmark.stats import summarise
 
     t0 = time.perf_counter()
     profile = config.profile
@@ -166,28 +216,34 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         overall.step()
 
     execute(jobs, config.executor, config.workers, on_progress, on_done, config.ray_address)
+    for run_id, result in results.items():
+        tb = out / "runs" / run_id / TENSORBOARD_RUN_DIR
+        if not tb.exists():  # a run stored before TensorBoard logging: its curve is in result.json
+            write_tensorboard(result, tb)
+    depth_curve = depth_marker["extra"]["curve"]
+    if not (out / TENSORBOARD_DIR / "depth_planner").exists():
+        write_tensorboard({"curve": depth_curve, "spec": {"method": "sac"}}, out / TENSORBOARD_DIR / "depth_planner")
 
     doc = {
+        "$schema": RESULTS_SCHEMA,
         "format": RESULTS_FORMAT,
         "travdata_version": _version(),
+        "versions": package_versions(),
         "git_commit": _git_commit(),
         "created_unix_s": time.time(),
         "study": config.study,
         "seeds": config.seeds,
         "executor": config.executor,
         "device": config.device,
+        "stage_seed": config.stage_seed,
         "profile": profile.to_dict(),
-        "machine": {
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        },
+        "machine": machine_info(),
         "wall_s": time.perf_counter() - t0,
         "stages": {
             "depth_planner": {
                 "path": str(depth_dir),
                 "seconds": depth_marker["seconds"],
-                "curve": depth_marker["extra"]["curve"],
+                "curve": depth_curve,
             },
             "logs": store.info("logs", data.logs_key)["extra"]["logs"],
             "relabelled": {
@@ -195,12 +251,17 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
                 for src, est in needed
             },
         },
+        "evaluation": evaluation_design(profile),
         "runs": [{**results[rid], "cells": membership[rid]} for rid in runs],
     }
+    doc["statistics"] = {**summarise(doc), "notes": missing_metrics(doc)}
+    doc = finite_json(doc)
     from travdata.schemas import validate
 
     validate(doc, "benchmark_results", f"{out / RESULTS_FILE}")
-    (out / RESULTS_FILE).write_text(json.dumps(doc))
+    tmp = out / (RESULTS_FILE + ".tmp")
+    tmp.write_text(json.dumps(doc, allow_nan=False))
+    tmp.replace(out / RESULTS_FILE)
     write_report(doc, out)
     return doc
 
@@ -248,4 +309,14 @@ class _Bars:
         return _Task(self, task_id)
 
 
-__all__ = ["REPORT_FILE", "RESULTS_FILE", "RESULTS_FORMAT", "BenchmarkConfig", "run_benchmark"]
+__all__ = [
+    "REPORT_FILE",
+    "RESULTS_FILE",
+    "RESULTS_FORMAT",
+    "RESULTS_SCHEMA",
+    "BenchmarkConfig",
+    "finite_json",
+    "machine_info",
+    "package_versions",
+    "run_benchmark",
+]

@@ -29,6 +29,8 @@ INPUTS = {"rgbd": (True, True), "depth": (True, False), "rgb": (False, True)}
 RESULT_FILE = "result.json"
 CHECKPOINT_DIR = "checkpoint"
 """Inside a run folder: the state after the last finished learning-curve chunk (removed when the run ends)."""
+TENSORBOARD_RUN_DIR = "tensorboard"
+"""Inside a run folder: the learning curve and the test-scene metrics as TensorBoard event files."""
 
 
 def learner_config(method: str, profile: BenchmarkProfile, seed: int):
@@ -207,9 +209,37 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     tmp.write_text(json.dumps(result))
     tmp.replace(run_dir_p / RESULT_FILE)
     shutil.rmtree(ckpt, ignore_errors=True)
+    write_tensorboard(result, run_dir_p / TENSORBOARD_RUN_DIR)
     if queue is not None:
         queue.put((spec["run_id"], progress.total, progress.total))
     return result
+
+
+def write_tensorboard(result: dict[str, Any], log_dir: Path) -> Path:
+    """TensorBoard event files of one run: every learning-curve key (charts/, eval/, losses/ as in result.json)
+    at its point's x (environment steps; gradient steps for BC), and each test scene's metric means as
+    test/<scene>/<metric> at the last point. Written to a sibling folder first, then renamed into place."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    log_dir = Path(log_dir)
+    curve = result.get("curve") or []
+    x_key = "charts/updates" if result.get("spec", {}).get("method") == "bc" else "charts/env_steps"
+    tmp = log_dir.with_name(log_dir.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    writer = SummaryWriter(log_dir=str(tmp))
+    step = 0
+    for i, point in enumerate(curve):
+        step = int(point.get(x_key, i))
+        for key, value in point.items():
+            writer.add_scalar(key, float(value), step)
+    for scene, res in (result.get("scenes") or {}).items():
+        for key, value in res.items():
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                writer.add_scalar(f"test/{scene}/{key}", float(value), step)
+    writer.close()
+    shutil.rmtree(log_dir, ignore_errors=True)
+    tmp.replace(log_dir)
+    return log_dir
 
 
 def _profile_fields(data: dict[str, Any]) -> dict[str, Any]:
@@ -222,4 +252,14 @@ def _config_dict(config: Any) -> dict[str, Any]:
     return config_to_dict(config)
 
 
-__all__ = ["INPUTS", "METHODS", "RESULT_FILE", "learner_config", "offline_arrays", "run_budget", "run_job"]
+__all__ = [
+    "INPUTS",
+    "METHODS",
+    "RESULT_FILE",
+    "TENSORBOARD_RUN_DIR",
+    "learner_config",
+    "offline_arrays",
+    "run_budget",
+    "run_job",
+    "write_tensorboard",
+]
