@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from label_builders import contract_features, make_dataset, value_estimator
+from label_builders import FPS, contract_features, make_dataset, value_estimator
 
 from travdata.errors import ConfigError, FeatureSpecError
 from travdata.io import features as F
@@ -41,23 +41,34 @@ def relabelled(dataset_root, tmp_path_factory):
     return report, weights, est_path
 
 
+def _by_hand(c: dict[str, np.ndarray], w: RewardWeights) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The paper's reward of the step from every frame, recomputed from pose and goal by hand, and done."""
+    ep, pose, goal = c["episode_index"], c[F.POSE].astype(np.float64), c[F.GOAL].astype(np.float64)
+    last = np.r_[ep[1:] != ep[:-1], True]
+    nxt = np.minimum(np.arange(len(ep)) + 1, len(ep) - 1)
+    v = (pose[nxt, :2] - pose[:, :2]) * FPS
+    mid = pose[:, 2] + 0.5 * (pose[nxt, 2] - pose[:, 2])
+    into_last = ~last & last[nxt]
+    switched = ~last & (np.abs(goal[nxt] - goal).max(axis=1) > 1e-6)
+    done = into_last & ~switched & (np.linalg.norm(pose[nxt, :2] - goal, axis=1) <= 0.5)
+    terms = {
+        "goal": np.sum(v * (goal - pose[:, :2]), axis=1) + 10.0 * (switched | done),
+        "fov": v[:, 0] * np.cos(mid) + v[:, 1] * np.sin(mid),
+        "terrain": -c["traversability.cost"].astype(np.float64),
+    }
+    terms = {k: np.where(last, 0.0, t) for k, t in terms.items()}
+    return terms, done | last
+
+
 def test_reward_equals_its_formula_from_the_datasets_own_columns(relabelled):
     report, w, _ = relabelled
     c = _columns(_load(report.out))
-    vel, pose, goal = c[F.VELOCITY], c[F.POSE], c[F.GOAL]
-    yaw = pose[:, 2]
-    v_world = np.column_stack(
-        [np.cos(yaw) * vel[:, 0] - np.sin(yaw) * vel[:, 1], np.sin(yaw) * vel[:, 0] + np.cos(yaw) * vel[:, 1]]
-    )
-    dist = np.linalg.norm(goal - pose[:, :2], axis=1)
-    r_goal = np.sum(v_world * (goal - pose[:, :2]), axis=1) + 10.0 * (dist < 0.5)
-    r_terrain = -c["traversability.cost"]
-    expected = w.goal * r_goal + w.fov * vel[:, 0] + w.terrain * r_terrain
-    np.testing.assert_allclose(c["reward.goal"], r_goal, rtol=1e-5, atol=1e-5)
-    np.testing.assert_allclose(c["reward.fov"], vel[:, 0], rtol=1e-6)
-    np.testing.assert_allclose(c["reward.terrain"], r_terrain, rtol=1e-6)
-    np.testing.assert_allclose(c["next.reward"], expected[_successor(c["episode_index"])], rtol=1e-5, atol=1e-5)
-    assert (dist < 0.5).any(), "the synthetic goals must produce some arrivals for the check to mean something"
+    terms, _ = _by_hand(c, w)
+    for name, expected in terms.items():
+        np.testing.assert_allclose(c[f"reward.{name}"], expected, rtol=1e-5, atol=1e-5)
+    expected = w.goal * terms["goal"] + w.fov * terms["fov"] + w.terrain * terms["terrain"]
+    np.testing.assert_allclose(c["next.reward"], expected, rtol=1e-5, atol=1e-5)
+    assert (terms["goal"] > 5).sum() == 2, "each synthetic episode ends at its goal: one arrival bonus each"
 
 
 def test_cost_is_composed_from_the_written_parts_and_w1_is_in_unit_interval(relabelled):
@@ -72,24 +83,42 @@ def test_cost_is_composed_from_the_written_parts_and_w1_is_in_unit_interval(rela
     np.testing.assert_allclose(c["traversability.track"], track, rtol=1e-5, atol=1e-6)
 
 
-def _successor(episode: np.ndarray) -> np.ndarray:
-    """Row of the next frame in the same episode (an episode's last frame stands for itself)."""
-    last = np.r_[episode[1:] != episode[:-1], True]
-    return np.arange(len(episode)) + 1 - last
-
-
 def test_next_reward_and_done_follow_lerobots_convention(relabelled):
-    """next.* at frame t describe the step from t to t+1: arrivals and episode ends of frame t+1."""
+    """next.* at frame t describe the step from t to t+1: it ends the episode when it reaches the last goal."""
     c = _columns(_load(relabelled[0].out))
     ep = c["episode_index"]
     last = np.r_[ep[1:] != ep[:-1], True]
-    arrived = np.linalg.norm(c[F.GOAL] - c[F.POSE][:, :2], axis=1) < 0.5
-    done = c["next.done"].astype(bool)
-    np.testing.assert_array_equal(done, (last | arrived)[_successor(ep)])
-    assert done[last].all()
-    frames = np.flatnonzero(arrived & ~last)
-    assert frames.size and frames.min() > 0, "the synthetic goals must produce arrivals inside an episode"
-    assert done[frames - 1].all()  # the step into an arrival frame ends the episode
+    _, done = _by_hand(c, relabelled[1])
+    np.testing.assert_array_equal(c["next.done"].astype(bool), done)
+    assert c["next.done"][last].all() and (c["next.reward"][last] == 0).all()  # the last frame starts no step
+    into_last = np.flatnonzero(last) - 1
+    assert c["next.done"][into_last].all() and c["next.done"][~last].sum() == len(into_last)
+
+
+def test_collision_weight_is_refused_offline():
+    with pytest.raises(ConfigError, match="no collision detector"):
+        RelabelSettings(weights=RewardWeights(collision=1.0))
+
+
+@pytest.mark.parametrize(
+    ("goals", "end_m", "arrived", "done"),
+    [
+        ([(5, 0), (5, 0), (9, 0), (9, 0)], 0.2, [False, True, True, False], [False, False, True, False]),
+        ([(5, 0), (5, 0), (5, 0), (5, 0)], 0.2, [False, False, True, False], [False, False, True, False]),
+        ([(5, 0), (5, 0), (5, 0), (5, 0)], 0.8, [False, False, False, False], [False, False, False, False]),
+        ([(5, 0), (5, 0), (5, 0), (9, 0)], 0.2, [False, False, True, False], [False, False, False, False]),
+    ],
+    ids=["switch-then-last-goal", "last-goal-only", "ends-short-of-goal", "mid-run-switch-on-last-step"],
+)
+def test_arrivals_are_read_from_goal_switches_and_the_runs_last_goal(goals, end_m, arrived, done):
+    from travdata.label.rewards import dataset_arrivals
+
+    goal = np.asarray(goals, float)
+    pose = np.zeros((4, 3))
+    pose[-1, 0] = goal[-2, 0] - end_m  # the end frame lies end_m short of the goal of the step into it
+    got_arrived, got_done = dataset_arrivals(pose, goal, np.zeros(4, int), 0.5)
+    np.testing.assert_array_equal(got_arrived, arrived)
+    np.testing.assert_array_equal(got_done, done)
 
 
 def test_videos_are_copied_byte_for_byte_and_frames_decode(relabelled, dataset_root):
@@ -132,8 +161,8 @@ def test_relabelling_again_replaces_old_labels(relabelled, tmp_path):
     out = tmp_path / "again"
     relabel_dataset(report.out, out, load_estimator(est_path), RelabelSettings(weights=RewardWeights(terrain=0.0)))
     c = _columns(_load(out))
-    per_frame = 0.2 * c["reward.goal"] + 0.02 * c["reward.fov"]
-    np.testing.assert_allclose(c["next.reward"], per_frame[_successor(c["episode_index"])], rtol=1e-5, atol=1e-5)
+    per_step = 0.2 * c["reward.goal"] + 0.02 * c["reward.fov"]
+    np.testing.assert_allclose(c["next.reward"], per_step, rtol=1e-5, atol=1e-5)
 
 
 def test_missing_critic_features_fail_and_leave_no_output(tmp_path):

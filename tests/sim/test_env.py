@@ -7,7 +7,7 @@ import pytest
 
 from travdata.sim.camera import CameraConfig
 from travdata.sim.controller import COMMAND_HIGH
-from travdata.sim.planner_env import PlannerEnv, PlannerEnvConfig, RewardWeights, pool_oracle_cost
+from travdata.sim.planner_env import STAGE2_WEIGHTS, PlannerEnv, PlannerEnvConfig, RewardWeights, pool_oracle_cost
 from travdata.sim.scene import Obstacle, Pool, SceneSpec
 
 SMALL = CameraConfig(width=32, height=24)
@@ -22,6 +22,7 @@ def _spec(**kw: object) -> SceneSpec:
 
 
 def _expected_reward(info: dict, weights: RewardWeights, terrain_cost: float) -> float:
+    """The paper's reward recomputed from info by hand (pose at both ends of the step, goal at its start)."""
     x = np.asarray(info["x"])
     v_xy = (np.asarray(info["xy"]) - x) / info["dt_s"]
     r_goal = float(v_xy @ (np.asarray(info["goal_xy"]) - x)) + 10.0 * info["arrived_any"]
@@ -43,24 +44,32 @@ def test_observation_matches_its_space() -> None:
     assert info["goals_reached"] == 0 and "pool_time_s" in info
 
 
-@pytest.mark.parametrize("terrain", [False, True])
-def test_reward_equals_terms_recomputed_from_info(terrain: bool) -> None:
+@pytest.mark.parametrize(("terrain", "weights"), [(False, STAGE2_WEIGHTS), (True, RewardWeights())])
+def test_reward_equals_terms_recomputed_from_info(terrain: bool, weights: RewardWeights) -> None:
     spec = _spec(
         pools=(Pool("disk", 1.2, 0.3, 0.0, (0.7,), 0.15),), obstacles=(Obstacle("box", 2.0, -1.0, 0, (0.3, 0.3, 0.5)),)
     )
     cost = pool_oracle_cost if terrain else None
-    env = PlannerEnv(PlannerEnvConfig(camera=SMALL), scene=spec, terrain_cost=cost)
+    env = PlannerEnv(PlannerEnvConfig(camera=SMALL, weights=weights), scene=spec, terrain_cost=cost)
     env.reset(seed=0)
     saw_pool = False
+    on_pool = False  # T is the cost of the state the step starts from
     for _ in range(25):
+        t_cost = (1.0 if on_pool else 0.0) if terrain else 0.0
         _obs, reward, terminated, _trunc, info = env.step(np.array([0.2, 0.0, 0.0]))
-        t_cost = (1.0 if info["on_pool"] else 0.0) if terrain else 0.0
-        saw_pool |= info["on_pool"]
+        on_pool = info["on_pool"]
+        saw_pool |= on_pool
         assert reward == pytest.approx(_expected_reward(info, env.config.weights, t_cost), abs=1e-9)
         assert info["reward_terms"]["terrain"] == -t_cost
         if terminated:
             break
     assert saw_pool
+
+
+def test_default_weights_are_the_papers_stage_3_4_weights_without_collisions() -> None:
+    w = PlannerEnvConfig().weights
+    assert (w.goal, w.fov, w.terrain, w.collision, w.arrive_bonus) == (0.2, 0.02, 0.5, 0.0, 10.0)
+    assert (STAGE2_WEIGHTS.terrain, STAGE2_WEIGHTS.collision) == (0.0, 1.0)
 
 
 def test_arrival_bonus_and_termination_after_the_last_goal() -> None:
@@ -69,16 +78,23 @@ def test_arrival_bonus_and_termination_after_the_last_goal() -> None:
     _obs, reward, terminated, truncated, info = env.step(np.zeros(3))
     assert info["arrived_any"] and terminated and not truncated
     assert info["reward_terms"]["goal"] > 9.0  # the bonus plus a small velocity term
+    assert info["dt_s"] == pytest.approx(0.2)  # the step runs its full 1/5 s after the last arrival
     assert reward == pytest.approx(_expected_reward(info, env.config.weights, 0.0), abs=1e-9)
 
 
-def test_collision_term_is_negative_when_walking_into_a_box() -> None:
+@pytest.mark.parametrize(("weights", "penalty"), [(STAGE2_WEIGHTS, 1.0), (RewardWeights(), 0.0)])
+def test_collision_term_is_negative_when_walking_into_a_box(weights: RewardWeights, penalty: float) -> None:
     env = PlannerEnv(
-        PlannerEnvConfig(camera=SMALL), scene=_spec(obstacles=(Obstacle("box", 1.0, 0.0, 0.0, (0.3, 0.8, 0.6)),))
+        PlannerEnvConfig(camera=SMALL, weights=weights),
+        scene=_spec(obstacles=(Obstacle("box", 1.0, 0.0, 0.0, (0.3, 0.8, 0.6)),)),
     )
     env.reset(seed=0)
-    terms = [env.step(np.array([0.2, 0.0, 0.0]))[4]["reward_terms"]["collision"] for _ in range(20)]
+    steps = [env.step(np.array([0.2, 0.0, 0.0])) for _ in range(20)]
+    terms = [s[4]["reward_terms"]["collision"] for s in steps]
     assert min(terms) == -1.0 and terms[0] == 0.0
+    hit = terms.index(-1.0)
+    assert steps[hit][1] == pytest.approx(_expected_reward(steps[hit][4], weights, 0.0), abs=1e-9)
+    assert weights.collision == penalty
 
 
 def test_actions_are_clamped_to_the_delta_and_command_bounds() -> None:

@@ -100,6 +100,20 @@ def test_controller_state_and_ground_truth_decode(recorded: tuple[RecordSummary,
     assert cmd.linear.x == pytest.approx(float(loco.command[0]), abs=1e-5)  # /cmd_vel is what was tracked
 
 
+def test_commands_are_logged_as_issued_at_the_planner_steps(recorded: tuple[RecordSummary, dict]) -> None:
+    """/cmd_vel (no header) is logged when the planner step starts, so 5 Hz frames fall on the steps."""
+    summary, log = recorded
+    steps = summary.steps
+    assert steps is not None and len(steps.reward) == round(SECONDS * 5)
+    np.testing.assert_allclose(steps.start_s, np.arange(len(steps.reward)) * 0.2, atol=1e-9)
+    log_s = [(t - STAMP_OFFSET_NS) / 1e9 for t, _m in log["messages"]["/cmd_vel"]]
+    np.testing.assert_allclose(log_s, steps.start_s, atol=1e-9)
+    sent = np.array([(m.linear.x, m.linear.y, m.angular.z) for _t, m in log["messages"]["/cmd_vel"]])
+    np.testing.assert_allclose(sent, steps.command, atol=1e-9)
+    last_odom_s = (_stamp_ns(log["messages"]["/odom"][-1][1]) - STAMP_OFFSET_NS) / 1e9
+    assert last_odom_s == pytest.approx(SECONDS + 0.02)  # one control period past the last step's end frame
+
+
 def test_wrong_suffix_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"\.bag"):
         record(tmp_path / "run.mcap", fmt="ros1", seconds=0.2)
