@@ -11,6 +11,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
+from travdata.cli.output import JSON_HELP, print_json, progress_console
 
 from travdata.errors import ConfigError
 
@@ -137,6 +138,7 @@ def convert_logs_command(
     time_source: TimeSource | None = typer.Option(None, help="header (message stamps) or log (recorder time); default from the mapping (header)."),
     skip_bad: bool = typer.Option(False, help="Convert the good logs and list the bad ones instead of stopping at the first bad log."),
     overwrite: bool = typer.Option(False, help="Replace --out if it exists (only after the new dataset is complete)."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Convert logs into one LeRobot v3.0 dataset (resampled, one or more episodes per log).
 
@@ -144,6 +146,25 @@ def convert_logs_command(
     value; frames where a signal is staler than its limit are dropped and end the episode; a silence longer
     than the mapping's gap_s starts a new episode.
     """
+    result = convert_to_dataset(
+        logs, out, preset=preset, mapping=mapping, fps=fps, workers=workers, executor=executor,
+        ray_address=ray_address, depth_format=depth_format, depth_max_m=depth_max_m, time_source=time_source,
+        skip_bad=skip_bad, overwrite=overwrite, progress_to=progress_console(as_json),
+    )
+    if as_json:
+        print_json(conversion_json(result))
+    else:
+        print_summary(result)
+
+
+def convert_to_dataset(
+    logs: list[Path], out: Path, *, preset: str = Preset.GO1, mapping: Path | None = None, fps: float = 5.0,
+    workers: int = 1, executor: str = Executor.PROCESS, ray_address: str | None = None,
+    depth_format: str = DepthFormat.VIDEO, depth_max_m: float = 8.19, time_source: str | None = None,
+    skip_bad: bool = False, overwrite: bool = False, progress_to: Console | None = None,
+):
+    """`convert logs` without its summary: check every option, convert with progress on `progress_to` (default
+    stdout), return the library's ConversionResult (quickstart calls it too)."""
     from dataclasses import replace
 
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
@@ -170,7 +191,7 @@ def convert_logs_command(
     groups = group_logs(logs)
     quiet_encoders()
     columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with make_progress(console, columns) as bar:
+    with make_progress(progress_to or progress_console(False), columns) as bar:
         overall = bar.add_task("all logs", total=len(groups))
         tasks = [bar.add_task(f"  {g.name}", total=None) for g in groups]
         finished: set[int] = set()
@@ -193,14 +214,30 @@ def convert_logs_command(
         bar.update(overall, completed=len(groups))
         for task in tasks:
             bar.update(task, completed=bar.tasks[task].total or 0)
-    _print_summary(result)
+    return result
+
+
+def conversion_json(result) -> dict:
+    """The summary `convert logs --json` prints: totals, each log's summary (as meta/travdata.json records it),
+    the failed logs and the notes the text summary prints."""
+    from dataclasses import asdict
+
+    return {
+        "out": str(result.out_dir),
+        "seconds": result.seconds,
+        "frames": sum(s.frames for s in result.summaries),
+        "episodes": sum(s.episodes for s in result.summaries),
+        "logs": [asdict(s) for s in result.summaries],
+        "failed": dict(result.failed),
+        "notes": [{"kind": kind, "text": text} for kind, text in summary_notes(result.summaries, result.failed)],
+    }
 
 
 def _since(t_ns: int | None, start_ns: int | None) -> str:
     return "-" if t_ns is None or start_ns is None else f"{(t_ns - start_ns) / 1e9:.3f}"
 
 
-def _print_summary(result) -> None:
+def print_summary(result) -> None:
     """Tables of what each log gave, then one plain line per thing the user should know (names as given)."""
     table = Table(title=f"Dataset {result.out_dir} ({result.seconds:.1f} s)", title_justify="left")
     for col in ("log", "format", "messages", "grid frames", "frames", "episodes", "dropped frames (why)"):
@@ -259,7 +296,8 @@ def summary_notes(summaries, failed: dict[str, str]) -> list[tuple[str, str]]:
 
 @app.command("sample-log")
 def sample_log(
-    out: Path = typer.Argument(..., help="Where to write the log (.mcap, .bag, or a folder name for rosbag2)."),
+    out_arg: Path | None = typer.Argument(None, metavar="[OUT]", help="Where to write the log (.mcap, .bag, or a folder name for rosbag2); or give --out."),
+    out_opt: Path | None = typer.Option(None, "--out", "-o", help="Where to write the log, as the OUT argument does (give one of them)."),
     fmt: LogFormat = typer.Option(LogFormat.MCAP, "--format", help="mcap, mcap-ros1, rosbag2 (sqlite3), rosbag2-mcap or ros1."),
     seconds: float = typer.Option(10.0, help="Duration of the log (> 0)."),
     width: int = typer.Option(64, min=1, help="Camera width in pixels."),
@@ -268,28 +306,18 @@ def sample_log(
     overwrite: bool = typer.Option(False, help="Replace OUT if it exists (a file, or a rosbag2 folder for rosbag2 formats)."),
 ) -> None:
     """Write a synthetic Go1-like log whose signals are known functions of time (for trying the converter)."""
-    from travdata.io.output_dir import check_output_file
+    from travdata.io.output_dir import check_output_log
     from travdata.io.sample_log import SampleLogSpec, write_sample_log
 
+    if (out_arg is None) == (out_opt is None):
+        given = "both OUT and --out" if out_arg is not None else "neither OUT nor --out"
+        raise ConfigError(f"sample-log writes one log: give OUT or --out/-o, not {given}")
+    out = out_arg if out_arg is not None else out_opt
+    what = "OUT" if out_arg is not None else "--out"
     fmt = LogFormat(fmt)
     if not (math.isfinite(seconds) and seconds > 0):  # the spec refuses it too, naming its field, not the option
         raise ConfigError(f"--seconds must be a finite number of seconds > 0, not {seconds:g}")
     spec = SampleLogSpec(duration_s=seconds, width=width, height=height, compressed_images=compressed)
-    if fmt in FOLDER_FORMATS:
-        _check_rosbag2_out(out, overwrite)
-    else:
-        check_output_file(out, [], overwrite, what="OUT")
+    check_output_log(out, [], overwrite, folder=fmt in FOLDER_FORMATS, what=what)
     path = write_sample_log(out, fmt.value, spec)
     console.print(f"wrote {path} ({fmt.value}, {seconds:g} s, {width}x{height} RGB-D)")
-
-
-def _check_rosbag2_out(out: Path, overwrite: bool) -> None:
-    """A rosbag2 log is a folder: replace only a folder that is one (it has metadata.yaml), and only if asked."""
-
-    if not out.exists() and not out.is_symlink():
-        return
-    if not overwrite:
-        raise ConfigError(f"OUT {out} already exists; choose another OUT or pass --overwrite to replace it")
-    if out.is_symlink() or not out.is_dir() or not (out / "metadata.yaml").is_file():
-        raise ConfigError(f"OUT {out} is not a rosbag2 folder (no metadata.yaml); --overwrite replaces only a "
-                          "rosbag2 log: choose another OUT or remove it yourself")

@@ -1,12 +1,16 @@
-"""Progress for logs: when stdout is not a terminal (nohup, a cluster job, CI), print a line per 10 % per task.
+"""Progress for logs: when the progress stream is not a terminal (nohup, a cluster job, CI), a line per 10 %.
 
 It offers the part of rich.progress.Progress that travdata's long jobs call (add_task, advance, update,
 tasks), so a run redirected to a file still says how far it is instead of staying silent until the end.
+`phase` is the progress of a step that cannot count its work: a spinner with the elapsed time on a terminal,
+a line when it starts and one when it ends otherwise. Commands draw both on stderr (cli/output.py).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -80,4 +84,27 @@ def make_progress(console: Console, columns: tuple[Any, ...]) -> Any:
     return LineProgress(console)
 
 
-__all__ = ["LineProgress", "make_progress"]
+@contextmanager
+def phase(console: Console, description: str) -> Iterator[None]:
+    """Show `description` while the block runs: a spinner and elapsed time on a terminal, else start/end lines.
+
+    For library calls that report no progress of their own; the description names the step and its size.
+    """
+    started = time.monotonic()
+    if console.is_terminal:
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        columns = (SpinnerColumn(finished_text="done"), TextColumn("{task.description}", markup=False),
+                   TimeElapsedColumn())
+        with Progress(*columns, console=console) as bar:
+            task = bar.add_task(description, total=None)
+            yield
+            bar.update(task, total=1, completed=1)
+        return
+    console.print(f"{description} ...", markup=False, emoji=False, highlight=False)
+    yield
+    seconds = time.monotonic() - started
+    console.print(f"{description}: done ({seconds:.1f} s)", markup=False, emoji=False, highlight=False)
+
+
+__all__ = ["LineProgress", "make_progress", "phase"]

@@ -170,7 +170,7 @@ def test_sample_log_never_replaces_a_folder_that_is_not_a_rosbag2(tmp_path: Path
     before = tree_state(tmp_path)
     outcome = run_cli(["convert", "sample-log", out, "--format", "rosbag2", "--seconds", "1", "--overwrite"],
                       capsys, monkeypatch)
-    assert_one_line_error(outcome, str(out), "not a rosbag2 folder")
+    assert_one_line_error(outcome, str(out), "not a rosbag2 log")
     assert tree_state(tmp_path) == before
 
 
