@@ -8,6 +8,7 @@ from pathlib import Path
 
 import typer
 from travdata.cli.convert import Executor
+from travdata.cli.output import print_json, progress_console, quiet_lerobot
 
 app = typer.Typer(
     help="Train RLPD, SAC, SAC+BC and BC on the same data in MuJoCo scenes and report the paper's metrics.",
@@ -64,7 +65,10 @@ def methods_cmd(
     device: str = typer.Option(
         "cpu", "--device", help="Torch device of the learners, e.g. cuda (the simulation stays on the CPU)."
     ),
-    progress: bool = typer.Option(True, "--progress/--no-progress", help="Draw progress bars."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Draw progress bars (on stderr)."),
+    as_json: bool = typer.Option(
+        False, "--json", help="Print the results summary (files, runs, every arm's per-seed metrics) as JSON on stdout."
+    ),
 ) -> None:
     """Run the paper's pipeline end to end: depth planner, recorded/converted/relabelled data, learners, test scenes.
 
@@ -72,42 +76,63 @@ def methods_cmd(
     orderings), learning-curve and trajectory PNGs. Stages and runs are content-addressed under OUT, so an
     interrupted benchmark resumes and added seeds reuse everything else.
     """
-    os.environ.setdefault("TQDM_DISABLE", "1")  # lerobot's per-file bars would bury ours
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
     from travdata.cli.line_progress import make_progress
 
-    from travdata.eval.benchmark import BenchmarkConfig, run_benchmark
-    from travdata.eval.benchmark.profile import load_profile
+    with quiet_lerobot():  # lerobot's per-file bars would bury ours; set before torch imports tqdm
+        from travdata.eval.benchmark import BenchmarkConfig, run_benchmark
+        from travdata.eval.benchmark.profile import load_profile
 
-    study, executor = Study(study).value, Executor(executor).value
-    prof = load_profile(Profile(profile).value, config)
-    import torch
+        study, executor = Study(study).value, Executor(executor).value
+        prof = load_profile(Profile(profile).value, config)
+        import torch
 
-    check_device(device)
-    torch.set_num_threads(1)
-    cfg = BenchmarkConfig(
-        out=out,
-        profile=prof,
-        study=study,
-        seeds=seeds,
-        executor=executor,
-        workers=workers,
-        ray_address=ray_address,
-        device=device,
-    )
+        check_device(device)
+        torch.set_num_threads(1)
+        cfg = BenchmarkConfig(
+            out=out,
+            profile=prof,
+            study=study,
+            seeds=seeds,
+            executor=executor,
+            workers=workers,
+            ray_address=ray_address,
+            device=device,
+        )
+        if progress:
+            columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(),
+                       TimeElapsedColumn())
+            with make_progress(progress_console(as_json), columns) as bars:
+                doc = run_benchmark(cfg, bars)
+        else:
+            doc = run_benchmark(cfg)
+    if as_json:
+        print_json(results_summary(doc, out))
+        return
     console = Console(markup=False, emoji=False, highlight=False)  # paths are the user's; print them as given
-    if progress:
-        columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-        with make_progress(console, columns) as bars:
-            doc = run_benchmark(cfg, bars)
-    else:
-        doc = run_benchmark(cfg)
     console.print(
         f"{len(doc['runs'])} runs in {doc['wall_s'] / 60:.1f} min; wrote {out / 'results.json'}, "
         f"{out / 'report.md'} and the PNGs"
     )
+
+
+def results_summary(doc: dict, out: Path) -> dict:
+    """What `benchmark methods --json` prints: the files, the run's settings, and study -> arm -> scene ->
+    metric -> one value per seed (report.seed_values, the numbers report.md's tables are made of)."""
+    from travdata.eval.benchmark.report import seed_values
+
+    return {
+        "results_file": out / "results.json",
+        "report_file": out / "report.md",
+        "study": doc["study"],
+        "seeds": doc["seeds"],
+        "profile": doc["profile"].get("name"),
+        "runs": len(doc["runs"]),
+        "wall_s": doc["wall_s"],
+        "metrics": seed_values(doc),
+    }
 
 
 def check_device(device: str) -> None:

@@ -2,15 +2,18 @@
 
 Outputs follow travdata's file rule (`check_output_file`, before any work): an existing file is replaced only
 with --overwrite, never a folder or an input; missing parent folders are created, as every travdata writer
-does. Everything is printed with typer.echo (plain text, no rich markup), so `x[red].safetensors` prints as named.
+does. Everything is printed with typer.echo (plain text, no rich markup), so `x[red].safetensors` prints as named;
+progress goes to stderr and `--json` prints one JSON document on stdout (cli/output.py).
 """
 
 from __future__ import annotations
 
 import json
+from enum import StrEnum
 from pathlib import Path
 
 import typer
+from travdata.cli.output import JSON_HELP, print_json, progress_console
 
 app = typer.Typer(
     help="Fit the traversability estimator (V_flat, V_terrain with MC dropout) or import a critic from elsewhere.",
@@ -18,14 +21,40 @@ app = typer.Typer(
 )
 
 
+# Values of travdata.label.estimator_file.METHODS and travdata.label.network.ACTIVATIONS, written out so
+# `travdata --help` does not import torch; tests/cli/test_cli_choices.py checks that they stay equal.
+class Method(StrEnum):
+    """What an estimator file computes T from."""
+
+    VALUE = "value"
+    TRACKING = "tracking"
+    SYSID = "sysid"
+
+
+class Activation(StrEnum):
+    """Hidden activations a critic may use."""
+
+    ELU = "elu"
+    RELU = "relu"
+    TANH = "tanh"
+    LEAKY_RELU = "leaky_relu"
+    SELU = "selu"
+    SILU = "silu"
+    IDENTITY = "identity"
+
+
 @app.command("inspect")
 def inspect_cmd(
     estimator: str = typer.Argument(..., help="Estimator file, or 'builtin'."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Print an estimator file's header (settings, network shapes, provenance) and its sha256."""
     from travdata.label.estimator_file import load_estimator
 
     loaded = load_estimator(estimator)
+    if as_json:
+        print_json({"path": loaded.path, "sha256": loaded.sha256, "header": loaded.estimator.header()})
+        return
     typer.echo(f"{loaded.path}\nsha256 {loaded.sha256}")
     typer.echo(json.dumps(loaded.estimator.header(), indent=2, sort_keys=True))
 
@@ -43,7 +72,10 @@ def import_cmd(
         ..., "--flat-from", help="Estimator file (or 'builtin') whose V_flat, spec, gains and T_track to reuse."
     ),
     dropout: float = typer.Option(0.1, help="Dropout rate inserted before the critic's output layer."),
-    activation: str | None = typer.Option(None, help="Hidden activation of the critic (default: elu)."),
+    activation: Activation | None = typer.Option(
+        None, help="Hidden activation of the critic (default: the file's own, else elu)."
+    ),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Wrap a critic trained elsewhere as V_terrain (no fine-tuning) next to an existing V_flat.
 
@@ -57,10 +89,16 @@ def import_cmd(
 
     check_output_file(out, inputs=[critic, resolve_estimator_path(flat_from)], overwrite=overwrite, what="--out")
     base = load_estimator(flat_from).estimator
-    net = load_critic(critic, activation=activation).with_dropout(dropout)
+    net = load_critic(critic, activation=None if activation is None else Activation(activation).value)
+    net = net.with_dropout(dropout)
     provenance = {"imported_critic": str(critic), "critic_sha256": file_sha256(critic), "fine_tuned": False}
     made = replace(base, method="value", v_terrain=net, provenance=provenance)
     sha = made.save(out)
+    if as_json:
+        print_json({"out": out, "sha256": sha, "critic": critic, "critic_sha256": provenance["critic_sha256"],
+                    "flat_from": flat_from, "v_terrain": {"input_size": net.input_size,
+                                                          "hidden_sizes": net.hidden_sizes, "dropout": net.dropout_p}})
+        return
     typer.echo(f"wrote {out} (sha256 {sha[:12]}): V_terrain {net.input_size}-{'-'.join(map(str, net.hidden_sizes))}-1")
 
 
@@ -71,7 +109,7 @@ def fit_cmd(
     ),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out and --report if they exist."),
     critic: str = typer.Option("builtin", help="Critic V^c to start from: 'builtin' (the simulator's) or a file."),
-    method: str = typer.Option("value", help="value (the paper), sysid or tracking (the baselines)."),
+    method: Method = typer.Option(Method.VALUE, help="value (the paper), sysid or tracking (the baselines)."),
     episodes: int = typer.Option(24, help="Rollout episodes per data set (flat, terrain)."),
     episode_s: float = typer.Option(8.0, help="Simulated seconds per episode."),
     dropout: float = typer.Option(0.1, help="Dropout rate before V_terrain's output layer."),
@@ -79,8 +117,11 @@ def fit_cmd(
     passes: int = typer.Option(20, help="MC-dropout passes n stored in the file."),
     seed: int = typer.Option(0, help="Seed of rollouts and training."),
     report: Path | None = typer.Option(None, help="Also write the fit report (R^2, sigma growth) as JSON here."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Algorithm 1: fit V_flat on flat-ground returns and V_terrain from V^c + dropout on complex terrain."""
+    from travdata.cli.line_progress import phase
+
     from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
     from travdata.io.output_dir import check_output_file
 
@@ -88,6 +129,7 @@ def fit_cmd(
     check_output_file(out, inputs=inputs, overwrite=overwrite, what="--out")
     if report is not None:
         check_output_file(report, inputs=[*inputs, out], overwrite=overwrite, what="--report")
+    method = Method(method).value
     cfg = EstimatorFitConfig(
         method=method,
         critic=critic,
@@ -98,10 +140,16 @@ def fit_cmd(
         passes=passes,
         seed=seed,
     )
-    result = fit_estimator(cfg, out)
+    # fit_estimator reports no progress of its own: a spinner with the elapsed time and what it simulates
+    rollouts = "" if method == "tracking" else f": {episodes} episodes x {episode_s:g} s per rollout set"
+    with phase(progress_console(as_json), f"fitting the {method} estimator{rollouts}"):
+        result = fit_estimator(cfg, out)
     text = json.dumps(result.report, indent=2, sort_keys=True)
     if report is not None:
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(text)
+    if as_json:
+        print_json({"out": out, "sha256": result.sha256, "report_file": report, "report": result.report})
+        return
     typer.echo(text)
     typer.echo(f"wrote {out} (sha256 {result.sha256[:12]})")

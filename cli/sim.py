@@ -1,21 +1,59 @@
-"""`travdata sim ...`: the MuJoCo quadruped, its scenes, recording ROS logs, fitting the critic."""
+"""`travdata sim ...`: the MuJoCo quadruped, its scenes, recording ROS logs, fitting the critic.
+
+Summaries go to stdout (one JSON document with --json), progress to stderr (cli/output.py).
+"""
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from travdata.cli.output import JSON_HELP, OVERWRITE_HELP, print_json, progress_console
 
 from travdata.errors import ConfigError
-from travdata.io.output_dir import check_output_file
-
-OVERWRITE_HELP = "Replace the output file(s) if they exist."
+from travdata.io.output_dir import check_output_file, check_output_log
 
 app = typer.Typer(
     help="Simulate the Go1-sized quadruped in MuJoCo: record ROS logs, view scenes, fit the locomotion critic.",
     no_args_is_help=True,
 )
+
+
+# Values of travdata.sim.scene.SCENE_NAMES, demonstrators.DEMONSTRATORS, record.RECORD_FORMATS and
+# camera.BACKENDS, written out so `travdata --help` does not import MuJoCo; tests/cli/test_cli_choices.py checks
+# that they stay equal.
+class Scene(StrEnum):
+    """Scene presets."""
+
+    TRAIN = "train"
+    SPARSE = "sparse"
+    DENSE = "dense"
+    UNSEEN = "unseen"
+
+
+class Demonstrator(StrEnum):
+    """Who drives the robot in a recording."""
+
+    HUMAN = "human"
+    HUMAN_CARELESS = "human-careless"
+    GREEDY = "greedy"
+
+
+class RecordFormat(StrEnum):
+    """Log formats `sim record` writes."""
+
+    MCAP = "mcap"
+    ROSBAG2 = "rosbag2"
+    ROS1 = "ros1"
+
+
+class CameraBackend(StrEnum):
+    """How the simulated camera renders."""
+
+    RAY = "ray"
+    GL = "gl"
 
 
 # --- LOCO: locomotion controller tracking report and critic fitting ---------------------------------------
@@ -32,22 +70,51 @@ def track(
         15.0, "--walk-seconds", help="Seconds of each planner-like random-walk trial (0 skips them)."
     ),
     per_command: bool = typer.Option(False, "--per-command", help="Also print one row per command."),
-    json_out: Annotated[Path | None, typer.Option("--json", help="Write the full report to this JSON file.")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Also write the full report (every trial) to this JSON file.")
+    ] = None,
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
+    as_json: bool = typer.Option(False, "--json", help="Print the full report as JSON on stdout instead of tables."),
 ) -> None:
     """Measure the trot controller's velocity tracking over the command range on flat and slippery ground."""
-    import json
-
     from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
     from rich.table import Table
+    from travdata.cli.line_progress import make_progress
 
     from travdata.sim.tracking import DEFAULT_COMMANDS, random_walk_report, tracking_report
 
-    if json_out is not None:
-        check_output_file(json_out, [], overwrite, what="--json")
+    if out is not None:
+        check_output_file(out, [], overwrite, what="--out")
     frictions = friction or [1.0, 0.15]
-    report = tracking_report(DEFAULT_COMMANDS, frictions, seconds=seconds)
-    walks = random_walk_report(frictions, seconds=walk_seconds) if walk_seconds > 0 else {}
+    report: dict = {}
+    walks: dict = {}
+    # The library reports no progress within a report: one step per friction and kind of trial.
+    columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with make_progress(progress_console(as_json), columns) as bars:
+        task = bars.add_task("tracking trials (per friction: held commands, random walks)",
+                             total=len(frictions) * (2 if walk_seconds > 0 else 1))
+        for mu in frictions:
+            report.update(tracking_report(DEFAULT_COMMANDS, [mu], seconds=seconds))
+            bars.advance(task)
+            if walk_seconds > 0:
+                walks.update(random_walk_report([mu], seconds=walk_seconds))
+                bars.advance(task)
+    payload = {
+        str(mu): {"summary": s.to_dict(), "results": [r.to_dict() for r in rs]} for mu, (s, rs) in report.items()
+    }
+    for mu, (summary, results) in walks.items():
+        payload[str(mu)]["random_walk"] = {"summary": summary.to_dict(), "results": [r.to_dict() for r in results]}
+    if out is not None:
+        import json
+
+        from travdata.cli.output import jsonable
+
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(jsonable(payload), indent=2, allow_nan=False) + "\n")
+    if as_json:
+        print_json(payload)
+        return
     table = Table(
         title=f"trot tracking: {len(DEFAULT_COMMANDS)} held commands x {seconds:g} s from standing"
         + (f"; 3 planner-like random walks x {walk_seconds:g} s" if walks else "")
@@ -85,16 +152,8 @@ def track(
                     "yes" if r.fell else "no",
                 )
         console.print(detail)
-    if json_out is not None:
-        payload = {
-            str(mu): {"summary": s.to_dict(), "results": [r.to_dict() for r in rs]} for mu, (s, rs) in report.items()
-        }
-        for mu, (summary, results) in walks.items():
-            payload[str(mu)]["random_walk"] = {
-                "summary": summary.to_dict(),
-                "results": [r.to_dict() for r in results],
-            }
-        json_out.write_text(json.dumps(payload, indent=2) + "\n")
+    if out is not None:
+        typer.echo(f"wrote {out}")
 
 
 @app.command("fit-critic")
@@ -107,6 +166,7 @@ def fit_critic_cmd(
     epochs: int = typer.Option(30, "--epochs", help="Regression epochs per TD(lambda) round."),
     seed: int = typer.Option(0, "--seed", help="Seeds rollouts, initialisation and the validation split."),
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Fit the trot controller's critic V^c by TD(lambda) policy evaluation and save it with its recipe.
 
@@ -119,9 +179,11 @@ def fit_critic_cmd(
     import time
 
     import torch
+    from travdata.cli.line_progress import phase
 
     from travdata import __version__
     from travdata.sim.critic import CriticFitConfig, fit_critic, save_critic
+    from travdata.sim.rollout import collect_locomotion_rollouts
 
     check_output_file(out, [], overwrite)
     check_output_file(out.with_suffix(".json"), [], overwrite, what="recipe file")
@@ -134,7 +196,13 @@ def fit_critic_cmd(
         seed=seed,
     )
     start = time.perf_counter()
-    model, report = fit_critic(config)
+    # The library reports no progress of its own: two phases, rollouts then the TD(lambda) fit (the same
+    # rollouts fit_critic would collect: they draw on numpy's generators only, not torch's).
+    console = progress_console(as_json)
+    with phase(console, f"rollouts: {episodes} episodes x {episode_s:g} s"):
+        rollouts = collect_locomotion_rollouts(config.rollout)
+    with phase(console, f"TD(lambda) fit: {config.td_rounds} rounds x {epochs} epochs"):
+        model, report = fit_critic(config, rollouts)
     try:
         commit = subprocess.run(
             ["git", "rev-parse", "HEAD"],
@@ -157,6 +225,10 @@ def fit_critic_cmd(
         "fit_seconds": round(time.perf_counter() - start, 1),
     }
     save_critic(out, model, recipe)
+    if as_json:
+        print_json({"out": out, "recipe_file": out.with_suffix(".json"), "size_bytes": out.stat().st_size,
+                    "fit_seconds": recipe["fit_seconds"], "fit_report": report.to_dict()})
+        return
     typer.echo(
         f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB) and {out.with_suffix('.json')}: "
         f"held-out RMSE {report.val_rmse:.3f} (return std {report.target_std:.3f}), explained variance "
@@ -172,39 +244,55 @@ def fit_critic_cmd(
 @app.command("record")
 def record_cmd(
     out: Annotated[Path, typer.Option("--out", "-o", help="Log to write: .mcap file, rosbag2 folder or .bag file.")],
-    scene: str = typer.Option("train", "--scene", help="Scene preset: train, sparse, dense or unseen."),
-    demonstrator: str = typer.Option("human", "--demonstrator", help="Who drives: human, human-careless or greedy."),
+    scene: Scene = typer.Option(Scene.TRAIN, "--scene", help="Scene preset."),
+    demonstrator: Demonstrator = typer.Option(Demonstrator.HUMAN, "--demonstrator", help="Who drives."),
     seconds: float = typer.Option(30.0, "--seconds", help="Simulated seconds (ends early once all goals are met)."),
-    fmt: str = typer.Option("mcap", "--format", help="mcap (ROS2, default), rosbag2 (sqlite3 folder) or ros1 (.bag)."),
+    fmt: RecordFormat = typer.Option(
+        RecordFormat.MCAP, "--format", help="mcap (ROS2, default), rosbag2 (sqlite3 folder) or ros1 (.bag)."
+    ),
     scene_seed: int | None = typer.Option(None, "--scene-seed", help="Layout seed (default: the preset's)."),
     goal_index: int = typer.Option(0, "--goal-index", help="Which entry of the fixed goal-seed list to use."),
     seed: int = typer.Option(0, "--seed", help="Seeds the demonstrator's noise."),
     width: int = typer.Option(64, "--width", help="Camera image width in pixels."),
     height: int = typer.Option(48, "--height", help="Camera image height in pixels."),
-    backend: str = typer.Option("ray", "--camera-backend", help="ray (GL-free, fast) or gl (MuJoCo Renderer)."),
+    backend: CameraBackend = typer.Option(
+        CameraBackend.RAY, "--camera-backend", help="ray (GL-free, fast) or gl (MuJoCo Renderer)."
+    ),
     spec_file: Annotated[
         Path | None, typer.Option("--spec", help="A scene spec JSON (schemas/scene.schema.json) instead of --scene.")
     ] = None,
     overwrite: bool = typer.Option(
         False, "--overwrite", help="Replace --out (and its .scene.json) if it exists; only a log is ever replaced."
     ),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Drive a demonstrator through a scene and write the go1-preset topics as a ROS log."""
+    from travdata.cli.line_progress import phase
+
     from travdata.sim.camera import CameraConfig
-    from travdata.sim.record import record
+    from travdata.sim.record import record, sidecar_path
     from travdata.sim.scene import generate_scene, load_scene_spec
 
+    fmt, scene, demo = RecordFormat(fmt).value, Scene(scene).value, Demonstrator(demonstrator).value
+    inputs = [spec_file] if spec_file is not None else []
+    check_output_log(out, inputs, overwrite, folder=fmt == "rosbag2")  # record() checks the rest (suffix, format)
+    check_output_file(sidecar_path(out), inputs, overwrite, what="scene file")
     spec = load_scene_spec(spec_file) if spec_file else generate_scene(scene, scene_seed, goal_index)
-    summary = record(
-        out,
-        scene=spec,
-        demonstrator=demonstrator,
-        seconds=seconds,
-        fmt=fmt,
-        seed=seed,
-        camera=CameraConfig(width=width, height=height, backend=backend),
-        overwrite=overwrite,
-    )
+    # record() reports no progress of its own: a spinner with the elapsed time
+    with phase(progress_console(as_json), f"recording {seconds:g} s of {spec.name} with {demo}"):
+        summary = record(
+            out,
+            scene=spec,
+            demonstrator=demo,
+            seconds=seconds,
+            fmt=fmt,
+            seed=seed,
+            camera=CameraConfig(width=width, height=height, backend=CameraBackend(backend).value),
+            overwrite=overwrite,
+        )
+    if as_json:
+        print_json(record_json(summary, len(spec.goals)))
+        return
     total = sum(summary.messages.values())
     typer.echo(
         f"wrote {summary.path} ({fmt}): {summary.seconds:.1f} s simulated, {total} messages on "
@@ -214,10 +302,22 @@ def record_cmd(
     )
 
 
+def record_json(summary, goals: int) -> dict:
+    """A RecordSummary as `--json` prints it: every field but the 50 Hz trajectory, plus the scene's goal count."""
+    from travdata.sim.record import sidecar_path
+
+    return {
+        "path": summary.path, "scene_file": sidecar_path(summary.path), "format": summary.fmt, "scene": summary.scene,
+        "demonstrator": summary.demonstrator, "seconds": summary.seconds, "messages": summary.messages,
+        "goals": goals, "goals_reached": summary.goals_reached, "collision_count": summary.collision_count,
+        "pool_time_s": summary.pool_time_s, "path_length_m": summary.path_length_m, "fallen": summary.fallen,
+    }
+
+
 @app.command("view")
 def view_cmd(
     out: Annotated[Path, typer.Option("--out", "-o", help="PNG to write.")] = Path("scene.png"),
-    scene: str = typer.Option("train", "--scene", help="Scene preset (ignored with --log, which names its scene)."),
+    scene: Scene = typer.Option(Scene.TRAIN, "--scene", help="Scene preset (ignored with --log, which names its scene)."),
     scene_seed: int | None = typer.Option(None, "--scene-seed", help="Layout seed (default: the preset's)."),
     goal_index: int = typer.Option(0, "--goal-index", help="Which entry of the fixed goal-seed list to use."),
     log: Annotated[
@@ -255,7 +355,7 @@ def view_cmd(
     elif spec_file is not None:
         spec = load_scene_spec(spec_file)
     else:
-        spec = generate_scene(scene, scene_seed, goal_index)
+        spec = generate_scene(Scene(scene).value, scene_seed, goal_index)
     render_topdown(spec, out, trajectory)
     if write_spec is not None:
         write_spec.write_text(json.dumps(spec.to_dict(), indent=1) + "\n")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bad_input_helpers import assert_one_line_error, run_cli, tree_state
+from bad_input_helpers import assert_one_line_error, assert_usage_error, run_cli, tree_state
 
 from travdata.io.convert_log import ConvertOptions
 from travdata.io.convert_many import convert_logs
@@ -157,7 +157,6 @@ def test_refused_out_is_one_line(dataset: Path, tmp_path: Path, capsys, monkeypa
     [
         (["--passes", "1"], ["--passes", "100000", "got 1"]),
         (["--passes", str(10**12)], ["--passes", "100000", f"got {10**12}"]),
-        (["--inference", "fast"], ["--inference 'fast'", "closed_form"]),
         (["--seed", "-1"], ["--seed", "got -1"]),
     ],
 )
@@ -166,6 +165,15 @@ def test_bad_relabel_options_are_refused_before_work(dataset, tmp_path, capsys, 
     before = tree_state(tmp_path)
     outcome = run_cli(_relabel(dataset, out, *extra, estimator="builtin"), capsys, monkeypatch)
     assert_one_line_error(outcome, *fragments)
+    assert tree_state(tmp_path) == before
+
+
+def test_an_inference_mode_outside_the_choices_is_a_usage_error(dataset, tmp_path, capsys, monkeypatch):
+    """--inference is a choice (help and completion list it): Typer refuses a wrong one before any work."""
+    out = tmp_path / "out"
+    before = tree_state(tmp_path)
+    outcome = run_cli(_relabel(dataset, out, "--inference", "fast", estimator="builtin"), capsys, monkeypatch)
+    assert_usage_error(outcome, "--inference", "closed_form")
     assert tree_state(tmp_path) == before
 
 

@@ -110,3 +110,60 @@ def test_estimator_fit_command_writes_the_file_and_report(tmp_path):
     assert result.exit_code == 0, result.output
     assert load_estimator(out).estimator.method == "sysid"
     assert '"r2_friction_test"' in report.read_text()
+
+
+def test_rewards_json_holds_the_summary_and_lerobot_bars_stay_off(dataset_root, estimator_path, tmp_path):
+    """As a real process: stdout is the JSON alone; stderr has travdata's progress lines but no tqdm bar."""
+    import json
+
+    out = tmp_path / "relabelled"
+    proc = subprocess.run(
+        [sys.executable, "-m", "travdata.cli.app", "relabel", "rewards", str(dataset_root), "-e", str(estimator_path),
+         "-o", str(out), "--json"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    record = json.loads((out / "meta" / "travdata_relabel.json").read_text())
+    info = json.loads((out / "meta" / "info.json").read_text())
+    assert doc["summary"] == record["summary"] and doc["frames"] == info["total_frames"] == record["summary"]["frames"]
+    assert doc["episodes"] == info["total_episodes"] and doc["estimator"]["sha256"] == load_estimator(
+        str(estimator_path)).sha256
+    assert "relabelling" in proc.stderr
+    assert "%|" not in proc.stderr and "it/s" not in proc.stderr, proc.stderr  # tqdm's bar and rate
+
+
+def test_plot_writes_the_files_it_names_and_replaces_them_only_with_overwrite(dataset_root, estimator_path,
+                                                                             tmp_path):
+    from travdata.cli.relabel import PLOT_FILES
+
+    out = tmp_path / "relabelled"
+    assert _run("relabel", "rewards", dataset_root, "-e", estimator_path, "-o", out).exit_code == 0
+    plots = tmp_path / "plots"
+    first = _run("relabel", "plot", out, "-o", plots)
+    assert first.exit_code == 0, first.output
+    assert sorted(p.name for p in plots.iterdir()) == sorted(PLOT_FILES)
+    before = {name: (plots / name).read_bytes() for name in PLOT_FILES}
+    refused = _run("relabel", "plot", out, "-o", plots, "--episode", "0")
+    assert refused.exit_code != 0 and "--overwrite" in str(refused.exception)
+    assert {name: (plots / name).read_bytes() for name in PLOT_FILES} == before
+    replaced = _run("relabel", "plot", out, "-o", plots, "--episode", "0", "--overwrite")
+    assert replaced.exit_code == 0, replaced.output
+    assert (plots / "cost_over_time.png").read_bytes() != before["cost_over_time.png"]  # one episode, not all
+
+
+def test_import_json_names_the_network_it_wrapped(tmp_path, estimator_path):
+    import json
+
+    from torch import nn
+
+    critic = nn.Sequential(nn.Linear(47, 16), nn.ELU(), nn.Linear(16, 1))
+    ckpt = tmp_path / "model.pt"
+    torch.save({"model_state_dict": {f"critic.{k}": v for k, v in critic.state_dict().items()}}, ckpt)
+    out = tmp_path / "imported.safetensors"
+    result = CliRunner().invoke(app, ["estimator", "import", str(ckpt), "-o", str(out), "--flat-from",
+                                      str(estimator_path), "--activation", "elu", "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert doc["sha256"] == load_estimator(str(out)).sha256
+    assert doc["v_terrain"] == {"input_size": 47, "hidden_sizes": [16], "dropout": 0.1}

@@ -38,7 +38,7 @@ def test_track_reports_flat_and_slippery_ground(tmp_path) -> None:
         "2",
         "--walk-seconds",
         "4",
-        "--json",
+        "-o",
         str(report),
     ]
     result = CliRunner().invoke(app, args)
