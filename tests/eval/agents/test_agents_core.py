@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -240,3 +241,16 @@ def test_sample_updates_keeps_the_offline_share_in_every_minibatch(ratio: float)
         assert mb.offline.tolist() == [1.0] * n_off + [0.0] * (16 - n_off)
         assert all(r in off_rows for r in got[:n_off]) and all(r in on_rows for r in got[n_off:])
     assert len({tuple(r) for r in batch.obs.numpy().round(5)}) > 16, "minibatches must not repeat one draw"
+
+
+@pytest.mark.parametrize("p", [0.01, 0.3])
+def test_dropout_mask_drops_every_position_independently_at_rate_p(p: float) -> None:
+    from travdata.eval.agents.networks import dropout_mask
+
+    gen = torch.Generator().manual_seed(0)
+    masks = torch.stack([dropout_mask((3, 40), p, gen, "cpu") for _ in range(3000)]).double()
+    per_position = masks.mean(0)  # each of the 120 positions, first and last included
+    sigma = math.sqrt(p * (1 - p) / 3000)
+    assert (per_position - p).abs().max() < 5 * sigma
+    counts = masks.sum((1, 2))  # Binomial(120, p) if positions are independent
+    assert counts.var().item() == pytest.approx(120 * p * (1 - p), rel=0.15)

@@ -107,39 +107,43 @@ class EnsembleLayerNorm(nn.Module):
         return _LayerNormReLU.apply(x, weight, bias, self.eps / (scale * scale))
 
 
-DROPOUT_RESOLUTION = 32768
-"""Dropout rates are rounded to a multiple of 1 / DROPOUT_RESOLUTION (0.01 becomes 328 / 32768)."""
+def dropout_mask(
+    shape: tuple[int, ...], p: float, generator: torch.Generator | None, device: torch.device | str
+) -> torch.Tensor:
+    """A bool tensor of `shape`, True where an element is dropped, each independently with probability p.
 
-
-def dropout_threshold(p: float) -> int:
-    """Signed 16-bit lanes below this value are dropped: P(drop) = round(p * DROPOUT_RESOLUTION) / 32768."""
-    return -32768 + 2 * round(p * DROPOUT_RESOLUTION)
-
-
-def dropout_mask(shape: tuple[int, ...], p: float, generator: torch.Generator | None, device) -> torch.Tensor:
-    """A bool tensor of `shape`, True where an element is dropped (probability p, rounded as above).
-
-    The mask is cut from 64-bit random words, four signed 16-bit lanes per word, compared once: on CPU
-    this is several times cheaper than one float from torch.rand per element, which otherwise costs as
-    much as the layer's matrix multiply (DroQ's critics are dropout-bound without it; see bench/agents.py).
+    Drawn as a Bernoulli process: the gaps between dropped positions are i.i.d. Geometric(p), so a mask of
+    n elements costs about n * p random draws instead of n (at DroQ's p = 0.01, a hundredth; drawing one
+    random number per element took as long as the layer's matrix multiply on CPU). Exact for any p; the
+    number of drops is Binomial(n, p) and every position is dropped independently.
     """
     n = math.prod(shape)
-    words = torch.empty((n + 3) // 4, dtype=torch.int64, device=device).random_(generator=generator)
-    return words.view(torch.int16)[:n].view(shape) < dropout_threshold(p)
+    mask = torch.zeros(n, dtype=torch.bool, device=device)
+    if p <= 0.0 or n == 0:
+        return mask.view(shape)
+    expected = n * p
+    chunk = int(expected + 8.0 * math.sqrt(expected) + 16)  # one draw nearly always covers the mask
+    start, parts = 0, []
+    while start < n:  # a second draw only when the first chunk's gaps end before position n
+        gaps = torch.empty(chunk, dtype=torch.int64, device=device).geometric_(p, generator=generator)
+        positions = gaps.cumsum_(0).add_(start - 1)
+        parts.append(positions)
+        start = int(positions[-1]) + 1
+    positions = torch.cat(parts) if len(parts) > 1 else parts[0]
+    mask[positions[positions < n]] = True
+    return mask.view(shape)
 
 
 def dropout_scale(p: float) -> float:
-    """The inverted-dropout factor 1 / (1 - p) for p rounded as `dropout_threshold` rounds it."""
-    keep = DROPOUT_RESOLUTION - round(p * DROPOUT_RESOLUTION)
-    return DROPOUT_RESOLUTION / keep
+    """The inverted-dropout factor 1 / (1 - p) that keeps each unit's expectation."""
+    return 1.0 / (1.0 - p)
 
 
 def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None) -> torch.Tensor:
     """Inverted dropout whose mask comes from `generator`, so runs and resumed runs repeat exactly."""
     if p <= 0.0:
         return x
-    drop = dropout_mask(tuple(x.shape), p, generator, x.device)
-    return x.masked_fill(drop, 0.0).mul_(dropout_scale(p))
+    return x.masked_fill(dropout_mask(tuple(x.shape), p, generator, x.device), 0.0).mul_(dropout_scale(p))
 
 
 class EnsembleCritic(nn.Module):
@@ -254,7 +258,6 @@ class Temperature(nn.Module):
 
 
 __all__ = [
-    "DROPOUT_RESOLUTION",
     "EnsembleCritic",
     "EnsembleLayerNorm",
     "EnsembleLinear",
@@ -262,7 +265,6 @@ __all__ = [
     "Temperature",
     "dropout_mask",
     "dropout_scale",
-    "dropout_threshold",
     "mlp",
     "seeded_dropout",
 ]
