@@ -175,6 +175,7 @@ def convert_to_dataset(
     from travdata.io.dataset_features import DepthStorage
     from travdata.io.mapping import load_mapping
     from travdata.io.open_log import group_logs
+    from travdata.io.output_dir import check_output_dir
 
     # Every option and the mapping are checked before a log is opened; a refused value names its option.
     try:
@@ -189,6 +190,8 @@ def convert_to_dataset(
     if time_source is not None:
         topic_mapping = replace(topic_mapping, time_source=TimeSource(time_source).value)
     groups = group_logs(logs)
+    # convert_logs checks --out too, once its progress has begun; checked here first, a refusal is the only line
+    check_output_dir(out, [f for g in groups for f in g.files], overwrite)
     quiet_encoders()
     columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with make_progress(progress_to or progress_console(False), columns) as bar:

@@ -65,6 +65,7 @@ def rewards_cmd(
     """Write DATASET relabelled with traversability.* features, reward terms, next.reward and next.done."""
     from travdata.cli.line_progress import phase
 
+    from travdata.io.output_dir import check_output_dir
     from travdata.label.estimator_file import load_estimator
     from travdata.label.relabel import RelabelSettings, relabel_dataset
     from travdata.label.rewards import RewardWeights
@@ -74,6 +75,8 @@ def rewards_cmd(
     settings = RelabelSettings(weights=weights, inference=mode, passes=passes, seed=seed)
     with quiet_lerobot():  # before the estimator loads: torch imports tqdm, which reads TQDM_DISABLE once
         loaded = load_estimator(estimator)
+        # relabel_dataset applies the same rule once its progress has begun; here a refusal is the only line
+        check_output_dir(out, [dataset, loaded.path], overwrite)
         with phase(progress_console(as_json), f"relabelling {dataset} with {loaded.path.name}"):
             report = relabel_dataset(dataset, out, loaded, settings, overwrite=overwrite)
     summary = report.record["summary"]

@@ -60,3 +60,25 @@ def test_sample_log_takes_out_once(tmp_path: Path, capsys, monkeypatch, given: l
                       monkeypatch)
     assert_one_line_error(outcome, "OUT or --out/-o")
     assert tree_state(tmp_path) == {str(tmp_path): None}
+
+
+JSON_CASES = {
+    "convert logs": ["convert", "logs", "{tmp}/s.mcap", "-o", "{out}", "--json"],
+    "relabel rewards": ["relabel", "rewards", "{tmp}/s.mcap", "-e", "builtin", "-o", "{out}", "--json"],
+    "sim record": ["sim", "record", "--seconds", "0.2", "-o", "{out}", "--json"],
+    "estimator fit": ["estimator", "fit", "--method", "tracking", "-o", "{out}", "--json"],
+}
+
+
+@pytest.mark.parametrize("case", JSON_CASES)
+def test_with_json_a_refused_output_is_still_the_only_line(tmp_path: Path, capsys, monkeypatch, case: str) -> None:
+    """With --json, progress goes to stderr; the output is checked before it starts, so the error stands alone."""
+    from travdata.io.sample_log import SampleLogSpec, write_sample_log
+
+    write_sample_log(tmp_path / "s.mcap", "mcap", SampleLogSpec(duration_s=1.0))
+    existing = tmp_path / "existing.out"
+    existing.write_bytes(b"the user's own file")
+    before = tree_state(tmp_path)
+    outcome = run_cli([a.format(out=existing, tmp=tmp_path) for a in JSON_CASES[case]], capsys, monkeypatch)
+    assert_one_line_error(outcome, str(existing), "--overwrite")
+    assert outcome.stdout == "" and tree_state(tmp_path) == before
