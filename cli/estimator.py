@@ -3,7 +3,7 @@
 Outputs follow travdata's file rule (`check_output_file`, before any work): an existing file is replaced only
 with --overwrite, never a folder or an input; missing parent folders are created, as every travdata writer
 does. Everything is printed with typer.echo (plain text, no rich markup), so `x[red].safetensors` prints as named;
-progress goes to stderr and `--json` prints one JSON document on stdout (cli/output.py).
+`--json` prints one JSON document on stdout and moves progress to stderr (cli/output.py).
 """
 
 from __future__ import annotations

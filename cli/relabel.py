@@ -1,7 +1,7 @@
 """`travdata relabel ...`: attach traversability and planner rewards to a LeRobot dataset.
 
 Everything is printed with typer.echo (plain text, never rich markup), so a user's `run[red]` prints as named;
-progress goes to stderr (cli/output.py).
+with --json stdout holds one JSON document and progress moves to stderr (cli/output.py).
 """
 
 from __future__ import annotations

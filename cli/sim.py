@@ -1,16 +1,18 @@
 """`travdata sim ...`: the MuJoCo quadruped, its scenes, recording ROS logs, fitting the critic.
 
-Summaries go to stdout (one JSON document with --json), progress to stderr (cli/output.py).
+Summaries and progress go to stdout; with --json stdout holds one JSON document and progress moves to
+stderr (cli/output.py).
 """
 
 from __future__ import annotations
 
+import json
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from travdata.cli.output import JSON_HELP, OVERWRITE_HELP, print_json, progress_console
+from travdata.cli.output import JSON_HELP, OVERWRITE_HELP, jsonable, print_json, progress_console
 
 from travdata.errors import ConfigError
 from travdata.io.output_dir import check_output_file, check_output_log
@@ -106,10 +108,6 @@ def track(
     for mu, (summary, results) in walks.items():
         payload[str(mu)]["random_walk"] = {"summary": summary.to_dict(), "results": [r.to_dict() for r in results]}
     if out is not None:
-        import json
-
-        from travdata.cli.output import jsonable
-
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(jsonable(payload), indent=2, allow_nan=False) + "\n")
     if as_json:
@@ -332,8 +330,6 @@ def view_cmd(
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ) -> None:
     """Write a top-down PNG of a scene with pools, obstacles, goals and optionally a recorded trajectory."""
-    import json
-
     from travdata.sim.scene import SceneSpec, generate_scene, load_scene_spec
     from travdata.sim.view import render_topdown, trajectory_from_log
 
