@@ -29,3 +29,16 @@ def test_baseline_fits_write_their_method(tmp_path, method):
     out = tmp_path / f"{method}.safetensors"
     fit_estimator(EstimatorFitConfig(method=method, **TINY), out)
     assert load_estimator(out).estimator.method == method
+
+
+def test_steady_state_bootstrap_makes_a_constant_reward_worth_its_infinite_sum() -> None:
+    import dataclasses
+
+    from travdata.eval.estimator_fit import steady_state_values
+    from travdata.sim.rollout import RolloutConfig, collect_locomotion_rollouts
+
+    data = collect_locomotion_rollouts(RolloutConfig(n_episodes=2, episode_s=1.0, frictions=((1.0, 1.0),)))
+    assert not data.terminated.any()
+    constant = dataclasses.replace(data, reward=np.where(data.episode == 0, 0.02, 0.05))
+    returns = constant.discounted_returns(0.99, values=steady_state_values(constant, 0.99, tail_s=0.5))
+    np.testing.assert_allclose(returns, np.where(data.episode == 0, 2.0, 5.0), rtol=1e-9)

@@ -1,14 +1,17 @@
 """`travdata estimator fit`: Algorithm 1 of the paper on the simulated robot, written to an estimator file.
 
-1. V_flat(g): rollouts of the trot controller on flat nominal ground for sampled commands; a fresh MLP regresses
-   the discounted return on the command.
+1. V_flat(g): rollouts of the trot controller on flat nominal ground, one command held per episode; a fresh
+   MLP regresses the discounted return on the command (frames after the first `settle_s`, once the robot trots).
 2. V_terrain(o|g): the critic V^c (shipped with the simulator, or brought from elsewhere: rsl_rl checkpoint,
    TorchScript, safetensors) with a dropout layer inserted right before its output layer, fine-tuned with the
    dropout on to fit returns on complex terrain (grass-like and pool-like friction, switches mid-episode).
 3. Report: R^2 of both on held-out episodes, and how sigma grows on situations unlike the training data
    (pushes, and friction below anything seen in fitting), so the gains a, b can be judged.
 
-Returns are discounted with the critic's gamma and bootstrapped with V^c where an episode hits its time limit.
+Returns are discounted with the critic's gamma. Where an episode hits its time limit, the return is bootstrapped
+with the steady-state value of its last second (mean reward / (1 - gamma)), not with V^c: the critic sees one
+frame and averages grass and pool states that look alike, so its values on grass run low (measured 1.9 against
+a Monte-Carlo return of 3.2), which would leak into both networks' targets.
 b is set so that w1 = a - b sigma reaches 0 at `sigma_zero_factor` times the 95th percentile of sigma on
 held-out training-like frames. This module lives in eval because it drives the simulator; the fitting itself
 (`travdata.label.fit`) only knows arrays.
@@ -28,6 +31,7 @@ from travdata.label.estimator_file import EstimatorFile
 from travdata.label.estimators import sysid_signal
 from travdata.label.fit import TrainConfig, fine_tune_v_terrain, fit_v_flat, r2_score, split_episodes
 from travdata.label.sysid import fit_sysid
+from travdata.sim.scene import POOL_FRICTION_RANGE
 
 CONTROL_HZ = 50.0
 """Rate of the rollouts' steps (the controller's)."""
@@ -42,14 +46,21 @@ class EstimatorFitConfig:
     critic: str = "builtin"
     """'builtin' (the simulator's shipped V^c), 'fit' (fit a small V^c now), or a critic file."""
     episodes: int = 24
-    """Episodes in each rollout set (flat, terrain, and each unseen set a third of it)."""
+    """Episodes in each rollout set (terrain; flat has `flat_episodes_factor` times as many; each unseen set a
+    third)."""
+    flat_episodes_factor: int = 4
+    """V_flat sees one command per episode, so it needs more (cheap) episodes to cover the command space."""
+    settle_s: float = 1.0
+    """V_flat ignores each flat episode's first seconds (the robot starts from standing)."""
+    bootstrap_tail_s: float = 1.0
+    """Seconds at the end of an episode whose mean reward gives the steady-state bootstrap value."""
     episode_s: float = 8.0
     """Simulated seconds per episode."""
     flat_friction: tuple[float, float] = (1.0, 1.0)
     """Friction range of 'flat ground' for V_flat."""
-    terrain_frictions: tuple[tuple[float, float], ...] = ((0.6, 1.0), (0.1, 0.2))
-    """Friction ranges of the complex-terrain rollouts (grass-like, pool-like)."""
-    unseen_friction: tuple[float, float] = (0.03, 0.06)
+    terrain_frictions: tuple[tuple[float, float], ...] = ((0.6, 1.0), POOL_FRICTION_RANGE)
+    """Friction ranges of the complex-terrain rollouts (grass-like, the scenes' pools)."""
+    unseen_friction: tuple[float, float] = (0.02, 0.04)
     """Friction below anything in the terrain set: an unseen situation for the sigma report."""
     push_prob_per_s: float = 1.0
     """Push rate of the unseen 'pushes' set."""
@@ -107,12 +118,23 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     report["gamma"] = gamma
     train_cfg = TrainConfig(epochs=config.epochs, lr=config.lr, seed=config.seed)
 
-    flat = _rollouts(base, frictions=(config.flat_friction,), seed=config.seed)
-    flat_ret = flat.discounted_returns(gamma, values=_values(critic, flat.critic_obs))
-    v_flat = fit_v_flat(flat.command, flat_ret, flat.episode, config.v_flat_hidden, train_cfg)
-    report["v_flat"] = {"r2_train": v_flat.r2_train, "r2_holdout": v_flat.r2_holdout, "steps": flat.n_steps}
+    held = config.episode_s + 1.0  # one command for the whole episode
+    flat = _rollouts(
+        base,
+        frictions=(config.flat_friction,),
+        seed=config.seed,
+        n_episodes=config.episodes * config.flat_episodes_factor,
+        command_hold_s=(held, held),
+    )
+    flat_ret = flat.discounted_returns(gamma, values=steady_state_values(flat, gamma, config.bootstrap_tail_s))
+    settled = flat.time_s >= config.settle_s
+    v_flat = fit_v_flat(
+        flat.command[settled], flat_ret[settled], flat.episode[settled], config.v_flat_hidden, train_cfg
+    )
+    report["v_flat"] = {"r2_train": v_flat.r2_train, "r2_holdout": v_flat.r2_holdout, "steps": int(settled.sum())}
+    report["bootstrap"] = f"steady state of the last {config.bootstrap_tail_s:g} s"
 
-    terrain_ret = terrain.discounted_returns(gamma, values=_values(critic, terrain.critic_obs))
+    terrain_ret = terrain.discounted_returns(gamma, values=steady_state_values(terrain, gamma, config.bootstrap_tail_s))
     _, hold = split_episodes(terrain.episode, train_cfg.holdout, train_cfg.seed)
     r2_before = r2_score(_values(critic, terrain.critic_obs[hold]), terrain_ret[hold])
     v_terrain = fine_tune_v_terrain(critic, terrain.critic_obs, terrain_ret, terrain.episode, config.dropout, train_cfg)
@@ -129,7 +151,7 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     third = max(4, config.episodes // 3)
     test_cfg = RolloutConfig(n_episodes=third, episode_s=config.episode_s, seed=config.seed + 5)
     test = _rollouts(test_cfg, config.terrain_frictions, seed=config.seed + 5, friction_switch_prob=0.0)
-    report["test"] = _test_report(critic, v_flat.net, v_terrain.net, test, gamma)
+    report["test"] = _test_report(critic, v_flat.net, v_terrain.net, test, gamma, config.bootstrap_tail_s)
     sig_seen = mc_dropout(v_terrain.net, test.critic_obs, "closed_form").std
     unseen_mu = _rollouts(test_cfg, (config.unseen_friction,), seed=config.seed + 7)
     pushes = _rollouts(
@@ -174,6 +196,18 @@ def reproduce_command(config: EstimatorFitConfig) -> str:
         f"--episode-s {config.episode_s} --dropout {config.dropout} --epochs {config.epochs} "
         f"--passes {config.passes} --seed {config.seed} --out FILE"
     )
+
+
+def steady_state_values(data, gamma: float, tail_s: float) -> np.ndarray:
+    """(N,) bootstrap values for `LocomotionRollouts.discounted_returns`: each episode's mean reward over its
+    last `tail_s` seconds, divided by (1 - gamma) (the value of going on as it ended); read at time limits only."""
+    out = np.zeros(data.n_steps)
+    tail = max(1, round(tail_s * CONTROL_HZ))
+    ends = np.flatnonzero(data.done)
+    starts = np.r_[0, ends[:-1] + 1]
+    for first, last in zip(starts, ends, strict=True):
+        out[first : last + 1] = float(np.mean(data.reward[max(first, last + 1 - tail) : last + 1])) / (1.0 - gamma)
+    return out
 
 
 def _rollouts(base, frictions, seed: int, **overrides):
@@ -266,11 +300,11 @@ def _values(net, obs: np.ndarray) -> np.ndarray:
     return plain_forward(net, obs)
 
 
-def _test_report(critic, v_flat, v_terrain, data, gamma: float) -> dict:
+def _test_report(critic, v_flat, v_terrain, data, gamma: float, tail_s: float) -> dict:
     """Fit and separation on fresh terrain episodes without friction switches (grass-like vs pool-like)."""
     from travdata.label.mc_dropout import plain_forward
 
-    ret = data.discounted_returns(gamma, values=plain_forward(critic, data.critic_obs))
+    ret = data.discounted_returns(gamma, values=steady_state_values(data, gamma, tail_s))
     v_t = plain_forward(v_terrain, data.critic_obs)
     t_value = plain_forward(v_flat, data.command) - v_t
     t_track = np.linalg.norm(data.command[:, :2] - data.velocity[:, :2], axis=1)
@@ -326,4 +360,4 @@ def _jsonable(obj):
     return obj
 
 
-__all__ = ["EstimatorFitConfig", "EstimatorFitResult", "fit_estimator", "reproduce_command"]
+__all__ = ["EstimatorFitConfig", "EstimatorFitResult", "fit_estimator", "reproduce_command", "steady_state_values"]
