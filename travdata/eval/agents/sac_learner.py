@@ -69,9 +69,10 @@ class SACLearner:
         saved with the checkpoint. Without it, observations are used as they are (frozen embeddings).
 
         `compile_networks` wraps the critic, target critic and actor trunk in torch.compile. Measured on
-        CPU at the paper's sizes (bench/agents.py): 1.16x the updates/s for RLPD's 10 critics but 0.8x for
-        SAC's 2, after about a minute of compiling; so it is off by default and worth it only for long RLPD
-        runs. Results match eager mode up to floating-point rounding.
+        CPU at the paper's sizes (bench/agents.py, one pinned core) on the fused path: no faster for RLPD's
+        10 critics (0.95x the critic steps per CPU second) after 1-3 minutes of compiling, so it is off
+        by default; it is kept for GPUs, where it is unmeasured here. Results match eager mode up to
+        floating-point rounding.
         """
         keep_freed_memory()
         self.obs_dim, self.action_dim, self.config, self.device = obs_dim, action_dim, config, device
