@@ -167,6 +167,25 @@ def test_inputs_study_on_a_local_ray_instance(methods_run: Path) -> None:
     assert all(set(r["scenes"]) == {"sparse", "dense", "unseen"} for r in arms.values())
 
 
+def test_control_arms_join_the_methods_study_and_reuse_its_runs(methods_run: Path) -> None:
+    from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark
+
+    before = {p: p.stat().st_mtime_ns for p in (methods_run / "runs").glob("*/result.json")}
+    config = BenchmarkConfig(out=methods_run, profile=get_profile("tiny"), executor="inline", controls=True)
+    doc = run_benchmark(config)
+    arms = {c["arm"]: r for r in doc["runs"] for c in r["cells"]}
+    assert set(arms) == {"rlpd", "sac", "sac_bc", "bc", "rlpd_no_offline", "sac_rlpd_critic"}
+    assert all(p.stat().st_mtime_ns == t for p, t in before.items())  # the paper's arms are reused
+    fields = {arm: arms[arm]["learner_config"]["fields"] for arm in ("rlpd", "rlpd_no_offline", "sac_rlpd_critic")}
+    assert fields["rlpd_no_offline"] == {**fields["rlpd"], "offline_ratio": 0.0}
+    assert fields["sac_rlpd_critic"]["critic_layer_norm"] and fields["sac_rlpd_critic"]["offline_ratio"] == 0.0
+    assert fields["sac_rlpd_critic"]["num_qs"] == fields["rlpd"]["num_qs"]
+    versus = {c["versus"] for c in doc["statistics"]["comparisons"]}
+    assert {"rlpd_no_offline", "sac_rlpd_critic"} <= versus
+    assert len([c for c in doc["statistics"]["claims"] if c["study"] == "methods"]) == 15  # claims unchanged
+    assert "Controls (extra arms" in (methods_run / "report.md").read_text()
+
+
 @pytest.mark.parametrize("method", ["rlpd", "bc"])
 def test_interrupted_run_resumes_to_the_uninterrupted_result(
     methods_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, method: str

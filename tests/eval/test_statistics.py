@@ -233,3 +233,17 @@ def test_one_seed_is_underpowered_and_gives_no_seed_level_test() -> None:
     stats = summarise(_data_study_doc(1, 0.5), FAST)
     assert {c["verdict"] for c in stats["claims"]} == {"underpowered"}
     assert all(c["p_value"] is None for c in stats["claims"])
+
+
+@pytest.mark.parametrize(("test", "expected"), [("permutation", "underpowered"), ("t", "reproduced")])
+def test_five_seeds_reach_holm_only_with_the_t_test(test: str, expected: str) -> None:
+    stats = summarise(_data_study_doc(5, 0.5), StatsSettings(n_boot=400, test=test))
+    speed = next(c for c in stats["claims"] if c["id"] == "data/sparse/speed_m_s/mixed>human")
+    assert speed["verdict"] == expected, speed["reason"]
+
+
+def test_an_unknown_test_is_refused() -> None:
+    from travdata.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="permutation"):
+        StatsSettings(test="bayes")

@@ -15,6 +15,12 @@ from travdata.eval.benchmark.evaluation import METRIC_BY_KEY, METRIC_SPECS, METR
 from travdata.eval.benchmark.stats.resampling import seed_means
 
 ROBUST_METRICS = tuple(m for m in METRICS if m not in PAPER_METRICS)
+TEST_TEXT = {
+    "permutation": "an exact paired permutation test over learner seeds (sign flips of each seed's paired "
+    "difference, scipy.stats.permutation_test; its p cannot go below 2 / 2^S with S seeds)",
+    "t": "a one-sample t-test on each seed's paired difference (scipy.stats.ttest_1samp; assumes the per-seed "
+    "differences, each a mean over the paired goals, near normal)",
+}
 
 
 def seed_values(doc: dict[str, Any]) -> dict[str, dict[str, dict[str, dict[str, list[float | None]]]]]:
@@ -76,8 +82,8 @@ def _method_lines(doc: dict[str, Any]) -> list[str]:
         f"are the mean over learner seeds of each seed's mean over goals; intervals are {st['ci_level']:.0%} "
         f"percentile intervals of a hierarchical bootstrap ({st['n_boot']} replicates, seeds resampled, then "
         f"goals within each seed, arms resampled pair-wise; RNG seed {st['rng_seed']}). Each claim is tested by "
-        "an exact paired permutation test over learner seeds (sign flips of each seed's paired difference, "
-        "scipy.stats.permutation_test), with Holm's correction over the claims of its study (statsmodels). "
+        f"{TEST_TEXT[st.get('test', 'permutation')]}, with Holm's correction over the claims of its study "
+        "(statsmodels). "
         f"Power line: MDE = (z_(1-α/2) + z_power) × bootstrap SE of the paired difference (α {st['alpha']}, "
         f"power {st['power']:.0%}), against a paper-sized effect (the paper's stated %, or "
         f"{st['default_effect_pct']:g} % where it states a direction only, of the reference arm's mean). "
@@ -85,10 +91,10 @@ def _method_lines(doc: dict[str, Any]) -> list[str]:
         "worse arm) are over per-seed values (rliable).",
         "",
         "Verdict rule: 'underpowered' with fewer than 2 seeds, or when even the most extreme outcome could not "
-        "reach Holm-adjusted p < α with this many seeds (2 / 2^S × claims); 'reproduced' when Holm-adjusted "
-        "p < α in the paper's direction; 'not reproduced' when significant the other way, or not significant "
-        "although MDE <= the paper-sized effect; otherwise 'underpowered'. Magnitude: whether the effect's CI "
-        "reaches the paper's stated %.",
+        "reach Holm-adjusted p < α with this many seeds (permutation test: 2 / 2^S × claims); 'reproduced' "
+        "when Holm-adjusted p < α in the paper's direction; 'not reproduced' when significant the other way, "
+        "or not significant although MDE <= the paper-sized effect; otherwise 'underpowered'. Magnitude: "
+        "whether the effect's CI reaches the paper's stated %.",
         "",
         "Shared stages: the depth planner (Stage 2), the recorded logs and the relabelled, embedded offline data "
         f"(Stage 3) are built once from stage seed {doc.get('stage_seed', 0)} and shared by every learner seed "
@@ -136,6 +142,7 @@ def _study_lines(doc: dict[str, Any], study: str) -> list[str]:
             if (arm, scene, PAPER_METRICS[0]) in summ:
                 cells = [_num(summ[(arm, scene, m)]["iqm"]) for m in PAPER_METRICS]
                 lines.append(f"| {arm} | {scene} | " + " | ".join(cells) + " |")
+    lines += _comparison_lines(stats, study)
     claims = [c for c in stats["claims"] if c["study"] == study]
     if claims:
         lines += [
@@ -175,6 +182,39 @@ def _study_lines(doc: dict[str, Any], study: str) -> list[str]:
                 )
     lines += ["", f"![learning curves]({study}_curves.png)", ""]
     lines += [f"![{s}]({study}_{s}_trajectories.png)" for s in TEST_SCENES]
+    return lines
+
+
+CONTROL_NOTES = {
+    "rlpd_no_offline": "RLPD's learner with no offline samples (RLPD over it: the effect of the offline data)",
+    "sac_rlpd_critic": "vanilla SAC with RLPD's critic, LayerNorm, dropout and ensemble (SAC under it: the "
+    "effect of the network; RLPD over it: offline data plus RLPD's entropy target)",
+}
+
+
+def _comparison_lines(stats: dict[str, Any], study: str) -> list[str]:
+    """The reference arm's paired advantage over every other arm on the paper's metrics, with p."""
+    rows = _index([r for r in stats["comparisons"] if r["study"] == study], "versus", "scene", "metric")
+    if not rows:
+        return []
+    ref = next(iter(rows.values()))["arm"]
+    lines = [
+        "",
+        f"Paired advantage of `{ref}` over each arm (positive: `{ref}` better; [95 % CI], unadjusted p):",
+        "",
+        "| versus | scene | " + " | ".join(METRIC_BY_KEY[m].label for m in PAPER_METRICS) + " |",
+        "|---|---|" + "---|" * len(PAPER_METRICS),
+    ]
+    for versus, scene in dict.fromkeys((k[0], k[1]) for k in rows):
+        cells = [
+            f"{fmt_interval(rows[(versus, scene, m)]['advantage'])}, p {_p(rows[(versus, scene, m)]['p_value'])}"
+            for m in PAPER_METRICS
+        ]
+        lines.append(f"| {versus} | {scene} | " + " | ".join(cells) + " |")
+    controls = [a for a in dict.fromkeys(k[0] for k in rows) if a in CONTROL_NOTES]
+    if controls:
+        lines += ["", "Controls (extra arms, not the paper's):", ""]
+        lines += [f"- `{a}`: {CONTROL_NOTES[a]}." for a in controls]
     return lines
 
 

@@ -50,7 +50,7 @@ VERSIONED_PACKAGES = (
 """Packages whose installed versions results.json records."""
 TENSORBOARD_DIR = "tensorboard"
 """OUT/tensorboard/depth_planner: Stage 2's curve as TensorBoard events (each run has its own)."""
-HEAVIEST_FIRST = ("rlpd", "sac_bc", "sac", "bc")
+HEAVIEST_FIRST = ("rlpd", "rlpd_no_offline", "sac_rlpd_critic", "sac_bc", "sac", "bc")
 """Methods by the CPU time one run takes (bench/agents.py: RLPD's UTD-20 updates cost most, BC least)."""
 
 
@@ -74,6 +74,8 @@ class BenchmarkConfig:
     """Torch device of the learners (cuda where a GPU is available; simulation stays on the CPU)."""
     stage_seed: int = 0
     """Seed of the depth planner and the recordings (shared by all runs)."""
+    controls: bool = False
+    """Add the control arms (studies.CONTROL_METHODS) to the methods study; the paper's arms stay as they are."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -165,7 +167,12 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     task.finish()
 
     # Stage 3: record, convert, relabel, embed (once per data cell).
-    cells = [(c, s) for study in expand(config.study) for c in study_cells(study) for s in range(config.seeds)]
+    cells = [
+        (c, s)
+        for study in expand(config.study)
+        for c in study_cells(study, config.controls)
+        for s in range(config.seeds)
+    ]
     data = OfflineData(store, profile, depth_key, depth_dir)
     task = bars.add(
         "stage 3: record logs", profile.human_logs + profile.depth_logs, done=store.done("logs", data.logs_key)

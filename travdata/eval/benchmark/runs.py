@@ -22,8 +22,9 @@ from travdata.errors import ConfigError
 from travdata.eval.benchmark import resume
 from travdata.eval.benchmark.profile import BenchmarkProfile
 
-METHODS = ("rlpd", "sac", "sac_bc", "bc")
-"""The compared learners (the paper's Ours = RLPD, vanilla SAC, SAC with BC loss, BC)."""
+METHODS = ("rlpd", "sac", "sac_bc", "bc", "rlpd_no_offline", "sac_rlpd_critic")
+"""The compared learners (the paper's Ours = RLPD, vanilla SAC, SAC with BC loss, BC) and the two controls
+(studies.CONTROL_METHODS)."""
 INPUTS = {"rgbd": (True, True), "depth": (True, False), "rgb": (False, True)}
 """Inputs arm -> (uses depth embeddings, uses colour embeddings)."""
 RESULT_FILE = "result.json"
@@ -36,13 +37,20 @@ TENSORBOARD_RUN_DIR = "tensorboard"
 def learner_config(method: str, profile: BenchmarkProfile, seed: int):
     """The learner config of `method` at the profile's sizes (RLPD with DroQ critics as in the paper).
 
-    RLPD's critic ensemble is `profile.rlpd_critics` wide (2 of them in every TD target).
+    RLPD's critic ensemble is `profile.rlpd_critics` wide (2 of them in every TD target). The controls are
+    config deltas: `rlpd_no_offline` is RLPD's config with no offline samples; `sac_rlpd_critic` is vanilla
+    SAC's (target entropy -|A|, no offline data) with RLPD's critic (LayerNorm, dropout 0.01, same ensemble).
     """
     from travdata.eval.agents import BCConfig, rlpd, sac, sac_bc
 
     common = {"hidden_dims": profile.hidden, "batch_size": profile.batch, "seed": seed}
+    rlpd_critic = {"critic_layer_norm": True, "critic_dropout": 0.01, "num_qs": profile.rlpd_critics}
     if method == "rlpd":
-        return rlpd(utd_ratio=profile.utd, critic_dropout=0.01, num_qs=profile.rlpd_critics, **common)
+        return rlpd(utd_ratio=profile.utd, **rlpd_critic, **common)
+    if method == "rlpd_no_offline":
+        return rlpd(utd_ratio=profile.utd, offline_ratio=0.0, **rlpd_critic, **common)
+    if method == "sac_rlpd_critic":
+        return sac(utd_ratio=profile.utd, **rlpd_critic, **common)
     if method == "sac":
         return sac(utd_ratio=profile.utd, **common)
     if method == "sac_bc":

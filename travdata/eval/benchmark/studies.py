@@ -12,6 +12,10 @@ from travdata.errors import ConfigError
 
 STUDIES = ("methods", "estimator", "inputs", "data")
 """Study names; `all` runs every one."""
+CONTROL_METHODS = ("rlpd_no_offline", "sac_rlpd_critic")
+"""Extra arms of the methods study (opt-in, `study_cells(..., controls=True)`): RLPD's learner without offline
+data separates "offline data" from RLPD's network; vanilla SAC with RLPD's critic (LayerNorm, dropout, the same
+ensemble) separates "network" from SAC's entropy target."""
 
 
 @dataclass(frozen=True)
@@ -31,10 +35,11 @@ class Cell:
         return {"method": self.method, "inputs": self.inputs, "source": self.source, "estimator": self.estimator}
 
 
-def study_cells(study: str) -> list[Cell]:
-    """The arms of `study` (the paper's choice first)."""
+def study_cells(study: str, controls: bool = False) -> list[Cell]:
+    """The arms of `study` (the paper's choice first); `controls` adds CONTROL_METHODS to the methods study."""
     if study == "methods":
-        return [Cell(study, m, method=m) for m in ("rlpd", "sac", "sac_bc", "bc")]
+        extra = CONTROL_METHODS if controls else ()
+        return [Cell(study, m, method=m) for m in ("rlpd", "sac", "sac_bc", "bc", *extra)]
     if study == "estimator":
         return [Cell(study, e, estimator=e) for e in ("ours", "tracking", "sysid")]
     if study == "inputs":
@@ -52,4 +57,4 @@ def expand(study: str) -> list[str]:
     return [study]
 
 
-__all__ = ["STUDIES", "Cell", "expand", "study_cells"]
+__all__ = ["CONTROL_METHODS", "STUDIES", "Cell", "expand", "study_cells"]

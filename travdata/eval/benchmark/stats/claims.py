@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from travdata.errors import ConfigError
 from travdata.eval.benchmark.evaluation import METRIC_BY_KEY, METRICS, ROBUST_FORMS, GoalTable, goal_tables
 from travdata.eval.benchmark.paper import PAPER_CLAIMS, PAPER_FIGURES, Claim
 from travdata.eval.benchmark.stats.resampling import (
@@ -39,6 +40,7 @@ from travdata.eval.benchmark.stats.significance import (
     holm,
     iqm,
     paired_permutation_p,
+    paired_t_p,
     probability_of_improvement,
     seeds_needed,
     smallest_attainable_p,
@@ -46,6 +48,7 @@ from travdata.eval.benchmark.stats.significance import (
 from travdata.eval.benchmark.studies import study_cells
 
 VERDICTS = ("reproduced", "not reproduced", "underpowered", "not run")
+TESTS = ("permutation", "t")
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,13 @@ class StatsSettings:
     """Power of the minimal detectable effect."""
     default_effect_pct: float = 12.0
     """Effect size a claim without a stated % is judged against: the smallest the paper states (Fig. 14)."""
+    test: str = "permutation"
+    """Seed-level paired test: 'permutation' (exact sign flips, scipy.stats.permutation_test; its p cannot go
+    below 2 / 2^S) or 't' (one-sample t-test on the per-seed differences, which assumes them near normal)."""
+
+    def __post_init__(self) -> None:
+        if self.test not in TESTS:
+            raise ConfigError(f"StatsSettings.test must be one of {TESTS}, not {self.test!r}")
 
 
 def _rng(settings: StatsSettings, name: str) -> np.random.Generator:
@@ -151,7 +161,8 @@ def contrast(
         eff = Interval.from_replicates(100 * point / ref, pct_reps, settings.ci_level, len(seeds), n_goals)
     else:
         eff = Interval(None, None, None, None, len(seeds), n_goals)
-    p = paired_permutation_p(per_seed, _rng(settings, name + "/perm"))
+    perm_rng = _rng(settings, name + "/perm")
+    p = paired_t_p(per_seed) if settings.test == "t" else paired_permutation_p(per_seed, perm_rng)
     poi = probability_of_improvement(seed_means(tables[main][0]), seed_means(tables[main][1]), higher_is_better)
     return Contrast(
         adv,
@@ -277,8 +288,9 @@ def _claim_rows(study: str, arms: Mapping[str, Any], settings: StatsSettings) ->
             continue
         n_seeds = result.advantage.n_seeds
         pct = claim.paper_pct if claim.paper_pct is not None else settings.default_effect_pct
-        sized = None if result.reference_mean is None else abs(result.reference_mean) * pct / 100
-        floor = max(m, 1) * smallest_attainable_p(n_seeds)
+        ref = result.reference_mean
+        sized = None if ref is None or abs(ref) < 1e-9 else abs(ref) * pct / 100
+        floor = max(m, 1) * smallest_attainable_p(n_seeds, test=settings.test)
         v, reason = verdict(
             n_seeds=n_seeds,
             advantage=result.advantage.estimate,
@@ -287,7 +299,7 @@ def _claim_rows(study: str, arms: Mapping[str, Any], settings: StatsSettings) ->
             paper_sized=sized,
             holm_floor=floor,
             alpha=settings.alpha,
-            seeds_for_holm=seeds_needed(max(m, 1), settings.alpha),
+            seeds_for_holm=2 if settings.test == "t" else seeds_needed(max(m, 1), settings.alpha),
         )
         row.update(
             {
@@ -341,7 +353,8 @@ def _summaries(study: str, arms: Mapping[str, Any], settings: StatsSettings) -> 
 
 
 def _comparisons(study: str, arms: Mapping[str, Any], settings: StatsSettings) -> list[dict[str, Any]]:
-    order = [c.arm for c in study_cells(study) if c.arm in arms]
+    known = [c.arm for c in study_cells(study, controls=True)]
+    order = [a for a in known if a in arms] + [a for a in arms if a not in known]
     if not order:
         return []
     ref, rows = order[0], []

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from rliable import metrics as rly
-from scipy.stats import permutation_test
+from scipy.stats import permutation_test, ttest_1samp
 from statsmodels.stats.multitest import multipletests
 
 N_PERMUTATIONS = 9999
@@ -51,10 +51,27 @@ def paired_permutation_p(
     return float(min(1.0, res.pvalue))
 
 
-def smallest_attainable_p(n_seeds: int, n_resamples: int = N_PERMUTATIONS) -> float:
-    """The smallest two-sided p-value the sign-flip test can return with `n_seeds` seeds (1.0 below two)."""
+def paired_t_p(per_seed_diff: Sequence[float]) -> float | None:
+    """Two-sided p-value of a one-sample t-test on the per-seed paired differences (None below two seeds).
+
+    The alternative to the permutation test (StatsSettings.test = "t"): each per-seed difference is a mean
+    over the paired goals, so close to normal, and the t-test's p-value is not bounded below by 2 / 2^S.
+    """
+    d = np.asarray(per_seed_diff, float)
+    d = d[np.isfinite(d)]
+    if d.size < 2:
+        return None
+    if np.allclose(d, d[0]):
+        return 1.0 if np.isclose(d[0], 0.0) else 0.0
+    return float(ttest_1samp(d, 0.0).pvalue)
+
+
+def smallest_attainable_p(n_seeds: int, n_resamples: int = N_PERMUTATIONS, test: str = "permutation") -> float:
+    """The smallest two-sided p-value the seed-level test can return with `n_seeds` seeds (1.0 below two)."""
     if n_seeds < 2:
         return 1.0
+    if test == "t":
+        return 0.0
     if 2**n_seeds <= n_resamples:
         return 2.0 / 2**n_seeds
     return 2.0 / (n_resamples + 1)
@@ -106,6 +123,7 @@ __all__ = [
     "holm",
     "iqm",
     "paired_permutation_p",
+    "paired_t_p",
     "probability_of_improvement",
     "seeds_needed",
     "smallest_attainable_p",
