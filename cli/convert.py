@@ -133,7 +133,7 @@ def convert_logs_command(
     workers: int = typer.Option(1, min=1, help="Logs converted in parallel."),
     executor: Executor = typer.Option(Executor.PROCESS, help="process (local pool), ray (a Ray cluster; see --ray-address) or inline."),
     ray_address: str | None = typer.Option(None, help="Ray cluster address (default: start a local Ray instance)."),
-    depth_format: DepthFormat = typer.Option(DepthFormat.VIDEO, help="video: LeRobot depth video (lossless 12-bit, metres); float32: exact arrays in parquet."),
+    depth_format: DepthFormat = typer.Option(DepthFormat.VIDEO, help="video: LeRobot depth video (lossless 12-bit over [0, --depth-max-m] m); float32: exact metres as LeRobot depth images (one raw float32 TIFF per frame, loaded as (1, H, W)); long float32 runs are written as consecutive episodes of about 32 MiB each, marked in meta/travdata.json (episode_continues)."),
     depth_max_m: float = typer.Option(8.19, help="Depth video range [0, max] in 4095 steps (2 mm at 8.19 m); 0 marks invalid pixels."),
     time_source: TimeSource | None = typer.Option(None, help="header (message stamps) or log (recorder time); default from the mapping (header)."),
     skip_bad: bool = typer.Option(False, help="Convert the good logs and list the bad ones instead of stopping at the first bad log."),
@@ -288,6 +288,10 @@ def summary_notes(summaries, failed: dict[str, str]) -> list[tuple[str, str]]:
             notes.append(("depth", f"{s.log}: {pixels} depth pixels in {s.depth_out_of_range_frames} of {s.frames} "
                                    f"frames lay beyond the depth video's range and were clipped{deepest}; {fix} "
                                    f"(or --depth-format float32) to keep them"))
+        parts = sum(s.episode_continues)
+        if parts:
+            notes.append(("note", f"{s.log}: {parts} episode(s) continue the one before (a long float32-depth run "
+                                  "split to bound memory; episode_continues in meta/travdata.json)"))
         notes.extend(("note", f"{s.log}: {note}") for note in s.clock_notes)
         notes.extend(("skipped topic", f"{s.log}: {topic} is not mapped and cannot be decoded ({why})")
                      for topic, why in s.skipped_topics.items())

@@ -217,3 +217,16 @@ def test_summary_lists_unmapped_topics_it_could_not_decode(tmp_path: Path) -> No
     assert list(skipped) == ["/battery[state]"]
     (line,) = _note_lines(result.output, "skipped topic")
     assert line.startswith("skipped topic: robot.mcap: /battery[state] ") and skipped["/battery[state]"] in line
+
+
+def test_summary_says_when_a_float32_run_was_split_into_parts(tmp_path: Path, monkeypatch) -> None:
+    from travdata.io import convert_log
+
+    log = write_sample_log(tmp_path / "s.mcap", "mcap", SampleLogSpec(duration_s=3.0))
+    monkeypatch.setattr(convert_log, "EPISODE_BUFFER_BYTES", 4 * 64 * 48 * 4)  # about four depth frames a part
+    result = runner.invoke(app, ["convert", "logs", str(log), "--out", str(tmp_path / "ds"), "--depth-format",
+                                 "float32"])
+    assert result.exit_code == 0, result.output
+    continued = json.loads((tmp_path / "ds" / "meta" / "travdata.json").read_text())["logs"][0]["episode_continues"]
+    assert sum(continued) >= 2
+    assert f"{sum(continued)} episode(s) continue the one before" in result.output
