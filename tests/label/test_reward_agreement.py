@@ -21,6 +21,7 @@ from travdata.io.mapping import load_mapping
 from travdata.io.open_log import group_logs
 from travdata.label.estimator_file import load_estimator
 from travdata.label.relabel import RelabelSettings, open_dataset, read_columns, relabel_dataset
+from travdata.label.rewards import dataset_arrivals
 from travdata.sim.camera import CameraConfig
 from travdata.sim.planner_env import PlannerEnvConfig
 from travdata.sim.record import EnvSteps, record
@@ -32,7 +33,9 @@ SPEC = SceneSpec(
     goals=((1.3, 0.3), (2.0, 1.5)), pools=(Pool("disk", 1.5, 0.8, 0.0, (0.6,), 0.1),),
 )
 REWARD_ATOL = 1e-4
-LABELS = ["next.reward", "next.done", "reward.goal", "reward.fov", "reward.terrain", "timestamp", F.ACTION]
+LABELS = [
+    "next.reward", "next.done", "reward.goal", "reward.fov", "reward.terrain", "timestamp", F.ACTION, F.POSE, F.GOAL,
+]
 
 
 class _SideCosts:
@@ -105,13 +108,14 @@ def test_every_transitions_done_flag_equals_the_environments(full_run):
     assert labels["next.done"][n]  # the episode's last frame starts no step
 
 
-def test_the_arrival_bonus_fires_on_the_same_steps(full_run):
+def test_arrivals_are_read_on_the_same_steps(full_run):
     steps, labels, *_ = full_run
     n = len(steps.reward)
-    online = np.flatnonzero(steps.terms["goal"] >= 5.0)
-    offline = np.flatnonzero(labels["reward.goal"][:n] >= 5.0)
-    np.testing.assert_array_equal(offline, online)
-    assert len(online) == 2 and online[-1] == n - 1  # a mid-run arrival and the one that ends the run
+    episode = np.zeros(n + 1, dtype=int)
+    arrived, _ = dataset_arrivals(labels[F.POSE], labels[F.GOAL], episode, RelabelSettings().weights.arrive_radius_m)
+    np.testing.assert_array_equal(arrived[:n], steps.arrived)
+    assert np.flatnonzero(steps.arrived).tolist()[1:] == [n - 1]  # a mid-run arrival, then the one ending the run
+    assert steps.arrived.sum() == 2
 
 
 @pytest.mark.parametrize(

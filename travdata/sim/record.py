@@ -80,6 +80,8 @@ class EnvSteps:
     start_s: np.ndarray
     reward: np.ndarray
     terminated: np.ndarray
+    arrived: np.ndarray
+    """Whether the step reached its goal (the arrival bonus is in its r_goal)."""
     terms: dict[str, np.ndarray]
     """Unweighted reward terms (`travdata.io.planner_reward.TERMS`)."""
     command: np.ndarray
@@ -352,7 +354,7 @@ def record(
         builder.reset(world.render())
     prev_action = np.zeros(3)
     trajectory: list[tuple[float, float]] = []
-    rows: list[tuple[float, float, bool, dict[str, float], np.ndarray]] = []
+    rows: list[tuple[float, float, bool, bool, dict[str, float], np.ndarray]] = []
     dt_cam, dt_imu, dt_goal = 1.0 / CAMERA_HZ, 1.0 / IMU_HZ, 1.0 / GOAL_HZ
     eps = 1e-9
     tick_s = float(world.model.opt.timestep)
@@ -394,7 +396,7 @@ def record(
             rec.cmd_vel(command)
             reward, terminated, _truncated, info = env.advance(command, on_control=control, on_physics=tick)
             command, prev_action = info["command"], info["action"]
-            rows.append((start_s, reward, terminated, info["reward_terms"], command))
+            rows.append((start_s, reward, terminated, bool(info["arrived_any"]), info["reward_terms"], command))
             if builder is not None:
                 builder.push(world.render())
             fallen = bool(info["fallen"])
@@ -440,14 +442,15 @@ def record(
     )
 
 
-def _env_steps(rows: list[tuple[float, float, bool, dict[str, float], np.ndarray]]) -> EnvSteps:
-    names = list(rows[0][3]) if rows else []
+def _env_steps(rows: list[tuple[float, float, bool, bool, dict[str, float], np.ndarray]]) -> EnvSteps:
+    names = list(rows[0][4]) if rows else []
     return EnvSteps(
         start_s=np.array([r[0] for r in rows], dtype=float),
         reward=np.array([r[1] for r in rows], dtype=float),
         terminated=np.array([r[2] for r in rows], dtype=bool),
-        terms={k: np.array([r[3][k] for r in rows], dtype=float) for k in names},
-        command=np.array([r[4] for r in rows], dtype=float).reshape(-1, 3),
+        arrived=np.array([r[3] for r in rows], dtype=bool),
+        terms={k: np.array([r[4][k] for r in rows], dtype=float) for k in names},
+        command=np.array([r[5] for r in rows], dtype=float).reshape(-1, 3),
     )
 
 
