@@ -32,6 +32,12 @@ LOCO_JOINT_TARGETS = "locomotion.joint_targets"
 """The locomotion controller's last joint position targets in rad (simulated or instrumented robots)."""
 LOCO_GAIT_PHASE = "locomotion.gait_phase"
 """Gait phase in [0, 1)."""
+LOCO_LAST_ACTION = "locomotion.last_action"
+"""The locomotion policy's previous output (legged_gym's "last actions", joint-space, policy units), from the
+topic the mapping's `last_action` role names (a Float32MultiArray or the JointState of the policy's output)."""
+STATE = "observation.state"
+"""One float32 vector of the proprioception above, the state feature LeRobot's policies (ACT, Diffusion, SAC)
+read; its layout (which named feature fills which slice) is in the feature's `names` and meta/travdata.json."""
 GT_FRICTION = "ground_truth.friction"
 """Sliding friction coefficient of the ground under the robot (simulation only)."""
 GT_ON_POOL = "ground_truth.on_pool"
@@ -53,7 +59,9 @@ __all__ = [
     "JOINT_VELOCITY",
     "LOCO_GAIT_PHASE",
     "LOCO_JOINT_TARGETS",
+    "LOCO_LAST_ACTION",
     "POSE",
     "RGB",
+    "STATE",
     "VELOCITY",
 ]
