@@ -15,7 +15,7 @@ from travdata.errors import ConfigError
 from travdata.eval.benchmark.envs import TEST_SCENES
 from travdata.eval.benchmark.evaluation import evaluation_design, missing_metrics, scene_means
 from travdata.eval.benchmark.profile import get_profile
-from travdata.eval.benchmark.report import markdown
+from travdata.eval.benchmark.report import markdown, write_report
 from travdata.eval.benchmark.runner import RESULTS_FORMAT, RESULTS_SCHEMA, finite_json, machine_info, package_versions
 from travdata.eval.benchmark.stats import StatsSettings, summarise
 from travdata.eval.benchmark.studies import study_cells
@@ -65,7 +65,9 @@ def make_doc(seeds: int, goals: int = 3) -> dict:
                     "learner_config": {"kind": cell.method, "fields": {}},
                     "offline_transitions": 20,
                     "obs_dim": 8,
-                    "curve": [{"charts/env_steps": 10.0, "eval/return": 1.0}],
+                    "curve": [
+                        {"charts/env_steps": float(x), "eval/return": float(rng.normal(x / 10))} for x in (10, 20)
+                    ],
                     "scenes": scenes,
                     "seconds": 1.0,
                     "cells": [{"study": "methods", "arm": cell.arm}],
@@ -154,3 +156,10 @@ def test_one_seed_gives_an_interval_over_goals_and_one_value_none(goals: int, ha
     assert (speed["ci_low"] is not None) == has_ci
     row = next(line for line in markdown(one).splitlines() if line.startswith(f"| {speed['arm']} | {speed['scene']} |"))
     assert ("n = 1, no CI" in row) != has_ci and "± 0.00" not in row
+
+
+def test_report_and_pictures_are_written(doc: dict, tmp_path) -> None:
+    written = write_report(doc, tmp_path)
+    assert (tmp_path / "report.md").read_text().startswith("# travdata benchmark report")
+    assert all(p.stat().st_size > 5000 for p in written if p.suffix == ".png")
+    assert "Sample efficiency" in (tmp_path / "report.md").read_text()

@@ -247,3 +247,27 @@ def test_an_unknown_test_is_refused() -> None:
 
     with pytest.raises(ConfigError, match="permutation"):
         StatsSettings(test="bayes")
+
+
+def test_curve_area_is_the_mean_return_along_training() -> None:
+    from travdata.eval.benchmark.stats.curves import curve_auc
+
+    assert curve_auc([0, 10, 20], [0, 10, 10]) == pytest.approx(7.5)
+    assert curve_auc([0, 10, 20], [0, 10, 10]) > curve_auc([0, 10, 20], [0, 0, 10])  # sooner is better
+    assert curve_auc([5], [3.0]) == 3.0 and curve_auc([], []) is None
+
+
+def test_learning_curve_stats_pair_seeds_against_the_first_arm() -> None:
+    from travdata.eval.benchmark.stats.curves import learning_curve_stats
+
+    runs = []
+    for arm, level in (("rlpd", 2.0), ("sac", 1.0)):
+        for s in range(6):
+            curve = [{"charts/env_steps": float(x), "eval/return": level * x / 10 + 0.01 * s} for x in (0, 10)]
+            runs.append(
+                {"spec": {"seed": s, "method": arm}, "cells": [{"study": "methods", "arm": arm}], "curve": curve}
+            )
+    rows = {r["arm"]: r for r in learning_curve_stats({"runs": runs}, FAST)}
+    assert rows["rlpd"]["auc"]["estimate"] == pytest.approx(1.0 + 0.025, abs=1e-9)
+    assert rows["sac"]["versus"] == "rlpd" and rows["sac"]["advantage_of_reference"]["estimate"] == pytest.approx(0.5)
+    assert rows["sac"]["p_value"] == pytest.approx(2 / 64)

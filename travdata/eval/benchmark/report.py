@@ -12,6 +12,7 @@ import numpy as np
 
 from travdata.eval.benchmark.envs import TEST_SCENES
 from travdata.eval.benchmark.evaluation import METRIC_BY_KEY, METRIC_SPECS, METRICS, PAPER_METRICS, goal_tables
+from travdata.eval.benchmark.stats.curves import curve_xy
 from travdata.eval.benchmark.stats.resampling import seed_means
 
 ROBUST_METRICS = tuple(m for m in METRICS if m not in PAPER_METRICS)
@@ -180,6 +181,7 @@ def _study_lines(doc: dict[str, Any], study: str) -> list[str]:
                     f"| {c['claim']} | {m} | {fmt_interval(r['effect_pct'], 0)} | {fmt_interval(r['advantage'])} | "
                     f"{_p(r['p_value'])} | {_num(r['probability_of_improvement'])} |"
                 )
+    lines += _curve_lines(stats, study)
     lines += ["", f"![learning curves]({study}_curves.png)", ""]
     lines += [f"![{s}]({study}_{s}_trajectories.png)" for s in TEST_SCENES]
     return lines
@@ -215,6 +217,26 @@ def _comparison_lines(stats: dict[str, Any], study: str) -> list[str]:
     if controls:
         lines += ["", "Controls (extra arms, not the paper's):", ""]
         lines += [f"- `{a}`: {CONTROL_NOTES[a]}." for a in controls]
+    return lines
+
+
+def _curve_lines(stats: dict[str, Any], study: str) -> list[str]:
+    """Area under the learning curve (mean evaluation return along training) per arm."""
+    rows = [r for r in stats.get("learning_curves", []) if r["study"] == study]
+    if not rows:
+        return []
+    lines = [
+        "",
+        "Sample efficiency: area under the learning curve / its x range (mean evaluation return in the training "
+        "scene along training; BC's x is gradient steps) [95 % CI over seeds]; test-scene evaluations at "
+        "intermediate budgets are not run yet:",
+        "",
+        "| arm | AUC | advantage of the first arm [CI] | p |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        adv = fmt_interval(r["advantage_of_reference"]) if "versus" in r else "-"
+        lines.append(f"| {r['arm']} | {fmt_interval(r['auc'])} | {adv} | {_p(r.get('p_value'))} |")
     return lines
 
 
@@ -283,37 +305,40 @@ def _stage_lines(doc: dict[str, Any]) -> list[str]:
 
 
 def plot_curves(doc: dict[str, Any], study: str, out: Path) -> Path:
-    """Evaluation return along training per arm: mean over seeds with a +-1 std band."""
+    """Evaluation return along training per arm: each seed's curve (thin) and the mean over seeds with its
+    95 % bootstrap band over seeds (percentiles of resampled seed means at every point; none for one seed)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    per_arm: dict[str, list[tuple[list[float], list[float]]]] = defaultdict(list)
+    per_arm: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
     bc_arms = set()
     for run in doc["runs"]:
         for cell in run["cells"]:
             if cell["study"] != study or not run["curve"]:
                 continue
-            bc = run["spec"]["method"] == "bc"
-            if bc:
+            if run["spec"]["method"] == "bc":
                 bc_arms.add(cell["arm"])
-            x = [pt["charts/updates" if bc else "charts/env_steps"] for pt in run["curve"]]
-            per_arm[cell["arm"]].append((x, [pt["eval/return"] for pt in run["curve"]]))
+            per_arm[cell["arm"]].append(curve_xy(run))
+    rng = np.random.default_rng(doc.get("statistics", {}).get("settings", {}).get("rng_seed", 0))
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
     for arm, curves in per_arm.items():
         n = min(len(x) for x, _ in curves)
         x = np.asarray(curves[0][0][:n])
         y = np.asarray([c[1][:n] for c in curves])
-        mean, std = y.mean(axis=0), y.std(axis=0)
         note = "; x = gradient steps" if arm in bc_arms else ""
         label = f"{arm} ({len(curves)} seed{'s' if len(curves) > 1 else ''}{note})"
-        (line,) = ax.plot(x, mean, marker="o", label=label)
+        (line,) = ax.plot(x, y.mean(axis=0), marker="o", label=label)
+        for row in y:
+            ax.plot(x, row, color=line.get_color(), lw=0.6, alpha=0.35)
         if len(curves) > 1:
-            ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.15)
+            means = y[rng.integers(0, len(y), size=(1000, len(y)))].mean(axis=1)
+            low, high = np.percentile(means, [2.5, 97.5], axis=0)
+            ax.fill_between(x, low, high, color=line.get_color(), alpha=0.15)
     ax.set_xlabel("online planner steps")
     ax.set_ylabel("evaluation return (training scene)")
-    ax.set_title(f"{study}: learning curves (mean ± std over seeds)")
+    ax.set_title(f"{study}: learning curves (per seed; mean with 95 % CI over seeds)")
     if per_arm:
         ax.legend(fontsize=8)
     out.parent.mkdir(parents=True, exist_ok=True)
