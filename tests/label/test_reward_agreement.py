@@ -45,6 +45,7 @@ class _SideCosts:
         self.main = OnlineTerrainCost(load_estimator("builtin").estimator, inference="closed_form")
         self.others = {
             "builtin:tracking": OnlineTerrainCost(load_estimator("builtin:tracking").estimator),
+            "builtin:sysid": OnlineTerrainCost(load_estimator("builtin:sysid").estimator),  # 1 s history window
             "builtin": OnlineTerrainCost(load_estimator("builtin").estimator),  # the file's trunk_once, 20 passes
         }
         self.logged: dict[str, list[float]] = {k: [] for k in self.others}
@@ -120,7 +121,8 @@ def test_arrivals_are_read_on_the_same_steps(full_run):
 
 @pytest.mark.parametrize(
     ("estimator", "mean_tol", "max_tol"),
-    [("builtin:tracking", 1e-5, 1e-5), ("builtin", 0.05, 0.2)],  # builtin measured: mean 0.02, max 0.07 (T ~ 0-1)
+    # builtin (sampled MC dropout) measured: mean 0.02, max 0.07, against T of about 0-1
+    [("builtin:tracking", 1e-5, 1e-5), ("builtin:sysid", 1e-4, 1e-4), ("builtin", 0.05, 0.2)],
 )
 def test_terrain_cost_online_and_offline(full_run, estimator, mean_tol, max_tol):
     """T the relabel computes for each step's frame vs T the online hook gave at that step's start.

@@ -154,29 +154,29 @@ class OnlineTerrainCost:
 
         self.estimator = make_estimator(estimator, inference)
         self.fps = fps
-        self._rows: deque[dict[str, np.ndarray]] = deque(maxlen=history)
+        self.history = history
         self._state_cls = RobotState
-        self._state: Any = None
-        self._world_id: int | None = None
-        self._last_time_s = np.inf
+        self._worlds: dict[int, tuple[Any, deque[dict[str, np.ndarray]], list[float]]] = {}
+        """Per world (the training and the learning-curve env share one hook): its RobotState, the recent rows
+        of its current episode and the time of its last call."""
 
     def __call__(self, world: World, command: np.ndarray) -> float:
-        if self._world_id != id(world) or self._state is None:
-            self._state = self._state_cls(world.model)
-            self._world_id = id(world)
-        if world.time_s <= self._last_time_s:  # time went back (or stood still): a new episode began
-            self._rows.clear()
-        self._last_time_s = world.time_s
+        if id(world) not in self._worlds:
+            self._worlds[id(world)] = (self._state_cls(world.model), deque(maxlen=self.history), [np.inf])
+        state, rows, last_time = self._worlds[id(world)]
+        if world.time_s <= last_time[0]:  # time went back (or stood still): a new episode began
+            rows.clear()
+        last_time[0] = world.time_s
         ctrl = world.controller
-        row = self._state.state_features(world.data, command, ctrl.joint_targets, ctrl.gait_phase)
+        row = state.state_features(world.data, command, ctrl.joint_targets, ctrl.gait_phase)
         row[F.VELOCITY] = world.body_velocity()[None].astype(np.float64)
         # The trunk's orientation from qpos, as the IMU reports it at this instant: MuJoCo's xquat, which
         # RobotState reads, still holds the kinematics of one physics tick earlier after mj_step.
         w, x, y, z = world.base_quat()
         row[F.IMU_ORIENTATION] = np.array([[x, y, z, w]])
-        self._rows.append(row)
-        columns = {k: np.concatenate([r[k] for r in self._rows]) for k in row}
-        episode = np.zeros(len(self._rows), dtype=np.int64)
+        rows.append(row)
+        columns = {k: np.concatenate([r[k] for r in rows]) for k in row}
+        episode = np.zeros(len(rows), dtype=np.int64)
         trav = self.estimator.estimate(columns, episode, self.fps)
         return float(np.asarray(trav.cost)[-1])
 
