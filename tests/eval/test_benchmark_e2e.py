@@ -186,6 +186,24 @@ def test_control_arms_join_the_methods_study_and_reuse_its_runs(methods_run: Pat
     assert "Controls (extra arms" in (methods_run / "report.md").read_text()
 
 
+def test_reseeded_stages_give_seed_one_its_own_depth_planner(methods_run: Path) -> None:
+    from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark
+
+    before = {p: p.stat().st_mtime_ns for p in (methods_run / "runs").glob("*/result.json")}
+    config = BenchmarkConfig(
+        out=methods_run, profile=get_profile("tiny"), study="data", seeds=2, executor="inline", reseed_stages=True
+    )
+    doc = run_benchmark(config)
+    validate(doc, "benchmark_results", "results.json")
+    by_seed = {s: [r for r in doc["runs"] if r["spec"]["seed"] == s] for s in (0, 1)}
+    assert len(by_seed[0]) == len(by_seed[1]) == 3
+    assert all(p.stat().st_mtime_ns == t for p, t in before.items())  # seed 0 keeps the shared stages' runs
+    encoders = {s: {r["spec"]["depth_encoder"] for r in runs} for s, runs in by_seed.items()}
+    assert len(encoders[0]) == len(encoders[1]) == 1 and encoders[0] != encoders[1]
+    assert set(doc["stages"]["per_stage_seed"]) == {"1"}
+    assert "Stages per seed" in (methods_run / "report.md").read_text()
+
+
 @pytest.mark.parametrize("method", ["rlpd", "bc"])
 def test_interrupted_run_resumes_to_the_uninterrupted_result(
     methods_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, method: str

@@ -97,11 +97,25 @@ def _method_lines(doc: dict[str, Any]) -> list[str]:
         "or not significant although MDE <= the paper-sized effect; otherwise 'underpowered'. Magnitude: "
         "whether the effect's CI reaches the paper's stated %.",
         "",
-        "Shared stages: the depth planner (Stage 2), the recorded logs and the relabelled, embedded offline data "
-        f"(Stage 3) are built once from stage seed {doc.get('stage_seed', 0)} and shared by every learner seed "
-        "(content-addressed, so each study and seed reuses them); the intervals therefore cover learner-seed "
-        "and goal variation, not variation of the demonstrations.",
+        _shared_stage_line(doc),
     ]
+
+
+def _shared_stage_line(doc: dict[str, Any]) -> str:
+    seed = doc.get("stage_seed", 0)
+    if doc.get("reseed_stages"):
+        return (
+            "Stages per seed (reseed_stages): learner seed s uses the depth planner (Stage 2) and the recorded, "
+            f"relabelled, embedded offline data (Stage 3) of stage seed {seed} + s, so the intervals cover the "
+            "variation of the depth planner and its demonstrations too; the human stand-in's logs use fixed "
+            "noise seeds and come out the same for every stage seed."
+        )
+    return (
+        "Shared stages: the depth planner (Stage 2), the recorded logs and the relabelled, embedded offline data "
+        f"(Stage 3) are built once from stage seed {seed} and shared by every learner seed (they are the costly, "
+        "content-addressed part, so each study and seed reuses them); the intervals therefore cover learner-seed "
+        "and goal variation, not the demonstrations' (BenchmarkConfig.reseed_stages gives each seed its own)."
+    )
 
 
 def _study_lines(doc: dict[str, Any], study: str) -> list[str]:

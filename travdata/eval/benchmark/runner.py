@@ -76,6 +76,11 @@ class BenchmarkConfig:
     """Seed of the depth planner and the recordings (shared by all runs)."""
     controls: bool = False
     """Add the control arms (studies.CONTROL_METHODS) to the methods study; the paper's arms stay as they are."""
+    reseed_stages: bool = False
+    """Give each learner seed its own Stages 2-3 (seed stage_seed + learner seed: depth planner, and so the
+    depth-planner demonstrations): the CIs then cover the demonstrations' variation too, at one Stage 2 and
+    Stage 3 per seed. Learner seed 0 keeps the shared stages. The human stand-in's noise seeds are fixed by
+    offline_data.log_plan, so its logs come out the same for every stage seed."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -136,10 +141,8 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
 
     `progress` is an optional rich.progress.Progress to draw bars on.
     """
-    from travdata.eval.benchmark import depth_planner as D
     from travdata.eval.benchmark.evaluation import evaluation_design, missing_metrics
     from travdata.eval.benchmark.executors import execute
-    from travdata.eval.benchmark.offline_data import OfflineData
     from travdata.eval.benchmark.report import write_report
     from travdata.eval.benchmark.stats import summarise
 
@@ -150,53 +153,30 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     store = StageStore(out / "stages")
     bars = _Bars(progress)
 
-    # Stage 2: the depth planner.
-    depth_key = D.stage_key(profile, config.stage_seed)
-    task = bars.add(
-        "stage 2: depth planner",
-        profile.depth_steps + profile.curve_points * round(profile.curve_episode_s * 5),
-        done=store.done("depth_planner", depth_key),
-    )
-    depth_resume = store.resume_path("depth_planner", depth_key)
-    depth_dir, depth_marker = store.run(
-        "depth_planner",
-        depth_key,
-        lambda o: D.train_depth_planner(o, profile, config.stage_seed, task.step, config.device, depth_resume),
-    )
-    shutil.rmtree(depth_resume, ignore_errors=True)
-    task.finish()
-
-    # Stage 3: record, convert, relabel, embed (once per data cell).
     cells = [
         (c, s)
         for study in expand(config.study)
         for c in study_cells(study, config.controls)
         for s in range(config.seeds)
     ]
-    data = OfflineData(store, profile, depth_key, depth_dir)
-    task = bars.add(
-        "stage 3: record logs", profile.human_logs + profile.depth_logs, done=store.done("logs", data.logs_key)
-    )
-    data.logs(task.step)
-    task.finish()
     needed = sorted({(c.source, c.estimator) for c, _ in cells})
-    task = bars.add("stage 3: convert, relabel, embed", len(needed))
-    prepared = {}
-    for source, est in needed:
-        prepared[(source, est)] = data.prepare(source, est)
-        task.step()
-    task.finish()
+    # Stages 2 and 3 once per stage seed: one shared by every learner seed, or one per learner seed.
+    built = {
+        ss: _build_stages(config, store, bars, ss, needed)
+        for ss in sorted({stage_seed_of(config, s) for s in range(config.seeds)})
+    }
 
     # Stage 4: the runs.
     runs: dict[str, dict[str, Any]] = {}
     membership: dict[str, list[dict[str, str]]] = {}
     for cell, seed in cells:
+        stages = built[stage_seed_of(config, seed)]
         spec = _run_spec(
             cell,
             seed,
             profile,
-            prepared[(cell.source, cell.estimator)],
-            data.embeddings_key(cell.source, cell.estimator),
+            stages.prepared[(cell.source, cell.estimator)],
+            stages.data.embeddings_key(cell.source, cell.estimator),
         )
         spec["device"] = config.device
         runs.setdefault(spec["run_id"], spec)
@@ -227,9 +207,11 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         tb = out / "runs" / run_id / TENSORBOARD_RUN_DIR
         if not tb.exists():  # a run stored before TensorBoard logging: its curve is in result.json
             write_tensorboard(result, tb)
-    depth_curve = depth_marker["extra"]["curve"]
-    if not (out / TENSORBOARD_DIR / "depth_planner").exists():
-        write_tensorboard({"curve": depth_curve, "spec": {"method": "sac"}}, out / TENSORBOARD_DIR / "depth_planner")
+    for ss, stages in built.items():
+        name = "depth_planner" if ss == config.stage_seed else f"depth_planner_stage_seed{ss}"
+        if not (out / TENSORBOARD_DIR / name).exists():
+            curve = stages.depth_marker["extra"]["curve"]
+            write_tensorboard({"curve": curve, "spec": {"method": "sac"}}, out / TENSORBOARD_DIR / name)
 
     doc = {
         "$schema": RESULTS_SCHEMA,
@@ -246,16 +228,11 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         "profile": profile.to_dict(),
         "machine": machine_info(),
         "wall_s": time.perf_counter() - t0,
+        "reseed_stages": config.reseed_stages,
         "stages": {
-            "depth_planner": {
-                "path": str(depth_dir),
-                "seconds": depth_marker["seconds"],
-                "curve": depth_curve,
-            },
-            "logs": store.info("logs", data.logs_key)["extra"]["logs"],
-            "relabelled": {
-                f"{src}/{est}": store.info("relabel", data.relabelled_key(src, est))["extra"]["summary"]
-                for src, est in needed
+            **_stage_info(store, built[config.stage_seed], needed),
+            "per_stage_seed": {
+                str(ss): _stage_info(store, stages, needed) for ss, stages in built.items() if ss != config.stage_seed
             },
         },
         "evaluation": evaluation_design(profile),
@@ -271,6 +248,79 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     tmp.replace(out / RESULTS_FILE)
     write_report(doc, out)
     return doc
+
+
+def stage_seed_of(config: BenchmarkConfig, learner_seed: int) -> int:
+    """The seed of the Stages 2-3 a learner seed's runs use: `stage_seed`, or `stage_seed + learner_seed`
+    with `reseed_stages` (so learner seed 0 keeps the shared stages and reuses their runs)."""
+    return config.stage_seed + learner_seed if config.reseed_stages else config.stage_seed
+
+
+@dataclass(frozen=True)
+class _Stages:
+    """Stages 2 and 3 built from one stage seed."""
+
+    depth_key: dict[str, Any]
+    depth_dir: Path
+    depth_marker: dict[str, Any]
+    data: Any
+    """The OfflineData of this stage seed."""
+    prepared: dict[tuple[str, str], dict[str, str]]
+    """(source, estimator) -> the paths a run of that data cell needs."""
+
+
+def _build_stages(
+    config: BenchmarkConfig, store: StageStore, bars: _Bars, stage_seed: int, needed: list[tuple[str, str]]
+) -> _Stages:
+    """Stage 2 (the depth planner) and Stage 3 (record, convert, relabel, embed each data cell) of one seed."""
+    from travdata.eval.benchmark import depth_planner as D
+    from travdata.eval.benchmark.offline_data import OfflineData
+
+    profile = config.profile
+    tag = "" if stage_seed == config.stage_seed else f" (stage seed {stage_seed})"
+    depth_key = D.stage_key(profile, stage_seed)
+    task = bars.add(
+        f"stage 2: depth planner{tag}",
+        profile.depth_steps + profile.curve_points * round(profile.curve_episode_s * 5),
+        done=store.done("depth_planner", depth_key),
+    )
+    depth_resume = store.resume_path("depth_planner", depth_key)
+    depth_dir, depth_marker = store.run(
+        "depth_planner",
+        depth_key,
+        lambda o: D.train_depth_planner(o, profile, stage_seed, task.step, config.device, depth_resume),
+    )
+    shutil.rmtree(depth_resume, ignore_errors=True)
+    task.finish()
+    data = OfflineData(store, profile, depth_key, depth_dir)
+    task = bars.add(
+        f"stage 3: record logs{tag}", profile.human_logs + profile.depth_logs, done=store.done("logs", data.logs_key)
+    )
+    data.logs(task.step)
+    task.finish()
+    task = bars.add(f"stage 3: convert, relabel, embed{tag}", len(needed))
+    prepared = {}
+    for source, est in needed:
+        prepared[(source, est)] = data.prepare(source, est)
+        task.step()
+    task.finish()
+    return _Stages(depth_key, depth_dir, depth_marker, data, prepared)
+
+
+def _stage_info(store: StageStore, stages: _Stages, needed: list[tuple[str, str]]) -> dict[str, Any]:
+    data = stages.data
+    return {
+        "depth_planner": {
+            "path": str(stages.depth_dir),
+            "seconds": stages.depth_marker["seconds"],
+            "curve": stages.depth_marker["extra"]["curve"],
+        },
+        "logs": store.info("logs", data.logs_key)["extra"]["logs"],
+        "relabelled": {
+            f"{src}/{est}": store.info("relabel", data.relabelled_key(src, est))["extra"]["summary"]
+            for src, est in needed
+        },
+    }
 
 
 def _run_spec(
