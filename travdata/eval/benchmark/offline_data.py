@@ -192,7 +192,8 @@ class OfflineData:
         p = profile.to_dict()
         self.logs_key = {
             "stage": "logs",
-            "version": 1,
+            # 2: recordings are PlannerEnv episodes (commands on the planner steps, one more control period)
+            "version": 2,
             "depth": depth_key,
             **{
                 k: p[k]
@@ -206,8 +207,8 @@ class OfflineData:
         )[0]
 
     def dataset_key(self, source: str) -> dict:
-        # version 2: depth stored over the camera's 10 m range (version 1 clipped it at 8.19 m)
-        return {"stage": "dataset", "version": 2, "logs": self.logs_key, "source": source}
+        # 2: depth stored over the camera's 10 m range (version 1 clipped it at 8.19 m); 3: frames on planner steps
+        return {"stage": "dataset", "version": 3, "logs": self.logs_key, "source": source}
 
     def dataset(self, source: str) -> Path:
         logs = self.logs()
@@ -216,7 +217,8 @@ class OfflineData:
         )[0]
 
     def estimator_key(self, name: str) -> dict:
-        key: dict[str, Any] = {"stage": "estimator", "version": 1, "name": name, "paper": self.profile.name == "paper"}
+        # 2: the shipped critic refitted on the slip-sensitive locomotion reward and pool friction 0.05-0.1
+        key: dict[str, Any] = {"stage": "estimator", "version": 2, "name": name, "paper": self.profile.name == "paper"}
         if name == "sysid":  # only SysID is fitted here; its rollout budget is part of its identity
             key["fit"] = "6x6s" if self.profile.name == "tiny" else "24x8s"
         return key
@@ -231,8 +233,9 @@ class OfflineData:
         return {
             "stage": "relabel",
             # 2: next.reward/next.done at frame t describe the step from t (LeRobot's convention);
-            # 3: statistics recomputed in the stored unit (depth stats were 10^6 too large), per-episode stats kept
-            "version": 3,
+            # 3: statistics recomputed in the stored unit (depth stats were 10^6 too large), per-episode stats kept;
+            # 4: the shared planner reward (per-step terms, arrivals from the recorded goal, done at the last goal)
+            "version": 4,
             "dataset": self.dataset_key(source),
             "estimator": self.estimator_key(estimator),
         }
