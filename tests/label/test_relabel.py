@@ -57,7 +57,7 @@ def _by_hand(c: dict[str, np.ndarray], w: RewardWeights) -> tuple[dict[str, np.n
         "terrain": -c["traversability.cost"].astype(np.float64),
     }
     terms = {k: np.where(last, 0.0, t) for k, t in terms.items()}
-    return terms, done | last
+    return terms, done | (last & done[np.maximum(np.arange(len(ep)) - 1, 0)])
 
 
 def test_reward_equals_its_formula_from_the_datasets_own_columns(relabelled):
@@ -84,7 +84,9 @@ def test_cost_is_composed_from_the_written_parts_and_w1_is_in_unit_interval(rela
 
 
 def test_next_reward_and_done_follow_lerobots_convention(relabelled):
-    """next.* at frame t describe the step from t to t+1: it ends the episode when it reaches the last goal."""
+    """next.* at frame t describe the step from t to t+1: it ends the episode when it reaches the last goal.
+
+    The fixture's synthetic episodes each end at their goal, so none is truncated."""
     c = _columns(_load(relabelled[0].out))
     ep = c["episode_index"]
     last = np.r_[ep[1:] != ep[:-1], True]
@@ -93,6 +95,7 @@ def test_next_reward_and_done_follow_lerobots_convention(relabelled):
     assert c["next.done"][last].all() and (c["next.reward"][last] == 0).all()  # the last frame starts no step
     into_last = np.flatnonzero(last) - 1
     assert c["next.done"][into_last].all() and c["next.done"][~last].sum() == len(into_last)
+    assert not c["next.truncated"].any()
 
 
 def test_collision_weight_is_refused_offline():
@@ -295,3 +298,29 @@ def test_overwrite_never_replaces_a_dataset_that_holds_the_estimator_file(relabe
     with pytest.raises(ConfigError, match="contains the input"):
         relabel_dataset(dataset_root, out, load_estimator(out / "est.safetensors"), overwrite=True)
     assert (out / "est.safetensors").read_bytes() == est_path.read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("end_m", "episode", "done", "truncated"),
+    [
+        # reaches its last goal: the step into the last frame terminates, the last frame repeats it
+        (0.2, [0, 0, 0, 0], [0, 0, 1, 1], [0, 0, 0, 0]),
+        # the log ends short of the goal: the episode is cut (truncated), never done
+        (0.8, [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 1, 1]),
+        # a one-frame episode starts no step: truncated; the three-frame one before it is cut too
+        (0.8, [0, 0, 0, 1], [0, 0, 0, 0], [0, 1, 1, 1]),
+    ],
+    ids=["terminated", "truncated", "one-frame-episode"],
+)
+def test_done_is_termination_and_truncated_is_the_end_of_a_log(end_m, episode, done, truncated):
+    from travdata.label.rewards import planner_rewards
+
+    goal = np.tile([5.0, 0.0], (4, 1))
+    pose = np.zeros((4, 3))
+    pose[:, 0] = np.linspace(0.0, 5.0 - end_m, 4)
+    out = planner_rewards({F.POSE: pose, F.GOAL: goal}, np.asarray(episode), np.zeros(4), RewardWeights(), FPS)
+    np.testing.assert_array_equal(out["next.done"], np.asarray(done, bool))
+    np.testing.assert_array_equal(out["next.truncated"], np.asarray(truncated, bool))
+    last = np.r_[np.diff(episode) != 0, True]
+    assert not (out["next.done"] & out["next.truncated"]).any()
+    assert (out["next.done"] | out["next.truncated"])[last].all()  # every episode ends one way or the other

@@ -9,8 +9,9 @@ folder renamed to `out` (an existing dataset at `out`, with --overwrite, is repl
 failure removes the temporary folders, and any parent folder the write created, so no partial output is left.
 
 Added per-frame features: traversability.{cost, value, sigma, track, weight}, reward.{goal, fov, terrain},
-next.reward, next.done (the reward of each 5 Hz step as `travdata.label.rewards` defines it: the function the
-simulator's planner environment scores its steps with). Labels from an earlier relabel are replaced.
+next.reward, next.done, next.truncated (the reward and end flags of each 5 Hz step as `travdata.label.rewards`
+defines them: the function the simulator's planner environment scores its steps with). Labels from an earlier
+relabel are replaced.
 """
 
 from __future__ import annotations
@@ -46,7 +47,10 @@ TRAV_FEATURES = {
 """Dataset feature -> Traversability field."""
 REWARD_TERM_FEATURES = ("reward.goal", "reward.fov", "reward.terrain", "next.reward")
 DONE_FEATURE = "next.done"
-ADDED_FEATURES = (*TRAV_FEATURES, *REWARD_TERM_FEATURES, DONE_FEATURE)
+TRUNCATED_FEATURE = "next.truncated"
+FLAG_FEATURES = (DONE_FEATURE, TRUNCATED_FEATURE)
+"""Boolean end flags: the step from frame t terminates the episode, or cuts it without terminating."""
+ADDED_FEATURES = (*TRAV_FEATURES, *REWARD_TERM_FEATURES, *FLAG_FEATURES)
 """Every feature a relabel adds (and replaces when relabelling again)."""
 RECORD_FILE = "meta/travdata_relabel.json"
 """Where the estimator checksum, settings and reward weights are recorded inside the output dataset."""
@@ -125,7 +129,7 @@ def relabel_dataset(
     values = {k: v[_file_order(dataset)] for k, v in values.items()}
 
     add = {
-        name: (arr, {"dtype": "bool" if name == DONE_FEATURE else "float32", "shape": [1], "names": None})
+        name: (arr, {"dtype": "bool" if name in FLAG_FEATURES else "float32", "shape": [1], "names": None})
         for name, arr in values.items()
     }
     remove = [name for name in ADDED_FEATURES if name in dataset.meta.features]
@@ -254,9 +258,10 @@ def _feature_values(trav: Traversability, rewards: Mapping[str, np.ndarray]) -> 
     out = {name: np.asarray(getattr(trav, attr), np.float32) for name, attr in TRAV_FEATURES.items()}
     for name in REWARD_TERM_FEATURES:
         out[name] = np.asarray(rewards[name], np.float32)
-    out[DONE_FEATURE] = np.asarray(rewards[DONE_FEATURE], bool)
+    for name in FLAG_FEATURES:
+        out[name] = np.asarray(rewards[name], bool)
     for name, arr in out.items():
-        if name != DONE_FEATURE and not np.all(np.isfinite(arr)):
+        if name not in FLAG_FEATURES and not np.all(np.isfinite(arr)):
             raise FeatureSpecError(
                 f"{name} has {int((~np.isfinite(arr)).sum())} non-finite values; check the dataset's inputs for NaN"
             )

@@ -15,10 +15,14 @@ one") and as `travdata sim record` does (the next goal on /goal_pose at the cont
   done, when it keeps its goal and its end frame lies within `arrive_radius_m` of that goal.
 
 So the bonus lands on the same step as online, where it fires on the step during which a 50 Hz control
-period came within the goal radius. `next.reward` and `next.done` follow LeRobot's convention: at frame t
-they are the reward of the step from frame t to t+1 and whether the episode ends there (its last goal
-reached; a mid-run arrival only switches the goal, as online). An episode's last frame starts no step: its
-`next.reward` and `reward.*` are 0 and its `next.done` is true. `reward.{goal,fov,terrain}` at frame t are
+period came within the goal radius. `next.reward`, `next.done` and `next.truncated` follow LeRobot's
+convention: at frame t they are the reward of the step from frame t to t+1, whether that step terminates the
+episode (its last goal reached; a mid-run arrival only switches the goal, as online) and whether the episode
+is cut there without terminating (Gymnasium's `truncated`: the log, or a part of a split run, ends after
+frame t+1, so a learner still bootstraps from frame t+1). An episode's last frame starts no step: its
+`next.reward` and `reward.*` are 0 and it repeats the end flags of the step into it, so exactly one of
+`next.done` and `next.truncated` is true on the last two frames of every episode (a one-frame episode is
+truncated). `reward.{goal,fov,terrain}` at frame t are
 the unweighted terms of the same step, so next.reward = w_goal reward.goal + w_fov reward.fov + w_terrain
 reward.terrain. What the offline reward cannot see, and online can: a fall (it ends the online episode as
 terminated; the recording stops there and the episode just ends) and collisions.
@@ -111,12 +115,21 @@ def planner_rewards(
     last[:-1] = ep[1:] != ep[:-1]
     for name in terms:
         terms[name] = np.where(last, 0.0, terms[name])
+    into_last = np.zeros(n, dtype=bool)  # the step into an episode's last frame
+    into_last[:-1] = last[1:] & ~last[:-1]
+    truncated = into_last & ~done
+    prev = np.maximum(np.arange(n) - 1, 0)
+    first = np.ones(n, dtype=bool)
+    first[1:] = ep[1:] != ep[:-1]
+    # the last frame repeats the flags of the step into it; a one-frame episode (first and last) is truncated
+    done_last = last & ~first & done[prev]
     return {
         "reward.goal": terms["goal"],
         "reward.fov": terms["fov"],
         "reward.terrain": terms["terrain"],
         "next.reward": combine(terms, weights),
-        "next.done": done | last,
+        "next.done": done | done_last,
+        "next.truncated": truncated | (last & ~done_last),
     }
 
 
