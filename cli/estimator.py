@@ -69,7 +69,20 @@ def import_cmd(
     ),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists (a file, never an input)."),
     flat_from: str = typer.Option(
-        ..., "--flat-from", help="Estimator file (or 'builtin') whose V_flat, spec, gains and T_track to reuse."
+        ...,
+        "--flat-from",
+        help="Where V_flat and the gains come from: an estimator file (or 'builtin') whose V_flat, spec, gains and "
+        "T_track to reuse; with --input-spec, 'nominal' (V_flat = the critic at the nominal flat-ground "
+        "observation, b rescaled to the critic's value scale) or a file made for the same input spec.",
+    ),
+    input_spec: str | None = typer.Option(
+        None,
+        "--input-spec",
+        help="The critic's input spec: a YAML/JSON file (schemas/critic_input_spec.schema.json) or a preset "
+        "name (legged_gym-go1). Recorded in the estimator file, so relabel builds the same inputs.",
+    ),
+    gain_b: float | None = typer.Option(
+        None, "--gain-b", help="Set the gain b of w1 = clip(a - b sigma, 0, 1) instead of the derived one."
     ),
     dropout: float = typer.Option(0.1, help="Dropout rate inserted before the critic's output layer."),
     activation: Activation | None = typer.Option(
@@ -77,29 +90,42 @@ def import_cmd(
     ),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
-    """Wrap a critic trained elsewhere as V_terrain (no fine-tuning) next to an existing V_flat.
+    """Wrap a critic trained elsewhere as V_terrain (no fine-tuning) next to a V_flat on its value scale.
 
-    To fine-tune it on simulated returns as Algorithm 1 does, use `travdata estimator fit --critic FILE`.
+    A legged_gym / Isaac Lab critic reads its own observation: pass --input-spec (e.g. the legged_gym-go1
+    preset) and --flat-from nominal. The builtin V_flat and gains belong to the builtin critic's value scale and
+    are refused for a critic with its own input spec. To fine-tune on simulated returns as Algorithm 1 does, use
+    `travdata estimator fit --critic FILE`.
     """
-    from dataclasses import replace
-
     from travdata.io.output_dir import check_output_file
-    from travdata.label.critic_import import load_critic
-    from travdata.label.estimator_file import file_sha256, load_estimator, resolve_estimator_path
+    from travdata.label.critic_import import FLAT_NOMINAL, import_critic
+    from travdata.label.critic_spec import load_critic_spec
+    from travdata.label.estimator_file import resolve_estimator_path
 
-    check_output_file(out, inputs=[critic, resolve_estimator_path(flat_from)], overwrite=overwrite, what="--out")
-    base = load_estimator(flat_from).estimator
-    net = load_critic(critic, activation=None if activation is None else Activation(activation).value)
-    net = net.with_dropout(dropout)
-    provenance = {"imported_critic": str(critic), "critic_sha256": file_sha256(critic), "fine_tuned": False}
-    made = replace(base, method="value", v_terrain=net, provenance=provenance)
+    inputs = [critic] if flat_from == FLAT_NOMINAL else [critic, resolve_estimator_path(flat_from)]
+    if input_spec is not None and Path(input_spec).is_file():
+        inputs.append(Path(input_spec))
+    check_output_file(out, inputs=inputs, overwrite=overwrite, what="--out")
+    spec = load_critic_spec(input_spec) if input_spec is not None else None
+    imported = import_critic(
+        critic,
+        flat_from,
+        input_spec=spec,
+        dropout=dropout,
+        activation=None if activation is None else Activation(activation).value,
+        gain_b=gain_b,
+    )
+    made, net = imported.estimator, imported.estimator.v_terrain
     sha = made.save(out)
     if as_json:
-        print_json({"out": out, "sha256": sha, "critic": critic, "critic_sha256": provenance["critic_sha256"],
-                    "flat_from": flat_from, "v_terrain": {"input_size": net.input_size,
-                                                          "hidden_sizes": net.hidden_sizes, "dropout": net.dropout_p}})
+        print_json({"out": out, "sha256": sha, "critic": critic, "critic_sha256": imported.notes["critic_sha256"],
+                    "flat_from": flat_from, "input_spec": spec.source if spec else None,
+                    "gains": {"a": made.gains.a, "b": made.gains.b},
+                    "v_terrain": {"input_size": net.input_size, "hidden_sizes": net.hidden_sizes,
+                                  "dropout": net.dropout_p}})
         return
-    typer.echo(f"wrote {out} (sha256 {sha[:12]}): V_terrain {net.input_size}-{'-'.join(map(str, net.hidden_sizes))}-1")
+    typer.echo(f"wrote {out} (sha256 {sha[:12]}): V_terrain {net.input_size}-{'-'.join(map(str, net.hidden_sizes))}-1"
+               f", gains a={made.gains.a:.4g} b={made.gains.b:.4g}" + (f", input spec {spec.source}" if spec else ""))
 
 
 @app.command("fit")

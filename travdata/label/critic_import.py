@@ -14,22 +14,45 @@ Supported layouts (the critic must be an MLP of Linear layers with one activatio
   ``activation`` is used when present.
 
 The activation is not stored in rsl_rl checkpoints; legged_gym's default (elu) is assumed unless told otherwise.
+
+`import_critic` wraps the critic as V_terrain of an estimator file. A critic with its own input spec (a legged_gym
+or Isaac Lab critic, `--input-spec`) has its own value scale, so the V_flat and gains of an estimator made for
+another critic (the builtin one) are refused. Its V_flat comes either from an estimator file made for the same
+spec, or from the critic itself (`--flat-from nominal`): V_flat(g) = V^c(o_nominal(g)), the critic's value of the
+robot walking on flat ground exactly as commanded at its default pose (see `nominal_observation`). o_nominal is
+affine in g, so this V_flat is exact: the critic's first layer (and normaliser) folded with that affine map. The
+gain a is kept; b, which multiplies sigma (a value-scale quantity), is divided by the ratio of the two critics'
+value scales, each measured as the standard deviation of its V_flat over COMMAND_BOX (`rescale_gains`).
 """
 
 from __future__ import annotations
 
+import itertools
 import zipfile
 from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
 import torch
 
-from travdata.errors import EstimatorError
-from travdata.label.estimator_file import net_problem
+from travdata.errors import ConfigError, EstimatorError
+from travdata.io import features as F
+from travdata.io.critic_obs import CriticInputSpec
+from travdata.label.compose import Gains
+from travdata.label.critic_spec import CriticSpecFile
+from travdata.label.estimator_file import BUILTIN_NAMES, EstimatorFile, file_sha256, load_estimator, net_problem
 from travdata.label.network import ACTIVATIONS, Normalizer, ValueNet, layers_from_state_dict
 
 RSL_RL_NORMALIZER_EPS = 1e-2
 """rsl_rl's EmpiricalNormalization default eps (not saved in checkpoints)."""
+FLAT_NOMINAL = "nominal"
+"""`--flat-from nominal`: V_flat from the imported critic at the nominal flat-ground observation."""
+COMMAND_BOX = ((-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0))
+"""(vx m/s, vy m/s, yaw rate rad/s) ranges over which two V_flat's value scales are compared (legged_gym's
+default command ranges); sampled on a 5 x 5 x 5 grid."""
+GRAVITY_M_S2 = 9.81
+UPRIGHT_XYZW = (0.0, 0.0, 0.0, 1.0)
 
 
 def load_critic(
@@ -166,4 +189,190 @@ def _is_torchscript(path: Path) -> bool:
         return any("/code/" in name for name in archive.namelist())
 
 
-__all__ = ["RSL_RL_NORMALIZER_EPS", "critic_from_state_dict", "load_critic"]
+@dataclass(frozen=True)
+class ImportedCritic:
+    """An estimator made from an imported critic, and what import decided (for the report and provenance)."""
+
+    estimator: EstimatorFile
+    notes: dict
+
+
+def import_critic(
+    critic_path: str | Path,
+    flat_from: str,
+    input_spec: CriticSpecFile | None = None,
+    dropout: float = 0.1,
+    activation: str | None = None,
+    gain_b: float | None = None,
+) -> ImportedCritic:
+    """An estimator file with the critic in `critic_path` as V_terrain (dropout `dropout` before its output).
+
+    Without `input_spec` the critic must read the input spec of `flat_from` (an estimator file or builtin), whose
+    V_flat, gains, T_track and command are reused. With `input_spec` the spec is the critic's own, and:
+
+    * `flat_from` = "nominal": V_flat is built from the critic (`v_flat_from_critic`) and the gains are those of
+      the builtin estimator with b rescaled to this critic's value scale (`rescale_gains`);
+    * `flat_from` = a file made for the same input spec (e.g. an earlier import of this critic): its V_flat and
+      gains are reused as they are;
+    * `flat_from` = a builtin, or a file made for another input spec: refused (ConfigError), as its V_flat and
+      gains belong to another critic's value scale.
+
+    `gain_b` overrides b in every case. Raises EstimatorError for an unreadable critic or one whose input size
+    differs from the spec's.
+    """
+    critic_path = Path(critic_path)
+    net = load_critic(critic_path, activation=activation)
+    notes: dict = {"imported_critic": str(critic_path), "critic_sha256": file_sha256(critic_path), "fine_tuned": False}
+    if input_spec is None and flat_from == FLAT_NOMINAL:
+        raise ConfigError(
+            "--flat-from nominal builds V_flat from the critic at its nominal observation, which needs the critic's "
+            "input spec: pass --input-spec FILE or a preset (legged_gym-go1)"
+        )
+    if input_spec is not None and net.input_size != input_spec.spec.size:
+        raise EstimatorError(
+            f"{critic_path}: the critic reads {net.input_size} inputs but the input spec {input_spec.source} builds "
+            f"{input_spec.spec.size}; give the spec the critic was trained with"
+        )
+    reference = load_estimator("builtin" if flat_from == FLAT_NOMINAL else flat_from).estimator
+    fields: dict = {}
+    if input_spec is not None:
+        notes["input_spec"] = {"source": input_spec.source, "name": input_spec.name}
+        if flat_from == FLAT_NOMINAL:
+            v_flat = v_flat_from_critic(net, input_spec.spec)
+            gains, ratio = rescale_gains(reference.gains, reference.v_flat, v_flat)
+            notes["v_flat"] = "nominal: V_flat(g) = V^c(o_nominal(g)), exact affine fold of the critic's first layer"
+            notes["gains_rule"] = {"from": "builtin", "value_scale_ratio": ratio, "a": gains.a, "b": gains.b}
+            fields.update(v_flat=v_flat, gains=gains)
+        else:
+            if flat_from in BUILTIN_NAMES or reference.critic_input != input_spec.spec:
+                raise ConfigError(
+                    f"--flat-from {flat_from}: its V_flat and gains were made for a critic reading another input "
+                    f"({reference.critic_input.size if reference.critic_input else 0} values, not this critic's "
+                    f"{input_spec.spec.size} from {input_spec.source}), whose value scale differs; use "
+                    "--flat-from nominal (V_flat from this critic, documented in `travdata estimator import "
+                    "--help`) or an estimator file made for the same input spec"
+                )
+            notes["v_flat"] = f"reused from {flat_from} (same input spec)"
+        fields["critic_input"] = input_spec.spec
+    notes["flat_from"] = flat_from
+    if gain_b is not None:
+        fields["gains"] = Gains(fields.get("gains", reference.gains).a, float(gain_b))
+        notes["gain_b"] = float(gain_b)
+    made = replace(reference, method="value", v_terrain=net.with_dropout(dropout), provenance=notes, **fields)
+    return ImportedCritic(made, notes)
+
+
+def nominal_observation(spec: CriticInputSpec, commands: np.ndarray) -> np.ndarray:
+    """Critic inputs (N, D) of a robot walking on flat ground exactly as commanded, for commands (N, 3).
+
+    Feature values: the command `action` and the measured `observation.velocity` both equal g, the gyro reads
+    (0, 0, g_yaw), the IMU is upright (orientation (0, 0, 0, 1), acceleration (0, 0, 9.81)), and every other
+    feature sits where its blocks read zero before scaling (joints at the default pose the offsets encode, joint
+    velocities and last actions zero, gait phase 0). `previous` blocks see the same frame (a steady state).
+    """
+    g = np.asarray(commands, np.float64).reshape(-1, 3)
+    n = len(g)
+    widths: dict[str, int] = {}
+    names: dict[str, list[str]] = {}
+    for entry in spec.entries:
+        if not entry.feature:
+            continue
+        if entry.by_name:
+            have = names.setdefault(entry.feature, [])
+            have += [str(s) for s in entry.select if s not in have]
+            widths[entry.feature] = max(widths.get(entry.feature, 0), len(have))
+        else:
+            widths[entry.feature] = max(widths.get(entry.feature, 0), entry.min_raw_width)
+    bound = spec.bind({f: names.get(f) for f in widths})
+    known = {
+        F.ACTION: g,
+        F.VELOCITY: g,
+        F.IMU_ANGULAR_VELOCITY: np.column_stack([np.zeros(n), np.zeros(n), g[:, 2]]),
+        F.IMU_ORIENTATION: np.tile(UPRIGHT_XYZW, (n, 1)),
+        F.IMU_LINEAR_ACCELERATION: np.tile((0.0, 0.0, GRAVITY_M_S2), (n, 1)),
+    }
+    columns: dict[str, np.ndarray] = {}
+    for feature, width in widths.items():
+        if feature in known:
+            col = known[feature]
+            columns[feature] = np.pad(col, ((0, 0), (0, max(0, width - col.shape[1]))))
+            continue
+        col = np.zeros((n, width))
+        for entry in bound.entries:
+            if entry.feature == feature and entry.transform == "identity" and entry.offset:
+                idx = list(entry.select) if entry.select else list(range(entry.size))
+                col[:, idx] = -np.broadcast_to(np.asarray(entry.offset), (entry.size,))
+            elif entry.feature == feature and entry.transform == "projected_gravity":
+                idx = list(entry.select) if entry.select else [0, 1, 2, 3]
+                col[:, idx] = UPRIGHT_XYZW
+        columns[feature] = col
+    # two frames per command, each pair its own episode, so `previous` blocks read the same values (steady state)
+    doubled = {k: np.repeat(v, 2, axis=0) for k, v in columns.items()}
+    episode = np.repeat(np.arange(n), 2)
+    return bound.build(doubled, episode)[1::2].astype(np.float64)
+
+
+def v_flat_from_critic(critic: ValueNet, spec: CriticInputSpec) -> ValueNet:
+    """V_flat(g) = critic(o_nominal(g)) as a 3-input ValueNet (no dropout, no normaliser), exact.
+
+    o_nominal(g) = A g + c (checked on random commands; a clip reached inside COMMAND_BOX breaks it and is
+    refused), so the critic's normaliser and first layer fold into one Linear(3, H): W1 D A and W1 D (c - mean)
+    + b1, with D = diag(1 / (std + eps)).
+    """
+    c = nominal_observation(spec, np.zeros((1, 3)))[0]
+    a = nominal_observation(spec, np.eye(3)) - c  # (3, D): row j = A e_j
+    probe = np.random.default_rng(0).uniform([lo for lo, _ in COMMAND_BOX], [hi for _, hi in COMMAND_BOX], (64, 3))
+    if not np.allclose(nominal_observation(spec, probe), probe @ a + c, atol=1e-5, rtol=1e-5):
+        raise EstimatorError(
+            "the nominal critic input is not affine in the command (a clip reached inside the command box?); "
+            "V_flat cannot be derived from the critic: pass --flat-from FILE fitted for this critic"
+        )
+    layers = critic.linear_layers()
+    w1, b1 = (t.double().numpy() for t in layers[0])
+    norm = critic.normalizer()
+    mean = np.zeros_like(c) if norm is None else norm.mean.double().numpy()
+    inv = np.ones_like(c) if norm is None else 1.0 / (norm.std.double().numpy() + norm.eps)
+    w = (w1 * inv) @ a.T
+    b = (w1 * inv) @ (c - mean) + b1
+    first = (torch.from_numpy(w.astype(np.float32)), torch.from_numpy(b.astype(np.float32)))
+    return ValueNet([first, *layers[1:]], critic.activation, 0.0, None)
+
+
+def value_scale(v_flat: ValueNet) -> float:
+    """Standard deviation of V_flat over a 5 x 5 x 5 grid of COMMAND_BOX: a critic's value scale."""
+    from travdata.label.mc_dropout import plain_forward
+
+    axes = [np.linspace(lo, hi, 5) for lo, hi in COMMAND_BOX]
+    grid = np.array(list(itertools.product(*axes)), np.float32)
+    return float(np.std(plain_forward(v_flat, grid)))
+
+
+def rescale_gains(gains: Gains, ref_v_flat: ValueNet, new_v_flat: ValueNet) -> tuple[Gains, float]:
+    """(a, b * scale_ref / scale_new) and the ratio scale_new / scale_ref (see value_scale).
+
+    sigma is a spread of values, so it grows with the critic's value scale; b multiplies sigma in
+    w1 = clip(a - b sigma, 0, 1) and is divided by the same factor, a (dimensionless) is kept.
+    """
+    ref, new = value_scale(ref_v_flat), value_scale(new_v_flat)
+    if not (np.isfinite(new) and new > 1e-9 * max(ref, 1.0)):
+        raise EstimatorError(
+            f"the imported critic's V_flat is flat over the command box (spread {new:.3g}), so its value scale "
+            "cannot be measured; pass --gain-b"
+        )
+    ratio = new / ref
+    return Gains(gains.a, gains.b / ratio), ratio
+
+
+__all__ = [
+    "COMMAND_BOX",
+    "FLAT_NOMINAL",
+    "RSL_RL_NORMALIZER_EPS",
+    "ImportedCritic",
+    "critic_from_state_dict",
+    "import_critic",
+    "load_critic",
+    "nominal_observation",
+    "rescale_gains",
+    "v_flat_from_critic",
+    "value_scale",
+]

@@ -98,7 +98,8 @@ class EstimatorFile:
             if self.v_terrain.input_size != self.critic_input.size:
                 raise EstimatorError(
                     f"V_terrain expects {self.v_terrain.input_size} inputs but the critic input spec builds "
-                    f"{self.critic_input.size}"
+                    f"{self.critic_input.size}; give the critic's own input spec (`travdata estimator import "
+                    "--input-spec FILE`, or a preset such as legged_gym-go1)"
                 )
             if self.v_flat.input_size != 3:
                 raise EstimatorError(

@@ -6,24 +6,34 @@
   SysID"); `traversability.value` holds T_sysid, weight is 1, sigma 0.
 
 Every estimator first checks the dataset's features against what it needs and reports every problem at once,
-with expected and found shapes.
+with expected and found shapes. Critic input specs that select joints by name are bound to the dataset's feature
+names (`make_estimator(..., features=dataset.meta.features)`), so a critic trained with another joint order reads
+the dataset's joints in its own order.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
 from travdata.errors import FeatureSpecError
-from travdata.io.critic_obs import CriticInputSpec
+from travdata.io.critic_obs import CriticInputSpec, component_names
 from travdata.label.compose import TrackSpec, Traversability, compose
 from travdata.label.estimator_file import EstimatorFile
 
-_RAW_WIDTH = {"projected_gravity": 4, "sin_cos": 1}
-"""Values per frame a transform reads (identity reads `size`)."""
+
+@dataclass(frozen=True)
+class AtLeast:
+    """A requirement of at least `n` values per frame (a critic input block that selects some components)."""
+
+    n: int
+
+
+Width = int | AtLeast
+"""Values per frame a feature must have: exactly an int, or at least AtLeast.n."""
 
 
 class Estimator(Protocol):
@@ -31,8 +41,8 @@ class Estimator(Protocol):
 
     method: str
 
-    def requirements(self) -> dict[str, int]:
-        """Features needed and the number of values per frame each must have."""
+    def requirements(self) -> dict[str, Width]:
+        """Features needed and the number of values per frame each must have (exactly, or AtLeast)."""
         ...
 
     def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
@@ -40,7 +50,7 @@ class Estimator(Protocol):
         ...
 
 
-def check_features(requirements: Mapping[str, int], available: Mapping[str, tuple[int, ...]], where: str) -> None:
+def check_features(requirements: Mapping[str, Width], available: Mapping[str, tuple[int, ...]], where: str) -> None:
     """Raise FeatureSpecError listing every missing feature and every shape mismatch at once.
 
     `available` maps feature names to their per-frame shapes (as in a LeRobot dataset's meta.features).
@@ -51,7 +61,13 @@ def check_features(requirements: Mapping[str, int], available: Mapping[str, tupl
             problems.append(f"missing feature {name!r} (expected {width} values per frame)")
             continue
         found = int(np.prod(available[name])) if available[name] else 1
-        if found != width:
+        if isinstance(width, AtLeast):
+            if found < width.n:
+                problems.append(
+                    f"feature {name!r}: expected at least {width.n} values per frame, found shape "
+                    f"{tuple(available[name])}"
+                )
+        elif found != width:
             problems.append(
                 f"feature {name!r}: expected {width} values per frame, found shape {tuple(available[name])}"
             )
@@ -64,12 +80,31 @@ def check_features(requirements: Mapping[str, int], available: Mapping[str, tupl
         )
 
 
-def spec_requirements(spec: CriticInputSpec) -> dict[str, int]:
-    """Raw values per frame each feature of a critic input spec must have."""
-    out: dict[str, int] = {}
+def spec_requirements(spec: CriticInputSpec) -> dict[str, Width]:
+    """Raw values per frame each feature of a critic input spec must have: exactly, or at least (a block that
+    selects components). Where blocks disagree an exact width wins, so the check stays as strict as the data."""
+    out: dict[str, Width] = {}
     for entry in spec.entries:
-        out[entry.feature] = _RAW_WIDTH.get(entry.transform, entry.size)
+        if not entry.feature:
+            continue
+        width: Width = entry.raw_width if entry.raw_width is not None else AtLeast(entry.min_raw_width)
+        out[entry.feature] = _merge_width(out.get(entry.feature), width)
     return out
+
+
+def _merge_width(old: Width | None, new: Width) -> Width:
+    if old is None:
+        return new
+    if isinstance(old, AtLeast) and isinstance(new, AtLeast):
+        return AtLeast(max(old.n, new.n))
+    return old if not isinstance(old, AtLeast) else new
+
+
+def feature_names(features: Mapping[str, Mapping] | None) -> dict[str, list[str] | None] | None:
+    """Component names per feature from LeRobot's meta.features (info.json's `features`), or None."""
+    if features is None:
+        return None
+    return {name: component_names(info.get("names")) for name, info in features.items()}
 
 
 def _track_requirements(track: TrackSpec) -> dict[str, int]:
@@ -104,11 +139,13 @@ class ValueEstimator:
     passes: int
     seed: int
     method: str = "value"
+    names: Mapping[str, list[str] | None] | None = field(default=None, compare=False)
+    """Component names of the dataset's features, for critic input blocks that select by name."""
 
-    def requirements(self) -> dict[str, int]:
+    def requirements(self) -> dict[str, Width]:
         """Critic input features, the command and T_track's features."""
         req = spec_requirements(self.file.critic_input)
-        req[self.file.command_feature] = 3
+        req[self.file.command_feature] = _merge_width(req.get(self.file.command_feature), 3)
         for name, width in _track_requirements(self.file.track).items():
             req.setdefault(name, width)
         return req
@@ -117,7 +154,7 @@ class ValueEstimator:
         """MC-dropout V_terrain, V_flat and T_track composed into T."""
         from travdata.label.mc_dropout import mc_dropout, plain_forward
 
-        obs = self.file.critic_input.build(columns)
+        obs = self.file.critic_input.build(columns, episode, self.names)
         command = np.asarray(columns[self.file.command_feature], np.float32).reshape(len(obs), -1)
         terrain = mc_dropout(self.file.v_terrain, obs, self.inference, self.passes, self.seed)
         v_flat = plain_forward(self.file.v_flat, command)
@@ -130,8 +167,10 @@ class SysIdEstimator:
 
     file: EstimatorFile
     method: str = "sysid"
+    names: Mapping[str, list[str] | None] | None = field(default=None, compare=False)
+    """Component names of the dataset's features, for critic input blocks that select by name."""
 
-    def requirements(self) -> dict[str, int]:
+    def requirements(self) -> dict[str, Width]:
         """Critic input features and the command / measured velocities."""
         req = spec_requirements(self.file.critic_input)
         for name, width in _track_requirements(self.file.track).items():
@@ -140,7 +179,7 @@ class SysIdEstimator:
 
     def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
         """Friction estimate -> T_sysid; the friction estimate is kept in `extra['friction']`."""
-        signal = sysid_signal(self.file.critic_input, self.file.track, columns)
+        signal = sysid_signal(self.file.critic_input, self.file.track, columns, episode, self.names)
         mu_hat = self.file.sysid.friction(signal, episode, fps)
         t_sysid = self.file.sysid.cost(mu_hat)
         t_track = self.file.track.compute(columns)
@@ -155,36 +194,56 @@ class SysIdEstimator:
         )
 
 
-def sysid_signal(spec: CriticInputSpec, track: TrackSpec, columns: Mapping[str, np.ndarray]) -> np.ndarray:
+def sysid_signal(
+    spec: CriticInputSpec,
+    track: TrackSpec,
+    columns: Mapping[str, np.ndarray],
+    episode: np.ndarray | None = None,
+    names: Mapping[str, list[str] | None] | None = None,
+) -> np.ndarray:
     """Per-frame SysID signal (N, D + 3): the critic input and the velocity error command - measured."""
-    obs = spec.build(columns).astype(np.float64)
+    obs = spec.build(columns, episode, names).astype(np.float64)
     cmd = np.asarray(columns[track.command], np.float64).reshape(len(obs), -1)[:, :3]
     meas = np.asarray(columns[track.measured], np.float64).reshape(len(obs), -1)[:, :3]
     return np.hstack([obs, cmd - meas])
 
 
 def make_estimator(
-    file: EstimatorFile, inference: str | None = None, passes: int | None = None, seed: int | None = None
+    file: EstimatorFile,
+    inference: str | None = None,
+    passes: int | None = None,
+    seed: int | None = None,
+    features: Mapping[str, Mapping] | None = None,
 ) -> Estimator:
-    """The estimator an EstimatorFile describes; inference/passes/seed override the file's settings."""
+    """The estimator an EstimatorFile describes; inference/passes/seed override the file's settings.
+
+    `features` is the dataset's meta.features (info.json's `features`, with each feature's `names`): a critic
+    input spec that selects components by name (joints in the critic's order) is bound to them; without it
+    such a spec refuses to build.
+    """
+    names = feature_names(features)
     if file.method == "tracking":
         return TrackingEstimator(file.track)
     if file.method == "sysid":
-        return SysIdEstimator(file)
+        return SysIdEstimator(file, names=names)
     return ValueEstimator(
         file,
         inference or file.inference,
         passes if passes is not None else file.passes,
         seed if seed is not None else file.seed,
+        names=names,
     )
 
 
 __all__ = [
+    "AtLeast",
     "Estimator",
     "SysIdEstimator",
     "TrackingEstimator",
     "ValueEstimator",
+    "Width",
     "check_features",
+    "feature_names",
     "make_estimator",
     "spec_requirements",
     "sysid_signal",
