@@ -234,6 +234,12 @@ def import_critic(
             f"{input_spec.spec.size}; give the spec the critic was trained with"
         )
     reference = load_estimator("builtin" if flat_from == FLAT_NOMINAL else flat_from).estimator
+    if input_spec is None and reference.critic_input is not None and net.input_size != reference.critic_input.size:
+        raise EstimatorError(
+            f"{critic_path}: the critic reads {net.input_size} inputs but the critic input spec of --flat-from "
+            f"{flat_from} builds {reference.critic_input.size}; a critic trained elsewhere reads its own observation: "
+            "pass --input-spec FILE or a preset (legged_gym-go1) with --flat-from nominal"
+        )
     fields: dict = {}
     if input_spec is not None:
         notes["input_spec"] = {"source": input_spec.source, "name": input_spec.name}
