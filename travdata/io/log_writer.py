@@ -1,22 +1,61 @@
 """Writing ROS logs in every format travdata reads, through rosbags and mcap; used for samples and tests.
 
 The simulator records through this too, so simulated runs are byte-for-byte the kind of log a robot writes.
-Files appear at their final path only once complete (written under a temporary name, then renamed).
+Files appear at their final path only once complete (written under a temporary name, then renamed). Latched
+topics (`/tf_static`) are marked the way each format records a latched publisher, and key-value metadata goes
+where the format has room for it (`add_metadata`).
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+from collections.abc import Mapping
+from functools import cache
 from pathlib import Path
 from typing import Any
 
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2.metadata import dump_qos_v8
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
 from travdata.errors import ConfigError
+from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS, ROS1_STANDARD_GAPS
 from travdata.io.typestores import default_typestore
 
 LOG_FORMATS = ("mcap", "mcap-ros1", "rosbag2", "rosbag2-mcap", "ros1")
 """mcap: plain ROS2 MCAP (mcap-ros2-support); mcap-ros1: plain MCAP with ros1msg schemas; rosbag2: folder with
 sqlite3 storage; rosbag2-mcap: folder with mcap storage; ros1: .bag (optionally compressed)."""
+
+_QOS_INFINITE = QosTime(sec=2147483647, nsec=4294967295)
+LATCHED_QOS = Qos(
+    history=QosHistory.KEEP_LAST,
+    depth=1,
+    reliability=QosReliability.RELIABLE,
+    durability=QosDurability.TRANSIENT_LOCAL,
+    deadline=_QOS_INFINITE,
+    lifespan=_QOS_INFINITE,
+    liveliness=QosLiveliness.AUTOMATIC,
+    liveliness_lease_duration=_QOS_INFINITE,
+    avoid_ros_namespace_conventions=False,
+)
+"""What a ROS2 latched publisher (tf2's StaticTransformBroadcaster) offers: reliable, transient local, depth 1."""
+
+
+@cache
+def writer_typestore(ros1: bool) -> Typestore:
+    """The default typestore plus the standard types rosbags' ROS1 Noetic store lacks (tf2_msgs/TFMessage).
+
+    A separate store, so the shared `default_typestore` readers fall back to stays as it is.
+    """
+    store = default_typestore(ros1)
+    if not ros1:
+        return store
+    store = get_typestore(Stores.ROS1_NOETIC)
+    for name, text in {**CUSTOM_MSG_DEFINITIONS, **ROS1_STANDARD_GAPS}.items():
+        store.register(get_types_from_msg(text, name))
+    return store
 
 
 class LogWriter:
@@ -28,7 +67,7 @@ class LogWriter:
         self.path = Path(path)
         self.fmt = fmt
         self.ros1 = fmt in ("ros1", "mcap-ros1")
-        self.typestore = default_typestore(self.ros1)
+        self.typestore = writer_typestore(self.ros1)
         self._tmp = self.path.with_name(f".{self.path.name}.partial")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         _remove(self._tmp)
@@ -70,12 +109,50 @@ class LogWriter:
         """Build a message object of `msgtype` ('pkg/msg/Type') from its fields."""
         return self.typestore.types[msgtype](**fields)
 
-    def write(self, topic: str, msgtype: str, log_time_ns: int, message: Any) -> None:
-        """Append one message; topics are registered on first use."""
+    @property
+    def supports_metadata(self) -> bool:
+        """Whether `add_metadata` stores anything: MCAP files and rosbag2 folders do, ROS1 bags have no place."""
+        return self.fmt != "ros1"
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> bool:
+        """Store string key-value metadata under `name` inside the log; False (nothing stored) for a ROS1 bag.
+
+        Plain MCAP files (mcap, mcap-ros1) get one MCAP Metadata record `name`. rosbag2 folders (either
+        storage) get one `custom_data` entry per key in metadata.yaml, named `name/key` (rosbag2 has no named
+        records; rosbags and ros2 bag info read custom_data). ROS1 bags hold only connections and messages.
+        """
+        items = dict(data)
+        for key, value in items.items():
+            if not isinstance(key, str) or not isinstance(value, str):
+                raise ConfigError(f"{self.path}: metadata {name!r} must map strings to strings, got {key!r}")
+        if self.fmt == "ros1":
+            return False
+        if self.fmt in ("rosbag2", "rosbag2-mcap"):
+            for key, value in items.items():
+                self._writer.set_custom_data(f"{name}/{key}", value)
+            return True
+        self._writer.add_metadata(name, items)
+        return True
+
+    def write(self, topic: str, msgtype: str, log_time_ns: int, message: Any, *, latched: bool = False) -> None:
+        """Append one message; topics are registered on first use.
+
+        `latched` (read when the topic is first written) marks a latched publisher, as `/tf_static` is: a ROS1
+        connection with `latching=1`, a rosbag2 connection or ROS2 MCAP channel offering transient-local QoS
+        (`offered_qos_profiles`, as ros2 bag records it), an MCAP ROS1 channel with `latching: "1"` metadata.
+        Write a latched topic's message first so players see it from the start.
+        """
         if self.fmt in ("ros1", "rosbag2", "rosbag2-mcap"):
             conn = self._connections.get(topic)
             if conn is None:
-                conn = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+                if self.fmt == "ros1":
+                    conn = self._writer.add_connection(
+                        topic, msgtype, typestore=self.typestore, latching=1 if latched else None
+                    )
+                else:
+                    conn = self._writer.add_connection(
+                        topic, msgtype, typestore=self.typestore, offered_qos_profiles=[LATCHED_QOS] if latched else ()
+                    )
                 self._connections[topic] = conn
             data = (
                 self.typestore.serialize_ros1(message, msgtype)
@@ -94,8 +171,11 @@ class LogWriter:
                     name=name, encoding="ros1msg" if self.ros1 else "ros2msg", data=text.encode()
                 )
                 self._schemas[msgtype] = schema_id
+            metadata: dict[str, str] = {}
+            if latched:
+                metadata = {"latching": "1"} if self.ros1 else {"offered_qos_profiles": dump_qos_v8([LATCHED_QOS])}
             channel = self._writer.register_channel(
-                topic=topic, message_encoding="ros1" if self.ros1 else "cdr", schema_id=schema_id
+                topic=topic, message_encoding="ros1" if self.ros1 else "cdr", schema_id=schema_id, metadata=metadata
             )
             self._connections[topic] = channel
         data = (
@@ -155,4 +235,4 @@ def _remove(path: Path) -> None:
         path.unlink()
 
 
-__all__ = ["LOG_FORMATS", "LogWriter"]
+__all__ = ["LATCHED_QOS", "LOG_FORMATS", "LogWriter", "writer_typestore"]

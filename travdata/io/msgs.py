@@ -30,10 +30,25 @@ CUSTOM_MSG_DEFINITIONS: dict[str, str] = {
 }
 """Message type name -> .msg text, for registering in a rosbags typestore before writing or reading."""
 
+TF_MESSAGE_TYPE = "tf2_msgs/msg/TFMessage"
+TF_MESSAGE_MSG = """\
+geometry_msgs/TransformStamped[] transforms
+"""
+
+ROS1_STANDARD_GAPS: dict[str, str] = {TF_MESSAGE_TYPE: TF_MESSAGE_MSG}
+"""Standard ROS types that rosbags' ROS1 Noetic typestore lacks but travdata writes (sim logs' /tf, /tf_static).
+
+The text is tf2_msgs/TFMessage as Noetic ships it (md5sum 94810edda583a504dfda3829e70d7eec); ROS2 Humble's
+store has the type already. Written logs embed the definition, so readers need no registration to decode it.
+"""
+
 __all__ = [
     "CUSTOM_MSG_DEFINITIONS",
     "GROUND_TRUTH_MSG",
     "GROUND_TRUTH_TYPE",
     "LOCOMOTION_STATE_MSG",
     "LOCOMOTION_STATE_TYPE",
+    "ROS1_STANDARD_GAPS",
+    "TF_MESSAGE_MSG",
+    "TF_MESSAGE_TYPE",
 ]

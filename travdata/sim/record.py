@@ -17,6 +17,16 @@ period that reaches it, the next goal is published at once (the recorded arrival
 rewards` reads); after the last goal nothing more is published and the recording stops at the end of that
 planner step. The log always runs one control period (20 ms) past its last planner step, so that every
 stream brackets the last frame and the converter keeps it.
+
+Frames are those a robot's driver stack publishes, so Foxglove's 3D panel and tf2 can place everything:
+/tf carries odom -> base_link (the simulated trunk pose, as /odom) at the control rate; /tf_static (latched,
+its one message first in the log) carries base_link -> camera_link (the MJCF camera's mount on the trunk,
+x forward, y left, z up) and camera_link -> camera_optical_frame (z forward, x right, y down). Images are
+stamped in camera_optical_frame, and each image has a CameraInfo beside it with the same stamp (see
+`pinhole_intrinsics`). The scene spec and run settings travel inside MCAP logs as the Metadata record
+`travdata.scene` and inside rosbag2 folders as metadata.yaml custom_data (`travdata.scene/...`); every
+recording also writes them to `<out>.scene.json`, which ROS1 bags need (they have no metadata records) and
+`travdata sim view` still reads.
 """
 
 from __future__ import annotations
@@ -29,17 +39,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
 
 from travdata import __version__
 from travdata.errors import ConfigError
 from travdata.io.log_writer import LogWriter
-from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
+from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE, TF_MESSAGE_TYPE
 from travdata.io.output_dir import check_output_file, check_output_log
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
 from travdata.sim.demonstrators import Demonstrator, PolicyDemonstrator, make_demonstrator
 from travdata.sim.planner_env import ObservationBuilder, PlannerEnv, PlannerEnvConfig, TerrainCost
+from travdata.sim.robot import TRUNK_BODY
 from travdata.sim.scene import SceneSpec, generate_scene
 from travdata.sim.world import StepTruth, World
 
@@ -53,6 +68,10 @@ RECORD_FORMATS = ("mcap", "rosbag2", "ros1")
 TOPICS: dict[str, tuple[str, float]] = {
     "/camera/color/image_raw": ("sensor_msgs/msg/Image", 15.0),
     "/camera/depth/image_rect_raw": ("sensor_msgs/msg/Image", 15.0),
+    "/camera/color/camera_info": ("sensor_msgs/msg/CameraInfo", 15.0),
+    "/camera/depth/camera_info": ("sensor_msgs/msg/CameraInfo", 15.0),
+    "/tf": (TF_MESSAGE_TYPE, 50.0),
+    "/tf_static": (TF_MESSAGE_TYPE, 0.0),
     "/odom": ("nav_msgs/msg/Odometry", 50.0),
     "/cmd_vel": ("geometry_msgs/msg/Twist", 5.0),
     "/imu/data": ("sensor_msgs/msg/Imu", 200.0),
@@ -61,13 +80,26 @@ TOPICS: dict[str, tuple[str, float]] = {
     "/locomotion/state": (LOCOMOTION_STATE_TYPE, 50.0),
     "/ground_truth": (GROUND_TRUTH_TYPE, 50.0),
 }
-"""Topic -> (message type, nominal rate in Hz). /goal_pose also fires on every goal switch."""
+"""Topic -> (message type, nominal rate in Hz). /goal_pose also fires on every goal switch; /tf_static (rate 0)
+is latched and published once, first."""
 
 CAMERA_HZ = 15.0
 IMU_HZ = 200.0
 GOAL_HZ = 1.0
 PLANNER_HZ = 5.0
-FRAME_ODOM, FRAME_BASE, FRAME_CAMERA = "odom", "base", "camera"
+FRAME_ODOM = "odom"
+FRAME_BASE = "base_link"
+"""The trunk body frame: /odom's child_frame_id, IMU, joints and controller state."""
+FRAME_CAMERA = "camera_link"
+"""The head camera's mount: origin at the MJCF camera, x along the optical axis, y left, z up (REP 103)."""
+FRAME_OPTICAL = "camera_optical_frame"
+"""The head camera's optical frame (REP 103): z forward, x right, y down; the frame of images and CameraInfo."""
+SCENE_METADATA = "travdata.scene"
+"""Name of the MCAP Metadata record (and rosbag2 custom_data prefix) holding the scene spec and run settings."""
+_LINK_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+"""Rotation camera_link <- camera_optical_frame: its columns are the optical x, y, z axes in camera_link."""
+_OPTICAL_FROM_MUJOCO = np.diag([1.0, -1.0, -1.0])
+"""A MuJoCo camera looks along -z with y up; the optical frame is it turned half a turn about x."""
 
 
 @dataclass(frozen=True)
@@ -140,6 +172,44 @@ def _check_path(out: Path, fmt: str, overwrite: bool) -> None:
     check_output_file(sidecar_path(out), [], overwrite, what="scene file")
 
 
+def pinhole_intrinsics(fovy_deg: float, width: int, height: int) -> np.ndarray:
+    """The (3, 3) camera matrix K of an ideal pinhole camera with vertical field of view `fovy_deg`.
+
+    fy = (height / 2) / tan(fovy / 2) pixels, fx = fy (square pixels), and the principal point at the image
+    centre in ROS's pixel convention (integer coordinates at pixel centres): cx = (width - 1) / 2,
+    cy = (height - 1) / 2. That is exactly how `travdata.sim.camera.RGBDCamera` casts its rays (pixel i's
+    ray crosses the image plane at (i + 0.5 - width / 2) / f) and how MuJoCo's GL frustum samples pixels.
+    """
+    if not 0.0 < fovy_deg < 180.0 or width < 1 or height < 1:
+        raise ConfigError(f"camera fovy {fovy_deg} deg and size {width}x{height}: need 0 < fovy < 180 and size >= 1")
+    f = (height / 2.0) / np.tan(np.deg2rad(fovy_deg) / 2.0)
+    return np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
+
+
+def camera_mount(model: Any, camera: str) -> tuple[np.ndarray, np.ndarray]:
+    """base_link -> camera_link of the MJCF camera `camera`: translation (3,) in metres and rotation (3, 3).
+
+    The rotation's columns are camera_link's axes (x forward along the optical axis, y left, z up) in the
+    trunk frame. Raises ConfigError when the camera is missing or not mounted on the trunk itself.
+    """
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    trunk = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TRUNK_BODY)
+    if cam < 0:
+        raise ConfigError(f"robot model has no camera {camera!r}; set CameraConfig.camera")
+    if int(model.cam_bodyid[cam]) != trunk:
+        raise ConfigError(f"camera {camera!r} is not mounted on the {TRUNK_BODY!r} body; /tf expects it there")
+    rot9 = np.zeros(9)
+    mujoco.mju_quat2Mat(rot9, np.asarray(model.cam_quat[cam], dtype=np.float64))
+    base_from_optical = rot9.reshape(3, 3) @ _OPTICAL_FROM_MUJOCO
+    return np.asarray(model.cam_pos[cam], dtype=np.float64).copy(), base_from_optical @ _LINK_FROM_OPTICAL.T
+
+
+def _mat_to_quat_wxyz(rot: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rot, dtype=np.float64).reshape(-1))
+    return quat
+
+
 class _Recorder:
     """Turns simulator state into contract messages on one LogWriter."""
 
@@ -167,6 +237,57 @@ class _Recorder:
         self._gyro, self._acc, self._quat = adr("imu_gyro"), adr("imu_acc"), adr("imu_quat")
         self._zero9 = np.zeros(9)
         self._zero36 = np.zeros(36)
+        if world.camera is None:
+            raise ConfigError("a recording needs the head camera; build the World with a CameraConfig")
+        cam = world.camera.config
+        self._cam_size = (cam.width, cam.height)
+        fovy = float(m.cam_fovy[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, cam.camera)])
+        self.K = pinhole_intrinsics(fovy, cam.width, cam.height)
+        self.mount = camera_mount(m, cam.camera)
+
+    def _transform(self, stamp_ns: int, parent: str, child: str, xyz: np.ndarray, wxyz: np.ndarray) -> Any:
+        w = self.w
+        return w.msg(
+            "geometry_msgs/msg/TransformStamped",
+            header=w.header(stamp_ns, parent),
+            child_frame_id=child,
+            transform=w.msg("geometry_msgs/msg/Transform", translation=self._vec3(xyz), rotation=self._quat_ros(wxyz)),
+        )
+
+    def tf_static(self) -> None:
+        """/tf_static once, logged first (at the log's start time): the camera's mount and its optical frame."""
+        stamp = self.stamp_ns()
+        pos, base_from_link = self.mount
+        transforms = [
+            self._transform(stamp, FRAME_BASE, FRAME_CAMERA, pos, _mat_to_quat_wxyz(base_from_link)),
+            self._transform(stamp, FRAME_CAMERA, FRAME_OPTICAL, np.zeros(3), _mat_to_quat_wxyz(_LINK_FROM_OPTICAL)),
+        ]
+        message = self.w.msg(TF_MESSAGE_TYPE, transforms=transforms)
+        self.w.write("/tf_static", TF_MESSAGE_TYPE, stamp, message, latched=True)
+        self.counts["/tf_static"] += 1
+
+    def camera_info(self, topic: str, stamp_ns: int) -> None:
+        """A CameraInfo for an image stamped `stamp_ns`: plumb_bob with zero distortion, K and P from the fov."""
+        w = self.w
+        width, height = self._cam_size
+        k = self.K.reshape(-1)
+        p = np.hstack([self.K, np.zeros((3, 1))]).reshape(-1)
+        matrices = {"D": np.zeros(5), "K": k, "R": np.eye(3).reshape(-1), "P": p}
+        if not w.ros1:  # ROS2 spells the matrices in lower case
+            matrices = {name.lower(): value for name, value in matrices.items()}
+        roi = w.msg("sensor_msgs/msg/RegionOfInterest", x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+        info = w.msg(
+            "sensor_msgs/msg/CameraInfo",
+            header=w.header(stamp_ns, FRAME_OPTICAL),
+            height=height,
+            width=width,
+            distortion_model="plumb_bob",
+            binning_x=0,
+            binning_y=0,
+            roi=roi,
+            **matrices,
+        )
+        self._put(topic, stamp_ns, info)
 
     def stamp_ns(self, lag_s: float = 0.0) -> int:
         """ROS time of the current simulation time minus `lag_s`."""
@@ -186,7 +307,7 @@ class _Recorder:
     def images(self, frame: RGBDFrame, lag_s: float) -> None:
         stamp = self.stamp_ns(lag_s)
         h, wd = frame.rgb.shape[:2]
-        header = self.w.header(stamp, FRAME_CAMERA)
+        header = self.w.header(stamp, FRAME_OPTICAL)
         rgb = self.w.msg(
             "sensor_msgs/msg/Image",
             header=header,
@@ -201,7 +322,7 @@ class _Recorder:
         depth = frame.depth_mm().astype("<u2")
         dmsg = self.w.msg(
             "sensor_msgs/msg/Image",
-            header=self.w.header(stamp, FRAME_CAMERA),
+            header=self.w.header(stamp, FRAME_OPTICAL),
             height=h,
             width=wd,
             encoding="16UC1",
@@ -210,6 +331,8 @@ class _Recorder:
             data=np.frombuffer(depth.tobytes(), np.uint8),
         )
         self._put("/camera/depth/image_rect_raw", stamp, dmsg)
+        self.camera_info("/camera/color/camera_info", stamp)
+        self.camera_info("/camera/depth/camera_info", stamp)
 
     def imu(self, lag_s: float) -> None:
         d = self.world.data
@@ -254,6 +377,8 @@ class _Recorder:
             twist=twist,
         )
         self._put("/odom", stamp, odom)
+        tf = w.msg(TF_MESSAGE_TYPE, transforms=[self._transform(stamp, FRAME_ODOM, FRAME_BASE, pos, world.base_quat())])
+        self._put("/tf", stamp, tf)
         joints = w.msg(
             "sensor_msgs/msg/JointState",
             header=w.header(stamp, FRAME_BASE),
@@ -384,6 +509,7 @@ def record(
                 if world.time_s >= next_goal - eps:
                     next_goal += dt_goal
 
+        rec.tf_static()
         rec.control_topics()
         rec.goal()
         next_goal = dt_goal
@@ -405,25 +531,22 @@ def record(
         seconds_run = world.time_s
         if not fallen:  # one control period more, so the last 5 Hz frame is bracketed by every stream
             control(world.step(command, on_physics_step=tick))
+        scene_doc = {
+            "scene": spec.to_dict(),
+            "demonstrator": demo_name,
+            "seed": seed,
+            "format": fmt,
+            "seconds": seconds_run,
+            "camera": dataclasses.asdict(camera),
+            "travdata_version": __version__,
+            "git_commit": _git_commit(),
+        }
+        writer.add_metadata(SCENE_METADATA, _scene_metadata(scene_doc))
     truth = world.truth
     assert truth is not None
     sidecar = sidecar_path(out)
     partial = sidecar.with_name(f".{sidecar.name}.partial")
-    partial.write_text(
-        json.dumps(
-            {
-                "scene": spec.to_dict(),
-                "demonstrator": demo_name,
-                "seed": seed,
-                "format": fmt,
-                "seconds": seconds_run,
-                "camera": dataclasses.asdict(camera),
-                "travdata_version": __version__,
-                "git_commit": _git_commit(),
-            },
-            indent=1,
-        )
-    )
+    partial.write_text(json.dumps(scene_doc, indent=1))
     partial.replace(sidecar)
     return RecordSummary(
         path=out,
@@ -442,6 +565,50 @@ def record(
     )
 
 
+def _scene_metadata(scene_doc: dict[str, Any]) -> dict[str, str]:
+    """The scene document as MCAP metadata (strings only): "scene" holds the spec's JSON, "recording" the rest."""
+    rest = {k: v for k, v in scene_doc.items() if k != "scene"}
+    return {"scene": json.dumps(scene_doc["scene"]), "recording": json.dumps(rest)}
+
+
+def read_scene_info(log: Path) -> dict[str, Any]:
+    """The scene document of a recording (`"scene"`: the spec's dict, plus the run settings `record` wrote).
+
+    Read from inside the log where it has one (the MCAP Metadata record `travdata.scene`, a rosbag2 folder's
+    custom_data), else from the `<log>.scene.json` beside it (ROS1 bags, and logs recorded before this
+    version). Raises ConfigError naming the log when neither holds it.
+    """
+    log = Path(log)
+    found: dict[str, str] | None = None
+    try:
+        if log.is_file() and log.suffix == ".mcap":
+            with log.open("rb") as stream:
+                reader = make_reader(stream)
+                for record in reader.iter_metadata():
+                    if record.name == SCENE_METADATA:
+                        found = dict(record.metadata)
+        elif (log / "metadata.yaml").is_file():
+            # rosbags' Reader does not expose custom_data; metadata.yaml is plain YAML.
+            info = yaml.safe_load((log / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+            custom = info.get("custom_data") or {}
+            prefix = SCENE_METADATA + "/"
+            found = {k[len(prefix):]: v for k, v in custom.items() if k.startswith(prefix)} or None
+        if found is not None:
+            return {"scene": json.loads(found["scene"]), **json.loads(found.get("recording", "{}"))}
+    except (OSError, KeyError, TypeError, ValueError, McapError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{log}: its {SCENE_METADATA} metadata cannot be read ({exc}); re-record it") from exc
+    sidecar = sidecar_path(log)
+    if not sidecar.exists():
+        raise ConfigError(
+            f"{log}: no {SCENE_METADATA} metadata inside and no {sidecar.name} beside it; "
+            "give a log recorded by `travdata sim record`"
+        )
+    try:
+        return json.loads(sidecar.read_text())
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{sidecar}: not a readable scene file ({exc})") from exc
+
+
 def _env_steps(rows: list[tuple[float, float, bool, bool, dict[str, float], np.ndarray]]) -> EnvSteps:
     names = list(rows[0][4]) if rows else []
     return EnvSteps(
@@ -455,6 +622,7 @@ def _env_steps(rows: list[tuple[float, float, bool, bool, dict[str, float], np.n
 
 
 __all__ = [
-    "LOG_DELAY_NS", "RECORD_FORMATS", "STAMP_OFFSET_NS", "TOPICS", "EnvSteps", "RecordSummary", "record",
-    "sidecar_path",
+    "FRAME_BASE", "FRAME_CAMERA", "FRAME_ODOM", "FRAME_OPTICAL", "LOG_DELAY_NS", "RECORD_FORMATS", "SCENE_METADATA",
+    "STAMP_OFFSET_NS", "TOPICS", "EnvSteps", "RecordSummary", "camera_mount", "pinhole_intrinsics", "read_scene_info",
+    "record", "sidecar_path",
 ]
