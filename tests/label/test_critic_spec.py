@@ -14,7 +14,7 @@ from travdata.errors import ConfigError, FeatureSpecError
 from travdata.io import features as F
 from travdata.io.critic_obs import CriticInputEntry, CriticInputSpec, default_critic_spec
 from travdata.label.critic_import import nominal_observation
-from travdata.label.critic_spec import load_critic_spec, preset_names, spec_document
+from travdata.label.critic_spec import bind_to_features, load_critic_spec, preset_names, spec_document
 from travdata.label.estimator_file import load_estimator
 from travdata.label.estimators import AtLeast, check_features, spec_requirements
 
@@ -194,3 +194,27 @@ def test_entries_from_python_keep_the_old_positional_form() -> None:
     entry = CriticInputEntry(F.IMU_ANGULAR_VELOCITY, size=3, scale=(0.25,))
     assert entry.to_dict() == {"feature": F.IMU_ANGULAR_VELOCITY, "transform": "identity", "size": 3, "offset": [],
                                "scale": [0.25]}
+
+
+def test_last_action_from_a_joint_state_is_put_in_the_critics_order_by_name() -> None:
+    spec = load_critic_spec("legged_gym-go1").spec
+    last = spec.entries[-1]
+    assert last.feature == F.LOCO_LAST_ACTION and last.unnamed == "in_order"
+    cols = {F.LOCO_LAST_ACTION: np.arange(12.0)[None]}
+    got = CriticInputSpec((last,)).build(cols, names={F.LOCO_LAST_ACTION: SDK_ORDER})
+    np.testing.assert_array_equal(got[0], [SDK_ORDER.index(n) for n in LG_ORDER])
+
+
+def test_binding_to_a_feature_table_reports_every_problem_before_any_data_is_read() -> None:
+    spec = load_critic_spec("legged_gym-go1").spec
+    joints = {"shape": [12], "names": SDK_ORDER}
+    table = {F.VELOCITY: {"shape": [3]}, F.ACTION: {"shape": [3]}, F.IMU_ORIENTATION: {"shape": [4]},
+             F.JOINT_POSITION: joints, F.JOINT_VELOCITY: joints, F.LOCO_LAST_ACTION: {"shape": [12], "names": None}}
+    with pytest.raises(FeatureSpecError, match=r"missing feature 'observation\.imu\.angular_velocity'"):
+        bind_to_features(spec, table, "the simulator's columns")
+    table[F.IMU_ANGULAR_VELOCITY] = {"shape": [3]}
+    bound = bind_to_features(spec, table, "the simulator's columns")
+    assert not bound.needs_names and list(bound.entries[5].select) == [SDK_ORDER.index(n) for n in LG_ORDER]
+    table[F.JOINT_VELOCITY] = {"shape": [12], "names": [n.replace("calf", "knee") for n in SDK_ORDER]}
+    with pytest.raises(FeatureSpecError, match=r"the simulator's columns: critic input block 6 .* FL_calf_joint"):
+        bind_to_features(spec, table, "the simulator's columns")

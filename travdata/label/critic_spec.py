@@ -8,12 +8,14 @@ observation).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
 from travdata.errors import ConfigError, FeatureSpecError
 from travdata.io.critic_obs import CriticInputSpec
+from travdata.label.estimators import check_features, feature_names, spec_requirements
 
 SCHEMA = "critic_input_spec"
 """Schema name (schemas/critic_input_spec.schema.json)."""
@@ -80,6 +82,22 @@ def load_critic_spec(name_or_path: str | Path) -> CriticSpecFile:
     )
 
 
+def bind_to_features(spec: CriticInputSpec, features: Mapping[str, Mapping], where: str) -> CriticInputSpec:
+    """`spec` checked against a feature table and bound to its names, before any data is read or simulated.
+
+    `features` is shaped like LeRobot's meta.features ({name: {"shape": [...], "names": [...] | None}}): a
+    dataset's, or the simulator's own columns when `estimator fit` builds a foreign critic's inputs from
+    rollouts. Raises FeatureSpecError listing every missing feature and wrong width at once (naming `where`),
+    or naming a joint the features lack.
+    """
+    shapes = {name: tuple(info.get("shape", ())) for name, info in features.items()}
+    check_features(spec_requirements(spec), shapes, where)
+    try:
+        return spec.bind(feature_names(features) or {})
+    except FeatureSpecError as exc:
+        raise FeatureSpecError(f"{where}: {exc}") from exc
+
+
 def spec_document(spec: CriticInputSpec, name: str, description: str = "") -> dict:
     """A spec file's content (validated against the schema) for `spec`, e.g. to save the builtin layout."""
     from travdata.schemas import validate
@@ -91,4 +109,12 @@ def spec_document(spec: CriticInputSpec, name: str, description: str = "") -> di
     return doc
 
 
-__all__ = ["SCHEMA", "CriticSpecFile", "load_critic_spec", "preset_names", "preset_path", "spec_document"]
+__all__ = [
+    "SCHEMA",
+    "CriticSpecFile",
+    "bind_to_features",
+    "load_critic_spec",
+    "preset_names",
+    "preset_path",
+    "spec_document",
+]
