@@ -190,3 +190,13 @@ def test_cli_runs_as_a_real_subprocess_and_refuses_an_unknown_study(tmp_path: Pa
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
     # --study is a choice: Typer refuses it before any work, naming the option and the value.
     assert done.returncode == 2 and "'nope'" in done.stderr and "--study" in done.stderr
+
+
+def test_benchmark_config_refuses_an_unknown_seed_test(tmp_path: Path) -> None:
+    from travdata.eval.benchmark.runner import SEED_TESTS, BenchmarkConfig
+    from travdata.eval.benchmark.stats.claims import TESTS
+
+    assert SEED_TESTS == TESTS  # the CLI-side list and the statistics' own agree
+    with pytest.raises(ConfigError, match="not one of"):
+        BenchmarkConfig(out=tmp_path, profile=get_profile("tiny"), executor="inline", test="bayes")
+    assert not any(tmp_path.iterdir())

@@ -23,6 +23,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+from travdata.errors import ConfigError
 from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.benchmark.runs import RESULT_FILE, TENSORBOARD_RUN_DIR, run_budget, write_tensorboard
 from travdata.eval.benchmark.store import StageStore, digest
@@ -48,6 +49,8 @@ VERSIONED_PACKAGES = (
     "tensorboard",
 )
 """Packages whose installed versions results.json records."""
+SEED_TESTS = ("permutation", "t")
+"""Seed-level tests the statistics offer (stats.claims.TESTS, repeated so the CLI path imports no scipy)."""
 TENSORBOARD_DIR = "tensorboard"
 """OUT/tensorboard/depth_planner: Stage 2's curve as TensorBoard events (each run has its own)."""
 HEAVIEST_FIRST = ("rlpd", "rlpd_no_offline", "sac_rlpd_critic", "sac_bc", "sac", "bc")
@@ -81,11 +84,15 @@ class BenchmarkConfig:
     depth-planner demonstrations): the CIs then cover the demonstrations' variation too, at one Stage 2 and
     Stage 3 per seed. Learner seed 0 keeps the shared stages. The human stand-in's noise seeds are fixed by
     offline_data.log_plan, so its logs come out the same for every stage seed."""
+    test: str = "permutation"
+    """Seed-level test of the paper's claims: permutation (exact sign flips) | t (see stats.StatsSettings)."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # Refused here, before Stages 2-3 run, not when the runs are handed to the executor minutes later.
         check_executor(self.executor, self.workers)
+        if self.test not in SEED_TESTS:
+            raise ConfigError(f"benchmark test {self.test!r} is not one of {SEED_TESTS}; use permutation or t")
 
 
 def _git_commit() -> str | None:
@@ -144,7 +151,7 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     from travdata.eval.benchmark.evaluation import evaluation_design, missing_metrics
     from travdata.eval.benchmark.executors import execute
     from travdata.eval.benchmark.report import write_report
-    from travdata.eval.benchmark.stats import summarise
+    from travdata.eval.benchmark.stats import StatsSettings, summarise
 
     t0 = time.perf_counter()
     profile = config.profile
@@ -238,7 +245,7 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         "evaluation": evaluation_design(profile),
         "runs": [{**results[rid], "cells": membership[rid]} for rid in runs],
     }
-    doc["statistics"] = {**summarise(doc), "notes": missing_metrics(doc)}
+    doc["statistics"] = {**summarise(doc, StatsSettings(test=config.test)), "notes": missing_metrics(doc)}
     doc = finite_json(doc)
     from travdata.schemas import validate
 
