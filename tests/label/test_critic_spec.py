@@ -120,12 +120,13 @@ def test_the_builtin_header_is_unchanged_by_the_new_block_fields() -> None:
     assert all(set(d) == {"feature", "transform", "size", "offset", "scale"} for d in builtin.to_list())
 
 
-def test_a_spec_round_trips_through_a_yaml_file(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("suffix", "dump"), [(".yaml", yaml.safe_dump), (".json", json.dumps)])
+def test_a_spec_round_trips_through_a_yaml_or_json_file(tmp_path: Path, suffix, dump) -> None:
     spec = _spec({"feature": F.VELOCITY, "select": [0, 1], "scale": [2.0]}, {"constant": [0.0]},
                  {"feature": F.ACTION, "size": 3, "previous": True, "clip": 100.0},
                  {"feature": F.LOCO_LAST_ACTION, "select": LG_ORDER, "unnamed": "in_order"})
-    path = tmp_path / "mine.yaml"
-    path.write_text(yaml.safe_dump(spec_document(spec, "mine")))
+    path = tmp_path / f"mine{suffix}"
+    path.write_text(dump(spec_document(spec, "mine")))
     loaded = load_critic_spec(path)
     assert loaded.spec == spec and loaded.name == "mine" and loaded.source == str(path)
 
