@@ -26,6 +26,13 @@ class Profile(StrEnum):
     TINY = "tiny"
 
 
+class SeedTest(StrEnum):
+    """Seed-level tests of the paper's claims (travdata.eval.benchmark.stats.claims.TESTS)."""
+
+    PERMUTATION = "permutation"
+    T = "t"
+
+
 class Study(StrEnum):
     """The paper's studies, or all of them."""
 
@@ -65,6 +72,18 @@ def methods_cmd(
     device: str = typer.Option(
         "cpu", "--device", help="Torch device of the learners, e.g. cuda (the simulation stays on the CPU)."
     ),
+    controls: bool = typer.Option(
+        False, "--controls", help="Add control arms to the methods study: RLPD without offline data, and vanilla SAC "
+        "with RLPD's critic (LayerNorm ensemble), so 'offline data' and 'network' are told apart."
+    ),
+    reseed_stages: bool = typer.Option(
+        False, "--reseed-stages", help="Give each learner seed its own depth planner and recordings (seed 0 keeps the "
+        "shared ones), so the CIs cover the demonstrations' variation too; costs one Stage 2-3 per seed."
+    ),
+    test: SeedTest = typer.Option(
+        SeedTest.PERMUTATION, "--test", help="Seed-level test per claim (Holm-corrected within a study): permutation "
+        "(exact sign flips; needs about 7-10 seeds before any claim can pass Holm) or t (paired t on per-seed means)."
+    ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Draw progress bars (on stderr)."),
     as_json: bool = typer.Option(
         False, "--json", help="Print the results summary (files, runs, every arm's per-seed metrics) as JSON on stdout."
@@ -100,6 +119,9 @@ def methods_cmd(
             workers=workers,
             ray_address=ray_address,
             device=device,
+            controls=controls,
+            reseed_stages=reseed_stages,
+            test=SeedTest(test).value,
         )
         if progress:
             columns = (TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(),

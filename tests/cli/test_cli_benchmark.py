@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 
 import travdata.eval.benchmark as benchmark
 from travdata.eval.benchmark import executors
+from travdata.eval.benchmark.stats import claims
 
 runner = CliRunner()
 
@@ -84,6 +85,7 @@ def test_line_progress_reports_each_tenth_once_and_follows_updates() -> None:
         (cli_benchmark.Profile, set(benchmark.PROFILES)),
         (cli_benchmark.Study, {*benchmark.STUDIES, "all"}),
         (cli_benchmark.Executor, set(executors.EXECUTORS)),
+        (cli_benchmark.SeedTest, set(claims.TESTS)),
     ],
 )
 def test_option_choices_are_the_library_values(choices, library: set[str]) -> None:
@@ -102,3 +104,16 @@ def test_config_overrides_reach_the_profile(tmp_path: Path, monkeypatch: pytest.
     (config_seen, _), = seen
     assert config_seen.profile.online_steps == 7 and config_seen.profile.hidden == (8, 8)
     assert config_seen.profile.name == "tiny"
+
+
+@pytest.mark.parametrize("flags", [[], ["--controls", "--reseed-stages", "--test", "t"]])
+def test_statistics_options_reach_the_benchmark_config(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                       flags: list[str]) -> None:
+    seen: list = []
+    monkeypatch.setattr(benchmark, "run_benchmark", _fake_benchmark(seen))
+    args = ["benchmark", "methods", "--profile", "tiny", "--out", str(tmp_path / "b"), "--no-progress", *flags]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    (config, _), = seen
+    assert (config.controls, config.reseed_stages, config.test) == ((True, True, "t") if flags else
+                                                                   (False, False, "permutation"))
