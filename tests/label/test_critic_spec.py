@@ -52,15 +52,27 @@ def test_a_name_the_dataset_lacks_is_named_with_the_ones_it_has() -> None:
         spec.bind({F.JOINT_POSITION: SDK_ORDER})
 
 
+PLACEHOLDERS = [f"action_{i}" for i in range(12)]
+"""The names the converter gives a Float32MultiArray's components."""
+
+
+@pytest.mark.parametrize("names", [None, PLACEHOLDERS])
 @pytest.mark.parametrize(("unnamed", "works"), [("error", False), ("in_order", True)])
-def test_by_name_select_on_an_unnamed_feature_is_refused_unless_in_order(unnamed, works) -> None:
+def test_by_name_select_on_an_unnamed_feature_is_refused_unless_in_order(unnamed, works, names) -> None:
     spec = _spec({"feature": F.LOCO_LAST_ACTION, "select": LG_ORDER, "unnamed": unnamed})
     cols = {F.LOCO_LAST_ACTION: np.arange(12.0)[None]}
     if works:
-        np.testing.assert_array_equal(spec.build(cols, names={F.LOCO_LAST_ACTION: None})[0], np.arange(12.0))
+        np.testing.assert_array_equal(spec.build(cols, names={F.LOCO_LAST_ACTION: names})[0], np.arange(12.0))
     else:
-        with pytest.raises(FeatureSpecError, match=r"gives 'locomotion\.last_action' no names; select them by index"):
-            spec.build(cols, names={F.LOCO_LAST_ACTION: None})
+        with pytest.raises(FeatureSpecError, match=r"no names; select them by index|no component named FL_hip_joint"):
+            spec.build(cols, names={F.LOCO_LAST_ACTION: names})
+
+
+def test_in_order_still_refuses_a_feature_with_some_of_the_names() -> None:
+    spec = _spec({"feature": F.LOCO_LAST_ACTION, "select": LG_ORDER, "unnamed": "in_order"})
+    partial = [*SDK_ORDER[:6], *PLACEHOLDERS[6:]]
+    with pytest.raises(FeatureSpecError, match="no component named RL_hip_joint"):
+        spec.bind({F.LOCO_LAST_ACTION: partial})
 
 
 def test_a_by_name_spec_without_names_refuses_to_build() -> None:

@@ -1,10 +1,11 @@
 """A legged_gym Go1 critic (rsl_rl checkpoint, 48 inputs) imported with the legged_gym-go1 preset relabels a log.
 
 The log is travdata's sample log (joints named in the Unitree SDK order FR, FL, RR, RL), converted with the go1
-mapping; a `locomotion.last_action` column is added to the dataset here (the policy's output as a
-Float32MultiArray gives it no names). The critic inputs are checked against a 48-vector built by hand from
-legged_gym's formulas, through the values relabelling writes: with closed-form inference
-traversability.value = V_flat(g) - V^c(o), so a wrong, missing or misordered input changes it.
+mapping; a `locomotion.last_action` column is added to the dataset here, named as the converter's last_action
+role names a Float32MultiArray's components (action_0, action_1, ...: no joint names). The critic inputs are
+checked against a 48-vector built by hand from legged_gym's formulas, through the values relabelling writes:
+with closed-form inference traversability.value = V_flat(g) - V^c(o), so a wrong, missing or misordered input
+changes it.
 """
 
 from __future__ import annotations
@@ -102,7 +103,7 @@ def hand_built_obs(cols: dict[str, np.ndarray], joint_names: list[str]) -> np.nd
 
 @pytest.fixture(scope="module")
 def converted(tmp_path_factory) -> Path:
-    """A converted 2 s sample log with a `locomotion.last_action` column (no names) added."""
+    """A converted 2 s sample log with a `locomotion.last_action` column (placeholder names) added."""
     from lerobot.datasets.dataset_tools import modify_features
 
     tmp = tmp_path_factory.mktemp("lg")
@@ -111,7 +112,7 @@ def converted(tmp_path_factory) -> Path:
     dataset = open_local_dataset(tmp / "plain")
     n = dataset.meta.total_frames
     last_action = (0.05 * np.arange(n)[:, None] - 0.02 * np.arange(12)[None, :]).astype(np.float32)
-    feature = {"dtype": "float32", "shape": [12], "names": None}
+    feature = {"dtype": "float32", "shape": [12], "names": [f"action_{i}" for i in range(12)]}
     with hub_offline():
         modify_features(dataset, add_features={F.LOCO_LAST_ACTION: (last_action, feature)}, output_dir=tmp / "ds",
                         repo_id=REPO_ID)

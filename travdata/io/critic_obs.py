@@ -37,8 +37,10 @@ RAW_WIDTH = {"projected_gravity": 4, "sin_cos": 1}
 OUT_WIDTH = {"projected_gravity": 3, "sin_cos": 2}
 """Values per frame a transform writes (identity: as many as it reads)."""
 UNNAMED = ("error", "in_order")
-"""What a by-name `select` does on a feature the dataset gives no names: refuse (error), or take the first
-len(select) components as already being in the listed order (in_order; e.g. a policy's own output vector)."""
+"""What a by-name `select` does on a feature whose names include none of the listed ones (no names at all, or
+placeholders such as the converter's action_0, action_1, ... for a Float32MultiArray): refuse (error), or take
+the first len(select) components as already in the listed order (in_order; e.g. a policy's own output vector).
+A feature that has some of the listed names but not all is refused either way."""
 
 
 @dataclass(frozen=True)
@@ -218,7 +220,7 @@ class CriticInputSpec:
                 continue
             have = component_names(names.get(entry.feature))
             where = f"critic input block {pos} ({entry.feature})"
-            if have is None:
+            if have is None or (entry.unnamed == "in_order" and not set(entry.select) & set(have)):
                 if entry.unnamed == "in_order":
                     entries.append(replace(entry, select=tuple(range(len(entry.select)))))
                     continue

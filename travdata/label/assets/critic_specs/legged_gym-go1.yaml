@@ -46,8 +46,9 @@ blocks:
     scale: [0.05]
     clip: 100.0
   # the policy's previous output (policy units: joint target = 0.25 * action + default). From a JointState the
-  # joints are picked by name; a Float32MultiArray has no names and is the policy's own vector, already in
-  # legged_gym's order (unnamed: in_order). A log with only joint targets can use instead:
+  # joints are picked by name; a Float32MultiArray has no joint names (the converter calls its components
+  # action_0, action_1, ...) and is the policy's own vector, already in legged_gym's order (unnamed: in_order).
+  # A log with only joint targets can use instead:
   #   feature: locomotion.joint_targets, select: <the names above>, offset: <the offsets above>, scale: [4.0]
   - feature: locomotion.last_action
     select: [FL_hip_joint, FL_thigh_joint, FL_calf_joint, FR_hip_joint, FR_thigh_joint, FR_calf_joint,
