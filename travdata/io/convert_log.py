@@ -27,10 +27,12 @@ from travdata.io.dataset_features import (
     DepthStorage,
     buffered_bytes_per_frame,
     lerobot_features,
+    state_layout,
+    state_vector,
     video_size_problems,
 )
 from travdata.io.decode import DecodeError, decoder_for
-from travdata.io.features import DEPTH, RGB
+from travdata.io.features import DEPTH, RGB, STATE
 from travdata.io.mapping import TopicMapping
 from travdata.io.open_log import LogFiles, open_log
 from travdata.io.timefmt import format_time_ns
@@ -116,6 +118,11 @@ class LogSummary:
     """Plain-text notes on the clocks (zero stamps, shifted topics)."""
     skipped_topics: dict[str, str] = field(default_factory=dict)
     """Unmapped topics that cannot be decoded -> why; never read."""
+    state_layout: dict[str, list[int]] = field(default_factory=dict)
+    """observation.state's layout: source feature -> [start, stop) (dataset_features.STATE_SOURCES order);
+    empty when the log has none of the sources and no observation.state is written."""
+    state_filled_frames: dict[str, int] = field(default_factory=dict)
+    """Source feature -> kept frames where it was not provided (NaN) and observation.state holds 0 instead."""
 
 
 ProgressFn = Callable[[int], None]
@@ -175,7 +182,19 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
         clock_by_role=dict(samples.clocks.clock_by_role),
         clock_notes=list(samples.clocks.notes),
         skipped_topics=skipped,
+        state_layout={k: list(v) for k, v in state_layout(features).items()},
+        state_filled_frames=_state_filled_frames(plan, features),
     )
+
+
+def _state_filled_frames(plan: LogPlan, features: dict[str, dict]) -> dict[str, int]:
+    """Source feature -> kept frames where it holds a non-finite value (stored as 0 in observation.state)."""
+    filled = {}
+    for source in state_layout(features):
+        values = next(p.frame_values[source] for p in plan.roles.values() if source in p.frame_values)
+        finite = np.isfinite(values.reshape(values.shape[0], -1)).all(axis=1)
+        filled[source] = int(np.count_nonzero(~finite))
+    return {k: v for k, v in filled.items() if v}
 
 
 def split_for_writer(episodes: list[tuple[int, int]], frame_bytes: int,
@@ -259,12 +278,15 @@ def depth_encoder_config(max_m: float):
     """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265.
 
     x265 looks 5 frames ahead instead of 20: lossless coding has no rate control to plan, and at 640x480 that
-    saves about 55 MB of encoder memory (bench/convert_memory.py).
+    saves about 55 MB of encoder memory (bench/convert_memory.py). No B-frames: with them a video starts at a
+    negative decode time, and LeRobot's video concatenation (aggregate_datasets, used to merge logs and by
+    merge_datasets) then writes decode times that run backwards whenever the file before ends on a short
+    episode, which the MP4 muxer refuses ("non monotonically increasing dts"); tests/io/test_lerobot_tools.py.
     """
     from lerobot.configs.video import DepthEncoderConfig
 
     return DepthEncoderConfig(use_log=False, depth_min=0.0, depth_max=max_m,
-                              extra_options={"x265-params": "lossless=1:log-level=error:rc-lookahead=5"})
+                              extra_options={"x265-params": "lossless=1:log-level=error:rc-lookahead=5:bframes=0"})
 
 
 def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]], features: dict,
@@ -282,7 +304,8 @@ def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]],
     frames = _ImageFrames(reader, plan, on_message)
     numeric = [(role, key) for role, p in plan.roles.items() for key in p.frame_values if key in features]
     try:
-        _write_episodes(dataset, frames, plan, episodes, numeric, options, depth_range, depth_video)
+        _write_episodes(dataset, frames, plan, episodes, numeric, options, depth_range, depth_video,
+                        state_layout(features))
     except RuntimeError as exc:
         if "Encoder thread" not in str(exc):  # how LeRobot's streaming encoder reports its thread's failure
             raise
@@ -295,13 +318,15 @@ def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]],
 
 def _write_episodes(dataset, frames: _ImageFrames, plan: LogPlan, episodes: list[tuple[int, int, bool]],
                     numeric: list[tuple[str, str]], options: ConvertOptions, depth_range: DepthRange,
-                    depth_video: bool) -> None:
+                    depth_video: bool, layout: dict[str, tuple[int, int]]) -> None:
     for start, stop, _continues in episodes:
         for k in range(start, stop):
             images = frames.get(k)
             frame: dict = {"task": options.task}
             for role, key in numeric:
                 frame[key] = plan.roles[role].frame_values[key][k].astype(np.float32)
+            if layout:
+                frame[STATE] = state_vector(frame, layout)
             if "color" in plan.roles:
                 frame[RGB] = images["color"]
             if "depth" in plan.roles:
