@@ -1,4 +1,4 @@
-"""The robot's egocentric RGB-D camera, rendered headless on a CPU: ray casting (default) or OpenGL.
+"""The robot's egocentric RGB-D camera, rendered headless on a CPU (ray casting or OpenGL), and a chase view.
 
 Two backends give the same kind of frame (RGB uint8 and z-depth in metres, 0 where nothing is within range):
 
@@ -10,6 +10,9 @@ Two backends give the same kind of frame (RGB uint8 and z-depth in metres, 0 whe
   least as large as the image (`travdata.sim.world` sets both).
 
 Depth is the distance along the optical axis (as a RealSense reports it), not along the ray.
+
+`ChaseCamera` casts the same kind of rays from a viewpoint behind and above the robot: the third-person view
+of `PlannerEnv`'s ``rgb_array_chase`` render mode, GL-free.
 """
 
 from __future__ import annotations
@@ -104,6 +107,68 @@ class RGBDFrame:
         return np.clip(np.rint(self.depth_m * 1000.0), 0, 65535).astype(np.uint16)
 
 
+class _RayGrid:
+    """One ray per pixel of a pinhole camera, cast with ``mj_multiRay``; the GL-free renderer of both views.
+
+    Directions follow MuJoCo's camera frame (looking along -z, x right, y up); `cast` turns them by the
+    camera's world rotation `mat` (columns: the camera's x, y, z axes) and shades each hit by its geom's
+    colour and the angle to a fixed light.
+    """
+
+    def __init__(self, model: object, width: int, height: int, fovy_rad: float) -> None:
+        self.model = model
+        self.width, self.height = width, height
+        f = (height / 2.0) / np.tan(fovy_rad / 2.0)
+        u = (np.arange(width) + 0.5 - width / 2.0) / f
+        v = (np.arange(height) + 0.5 - height / 2.0) / f
+        uu, vv = np.meshgrid(u, v)
+        dirs = np.stack([uu, -vv, -np.ones_like(uu)], axis=-1).reshape(-1, 3)
+        norm = np.linalg.norm(dirs, axis=1, keepdims=True)
+        self._dirs_cam = dirs / norm
+        self._cos = (1.0 / norm[:, 0]).astype(np.float64)
+        n = width * height
+        self._geomid = np.zeros(n, dtype=np.int32)
+        self._dist = np.zeros(n, dtype=np.float64)
+        self._normal = np.zeros(n * 3, dtype=np.float64)
+        self._geom_rgb = self._geom_colours(model)
+
+    @staticmethod
+    def _geom_colours(model: object) -> np.ndarray:
+        rgb = np.asarray(model.geom_rgba)[:, :3].astype(np.float64).copy()
+        matid = np.asarray(model.geom_matid)
+        has_mat = matid >= 0
+        rgb[has_mat] = np.asarray(model.mat_rgba)[matid[has_mat], :3]
+        return np.vstack([rgb, SKY_RGB])  # last row: no hit
+
+    def cast(self, data: object, pos: np.ndarray, mat: np.ndarray, exclude_body: int, max_depth_m: float) -> RGBDFrame:
+        """The view from `pos` (3,) with rotation `mat` (3, 3); z-depth 0 beyond `max_depth_m` or with no hit."""
+        import mujoco
+
+        vec = np.ascontiguousarray(self._dirs_cam @ mat.T).reshape(-1)
+        mujoco.mj_multiRay(
+            self.model,
+            data,
+            pos,
+            vec,
+            None,
+            True,
+            exclude_body,
+            self._geomid,
+            self._dist,
+            self._normal,
+            len(self._geomid),
+            max_depth_m / float(self._cos.min()),
+        )
+        hit = self._geomid >= 0
+        depth = np.where(hit, self._dist * self._cos, 0.0)
+        depth[depth > max_depth_m] = 0.0
+        normals = self._normal.reshape(-1, 3)
+        shade = np.where(hit, 0.55 + 0.45 * np.clip(normals @ _LIGHT_DIR, 0.0, 1.0), 1.0)
+        colour = self._geom_rgb[np.where(hit, self._geomid, -1)] * shade[:, None]
+        rgb = np.clip(colour * 255.0 + 0.5, 0, 255).astype(np.uint8).reshape(self.height, self.width, 3)
+        return RGBDFrame(rgb=rgb, depth_m=depth.astype(np.float32).reshape(self.height, self.width))
+
+
 class RGBDCamera:
     """Renders `RGBDFrame`s from a named camera of a MuJoCo model.
 
@@ -122,36 +187,16 @@ class RGBDCamera:
         self._exclude = -1
         if exclude_body is not None:
             self._exclude = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, exclude_body)
-        w, h = config.width, config.height
         fovy = np.deg2rad(float(model.cam_fovy[self._cam]))
-        f = (h / 2.0) / np.tan(fovy / 2.0)
-        u = (np.arange(w) + 0.5 - w / 2.0) / f
-        v = (np.arange(h) + 0.5 - h / 2.0) / f
-        uu, vv = np.meshgrid(u, v)
-        dirs = np.stack([uu, -vv, -np.ones_like(uu)], axis=-1).reshape(-1, 3)
-        norm = np.linalg.norm(dirs, axis=1, keepdims=True)
-        self._dirs_cam = dirs / norm
-        self._cos = (1.0 / norm[:, 0]).astype(np.float64)
-        n = w * h
-        self._geomid = np.zeros(n, dtype=np.int32)
-        self._dist = np.zeros(n, dtype=np.float64)
-        self._normal = np.zeros(n * 3, dtype=np.float64)
-        self._geom_rgb = self._geom_colours(model)
+        self._rays = _RayGrid(model, config.width, config.height, fovy)
         self._rng = np.random.default_rng(config.noise_seed)
         self._renderer = None
         if config.backend == "gl":
             _ensure_headless_gl()
             glob = model.vis.global_
+            w, h = config.width, config.height
             glob.offwidth, glob.offheight = max(glob.offwidth, w), max(glob.offheight, h)  # room for the image
             self._renderer = mujoco.Renderer(model, h, w)
-
-    @staticmethod
-    def _geom_colours(model: object) -> np.ndarray:
-        rgb = np.asarray(model.geom_rgba)[:, :3].astype(np.float64).copy()
-        matid = np.asarray(model.geom_matid)
-        has_mat = matid >= 0
-        rgb[has_mat] = np.asarray(model.mat_rgba)[matid[has_mat], :3]
-        return np.vstack([rgb, SKY_RGB])  # last row: no hit
 
     def render(self, data: object) -> RGBDFrame:
         """The current view as an RGBDFrame (with the configured depth noise and dropout, if any)."""
@@ -167,34 +212,9 @@ class RGBDCamera:
         return RGBDFrame(rgb=frame.rgb, depth_m=np.where(valid & ~drop, noisy, 0.0).astype(np.float32))
 
     def _render_ray(self, data: object) -> RGBDFrame:
-        import mujoco
-
-        cfg = self.config
         pos = np.asarray(data.cam_xpos[self._cam], dtype=np.float64)
         mat = np.asarray(data.cam_xmat[self._cam], dtype=np.float64).reshape(3, 3)
-        vec = np.ascontiguousarray(self._dirs_cam @ mat.T).reshape(-1)
-        mujoco.mj_multiRay(
-            self.model,
-            data,
-            pos,
-            vec,
-            None,
-            True,
-            self._exclude,
-            self._geomid,
-            self._dist,
-            self._normal,
-            len(self._geomid),
-            cfg.max_depth_m / float(self._cos.min()),
-        )
-        hit = self._geomid >= 0
-        depth = np.where(hit, self._dist * self._cos, 0.0)
-        depth[depth > cfg.max_depth_m] = 0.0
-        normals = self._normal.reshape(-1, 3)
-        shade = np.where(hit, 0.55 + 0.45 * np.clip(normals @ _LIGHT_DIR, 0.0, 1.0), 1.0)
-        colour = self._geom_rgb[np.where(hit, self._geomid, -1)] * shade[:, None]
-        rgb = np.clip(colour * 255.0 + 0.5, 0, 255).astype(np.uint8).reshape(cfg.height, cfg.width, 3)
-        return RGBDFrame(rgb=rgb, depth_m=depth.astype(np.float32).reshape(cfg.height, cfg.width))
+        return self._rays.cast(data, pos, mat, self._exclude, self.config.max_depth_m)
 
     def _render_gl(self, data: object) -> RGBDFrame:
         r = self._renderer
@@ -215,4 +235,67 @@ class RGBDCamera:
             self._renderer = None
 
 
-__all__ = ["BACKENDS", "DEFAULT_CAMERA", "SKY_RGB", "CameraConfig", "RGBDCamera", "RGBDFrame"]
+@dataclass(frozen=True)
+class ChaseViewConfig:
+    """A third-person view that follows the robot from behind and above, looking at its base."""
+
+    width: int = 160
+    height: int = 120
+    fovy_deg: float = 60.0
+    behind_m: float = 2.5
+    """Horizontal distance behind the base, along its heading."""
+    above_m: float = 1.6
+    """Height of the viewpoint above the ground."""
+    max_range_m: float = 30.0
+    """Rays that hit nothing within this range show the sky."""
+
+    def __post_init__(self) -> None:
+        if self.width < 1 or self.height < 1:
+            raise ConfigError(f"chase view size {self.width}x{self.height} must be positive")
+        if not 0 < self.fovy_deg < 180 or self.behind_m <= 0 or self.max_range_m <= 0:
+            raise ConfigError(
+                f"chase view needs 0 < fovy_deg < 180, behind_m > 0 and max_range_m > 0, got {self.fovy_deg}, "
+                f"{self.behind_m}, {self.max_range_m}"
+            )
+
+
+class ChaseCamera:
+    """Renders the `ChaseViewConfig` view GL-free (one ray per pixel, as the ray backend of `RGBDCamera`).
+
+    The robot's own geoms are drawn (nothing is excluded); the viewpoint keeps level with the ground and turns
+    with the base's yaw, so the robot stays in the centre of the image.
+    """
+
+    def __init__(self, model: object, config: ChaseViewConfig = ChaseViewConfig()) -> None:
+        self.config = config
+        self._rays = _RayGrid(model, config.width, config.height, np.deg2rad(config.fovy_deg))
+
+    def pose(self, base_xyz: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+        """Viewpoint (3,) and rotation (3, 3) (columns: the camera's x, y, z axes; it looks along -z)."""
+        cfg = self.config
+        heading = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        pos = np.asarray(base_xyz, dtype=np.float64) - cfg.behind_m * heading
+        pos[2] = cfg.above_m
+        forward = np.asarray(base_xyz, dtype=np.float64) - pos
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, (0.0, 0.0, 1.0))
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        return pos, np.column_stack([right, up, -forward])
+
+    def render(self, data: object, base_xyz: np.ndarray, yaw: float) -> np.ndarray:
+        """The view of the robot whose base is at `base_xyz` (m) heading `yaw` (rad): uint8 (H, W, 3)."""
+        pos, mat = self.pose(base_xyz, yaw)
+        return self._rays.cast(data, pos, mat, -1, self.config.max_range_m).rgb
+
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_CAMERA",
+    "SKY_RGB",
+    "CameraConfig",
+    "ChaseCamera",
+    "ChaseViewConfig",
+    "RGBDCamera",
+    "RGBDFrame",
+]

@@ -7,6 +7,17 @@ controller periods of 20 ms (10 at 5 Hz) with physics, then renders the head cam
 runs its full 1/5 s, also when it reaches the last goal (so its end is a 5 Hz frame of a recorded log);
 only a fall cuts it short.
 
+Actions come in one of two scales, the same command change either way:
+
+- physical (the constructor's default, what the recorder, demonstrators, depth planner and benchmark step):
+  a command change in [-max_delta, max_delta], i.e. vx in [-0.2, 0.2] m/s, vy in [-0.15, 0.15] m/s and yaw
+  rate in [-0.4, 0.4] rad/s per step with the default `PlannerEnvConfig.max_delta`;
+- normalised (``normalize_actions=True``, the default of ``gymnasium.make("travdata/Planner-v0")``): a in
+  [-1, 1]^3, mapped affinely onto those bounds, command change = low + (a + 1) / 2 * (high - low) with
+  low = -max_delta and high = max_delta (so a * max_delta; a = 1 is exactly the high bound).
+
+Observations, ``info["action"]`` and ``info["command"]`` are physical in both scales.
+
 Observation (a Dict): ``depth`` (m, H, W) metres or its embedding, ``rgb`` (n, H, W, 3) uint8 or its
 embedding, ``velocity`` measured body (vx, vy, yaw rate), ``prev_action`` (3,), ``goal`` the vector to
 the active goal in the body frame (2,). Encoders are pluggable through the `FrameEncoder` protocol.
@@ -17,10 +28,19 @@ flags of its control periods, and T from an optional `TerrainCost` hook evaluate
 state of the frame the step leaves and the command it tracks, as a dataset row holds them). Terms are in
 ``info["reward_terms"]``; weights in `PlannerEnvConfig.weights` (default: the paper's Stage 3-4 weights,
 no collision term; Stage 2 uses `STAGE2_WEIGHTS`).
+
+Render modes (``render_mode`` at construction; ``render()`` returns None with a warning without one, as
+Gymnasium's own environments do): ``rgb_array`` the last head-camera colour frame (H, W, 3) uint8, the
+image the observation's newest ``rgb`` holds; ``depth_array`` its depth (H, W) float32 metres, 0 where
+invalid; ``rgb_array_topdown`` a GL-free map of the arena with the goals, the path so far and the robot
+(`travdata.sim.view.TopDownMap`); ``rgb_array_chase`` a third-person view from behind and above the robot,
+ray-cast GL-free (`travdata.sim.camera.ChaseCamera`). Importing `travdata.sim` registers
+`make_planner_env` as ``travdata/Planner-v0`` (`travdata.sim.registration`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -31,12 +51,15 @@ import numpy as np
 
 from travdata.errors import ConfigError
 from travdata.io.planner_reward import STAGE2_WEIGHTS, PlannerRewardWeights, combine, step_terms
-from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
+from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, ChaseCamera, ChaseViewConfig, RGBDFrame
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
 from travdata.sim.scene import SceneSpec, generate_scene
+from travdata.sim.view import TopDownMap
 from travdata.sim.world import StepTruth, World
 
 PLANNER_HZ = 5.0
+RENDER_MODES = ("rgb_array", "depth_array", "rgb_array_topdown", "rgb_array_chase")
+"""Values of `PlannerEnv`'s ``render_mode`` (see the module docstring)."""
 RewardWeights = PlannerRewardWeights
 """The planner reward's weights (one class, `travdata.io.planner_reward.PlannerRewardWeights`)."""
 
@@ -182,10 +205,14 @@ class PlannerEnv(gym.Env):
     """The planner environment on one scene; `terrain_cost` plugs in r_terrain (None: 0).
 
     `scene` overrides the preset named in the config with a hand-made spec (tests, custom layouts);
-    ``reset(options={"goal_index": k})`` then is not available.
+    ``reset(options={"goal_index": k})`` then is not available. `normalize_actions` switches the action space
+    from the physical Box [-max_delta, max_delta] (default) to [-1, 1]^3 (see the module docstring;
+    `physical_action_space` is the physical one in both cases, `to_command_change` the mapping).
+    `render_mode` is one of `RENDER_MODES` or None; `chase_view` sets the ``rgb_array_chase`` view and
+    `topdown_size_px` the side of the ``rgb_array_topdown`` map.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": PLANNER_HZ}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": PLANNER_HZ}
 
     def __init__(
         self,
@@ -196,7 +223,12 @@ class PlannerEnv(gym.Env):
         terrain_cost: TerrainCost | None = None,
         render_mode: str | None = None,
         scene: SceneSpec | None = None,
+        normalize_actions: bool = False,
+        chase_view: ChaseViewConfig | None = None,
+        topdown_size_px: int = 256,
     ) -> None:
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ConfigError(f"render_mode {render_mode!r} unknown; choose one of {RENDER_MODES} or None")
         self.config = config
         self.scene: SceneSpec = scene or generate_scene(config.scene, config.seed, config.goal_index)
         self.world = World(self.scene, camera=config.camera)
@@ -205,12 +237,32 @@ class PlannerEnv(gym.Env):
         self.obs_builder = ObservationBuilder(config, depth_encoder, rgb_encoder)
         self.observation_space = self.obs_builder.space
         delta = np.asarray(config.max_delta, dtype=np.float32)
-        self.action_space = gym.spaces.Box(-delta, delta, (3,), np.float32)
+        self.physical_action_space = gym.spaces.Box(-delta, delta, (3,), np.float32)
+        """Command change per step (vx m/s, vy m/s, yaw rate rad/s), whichever scale `action_space` has."""
+        self.normalize_actions = bool(normalize_actions)
+        self.action_space = (
+            gym.spaces.Box(-1.0, 1.0, (3,), np.float32) if self.normalize_actions else self.physical_action_space
+        )
         self.command = np.zeros(3)
         self.prev_action = np.zeros(3)
         self._max_steps = round(config.episode_s / (config.control_per_step * self.world.control_dt_s))
         self._steps = 0
         self._frame: RGBDFrame | None = None
+        self._trail: list[np.ndarray] = []
+        self._chase = (
+            ChaseCamera(self.world.model, chase_view or ChaseViewConfig()) if render_mode == "rgb_array_chase" else None
+        )
+        self._topdown_size_px = topdown_size_px
+        self._topdown: TopDownMap | None = None
+
+    def to_command_change(self, action: np.ndarray) -> np.ndarray:
+        """The command change (3,) float64, physical units, that `action` (in `action_space`) asks for, clipped
+        to the bounds: low + (a + 1) / 2 * (high - low) for a normalised action a, else the action itself."""
+        bound = np.asarray(self.config.max_delta, dtype=float)
+        a = np.asarray(action, dtype=float)
+        if self.normalize_actions:
+            a = -bound + (np.clip(a, -1.0, 1.0) + 1.0) / 2.0 * (2.0 * bound)
+        return np.clip(a, -bound, bound)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -236,14 +288,14 @@ class PlannerEnv(gym.Env):
         self.command = np.zeros(3)
         self.prev_action = np.zeros(3)
         self._steps = 0
+        self._trail = [self.world.base_xy()]
         self._frame = self.world.render()
         self.obs_builder.reset(self._frame)
         info = {**truth.to_info(), "command": self.command.copy(), "goal_xy": self.world.goal_xy}
         return self.obs_builder.build(self.world, self.prev_action), info
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        delta = np.clip(np.asarray(action, dtype=float), -np.asarray(self.config.max_delta), self.config.max_delta)
-        reward, terminated, truncated, info = self.advance(self.command + delta)
+        reward, terminated, truncated, info = self.advance(self.command + self.to_command_change(action))
         self._frame = self.world.render()
         self.obs_builder.push(self._frame)
         obs = self.obs_builder.build(self.world, self.prev_action)
@@ -309,22 +361,90 @@ class PlannerEnv(gym.Env):
         }
         self.command = command
         self.prev_action = applied
+        self._trail.append(x1)
         self._steps += 1
         terminated = bool(world.done or truth.fallen)
         truncated = bool(not terminated and self._steps >= self._max_steps)
         return reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
-        """The last head-camera colour frame (rgb_array mode)."""
-        return None if self._frame is None else self._frame.rgb.copy()
+        """The view `render_mode` names (see the module docstring) of the current state; None before the first
+        reset, and None with a warning when the env was made without a render mode."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "PlannerEnv.render() was called without a render_mode; make the env with one of "
+                f"{RENDER_MODES}, e.g. gymnasium.make('travdata/Planner-v0', render_mode='rgb_array')"
+            )
+            return None
+        if self._frame is None:
+            return None
+        if self.render_mode == "rgb_array":
+            return self._frame.rgb.copy()
+        if self.render_mode == "depth_array":
+            return self._frame.depth_m.copy()
+        world = self.world
+        if self.render_mode == "rgb_array_chase":
+            assert self._chase is not None
+            return self._chase.render(world.data, world.base_position(), world.base_yaw())
+        if self._topdown is None or self._topdown.scene is not self.scene:
+            self._topdown = TopDownMap(self.scene, self._topdown_size_px)
+        trail = np.array(self._trail)
+        return self._topdown.frame(world.base_xy(), world.base_yaw(), world.goals, world.goal_index, trail)
 
     def close(self) -> None:
+        """Free the camera's GL context, if any; safe to call twice."""
         if self.world.camera is not None:
             self.world.camera.close()
 
 
+def make_planner_env(
+    scene: str | SceneSpec | None = None,
+    *,
+    config: PlannerEnvConfig | None = None,
+    normalize_actions: bool = True,
+    render_mode: str | None = None,
+    depth_encoder: FrameEncoder | None = None,
+    rgb_encoder: FrameEncoder | None = None,
+    terrain_cost: TerrainCost | None = None,
+    chase_view: ChaseViewConfig | None = None,
+    topdown_size_px: int = 256,
+    **config_fields: Any,
+) -> PlannerEnv:
+    """The ``travdata/Planner-v0`` entry point: a `PlannerEnv` with normalised actions by default.
+
+    `scene` is a preset name (``train``, ``sparse``, ``dense``, ``unseen``) or a `SceneSpec`; None keeps the
+    config's (default ``train``). `config_fields` override fields of `config` (default `PlannerEnvConfig()`),
+    e.g. ``n_rgb=0`` or ``camera=CameraConfig(width=32, height=24)``; ``seed`` there is the scene layout seed,
+    ``reset(seed=...)`` the episode's.
+    """
+    base = config or PlannerEnvConfig()
+    known = {f.name for f in dataclasses.fields(PlannerEnvConfig)}
+    unknown = sorted(set(config_fields) - known)
+    if unknown:
+        raise ConfigError(
+            f"travdata/Planner-v0 got unknown option(s) {unknown}; PlannerEnvConfig fields are {sorted(known)}"
+        )
+    spec = scene if isinstance(scene, SceneSpec) else None
+    if isinstance(scene, str):
+        config_fields["scene"] = scene
+    return PlannerEnv(
+        dataclasses.replace(base, **config_fields),
+        depth_encoder=depth_encoder,
+        rgb_encoder=rgb_encoder,
+        terrain_cost=terrain_cost,
+        render_mode=render_mode,
+        scene=spec,
+        normalize_actions=normalize_actions,
+        chase_view=chase_view,
+        topdown_size_px=topdown_size_px,
+    )
+
+
+make_planner_env.metadata = PlannerEnv.metadata  # type: ignore[attr-defined]  # gymnasium.make reads the modes
+
 __all__ = [
     "PLANNER_HZ",
+    "RENDER_MODES",
     "STAGE2_WEIGHTS",
     "FrameEncoder",
     "ObservationBuilder",
@@ -333,5 +453,6 @@ __all__ = [
     "RewardWeights",
     "TerrainCost",
     "goal_in_body",
+    "make_planner_env",
     "pool_oracle_cost",
 ]
