@@ -58,6 +58,8 @@ class RolePlan:
     """(n_kept,) how stale this role is at each kept frame."""
     image_shape: tuple[int, ...] | None = None
     joint_names: tuple[str, ...] = ()
+    """Component names of a named vector role, from its first message: the joints' (JointState names) and the
+    last action's (when published as a JointState; empty for a MultiArray)."""
 
 
 @dataclass
@@ -190,6 +192,26 @@ def _joint_values(sample: Any, names: tuple[str, ...], where: str) -> dict[str, 
     return {F.JOINT_POSITION: pick(sample.position), F.JOINT_VELOCITY: pick(sample.velocity)}
 
 
+def _action_values(sample: Any, plan: RolePlan, size: int | None, where: str) -> dict[str, np.ndarray]:
+    """The last action in the order of the topic's first message; `size` is that message's length (None: this
+    is the first). A later message with another length, or lacking a named component, is a CorruptLogError."""
+    values = np.asarray(sample.values, dtype=np.float64)
+    if size is None:
+        plan.joint_names = tuple(sample.names)
+    names = plan.joint_names
+    if names and tuple(sample.names) != names:
+        index = {name: i for i, name in enumerate(sample.names)}
+        missing = [nm for nm in names if nm not in index]
+        if missing:
+            raise CorruptLogError(f"{where}: the last action lacks components {missing} that the first message "
+                                  "on this topic had")
+        values = values[[index[nm] for nm in names]]
+    elif size is not None and values.size != size:
+        raise CorruptLogError(f"{where}: the last action has {values.size} values but the first message on this "
+                              f"topic had {size}; a policy's output keeps its length")
+    return {F.LOCO_LAST_ACTION: values}
+
+
 def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mapping: TopicMapping,
                  on_message: Callable[[int], None] | None = None) -> Samples:
     """Pass 1: decode every non-image message and the stamps of image messages, then choose each role's clock.
@@ -235,6 +257,9 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
             if not plans[role].joint_names:
                 plans[role].joint_names = tuple(sample.names)
             row = _joint_values(sample, plans[role].joint_names, where)
+        elif role == "last_action":
+            first = values[role].get(F.LOCO_LAST_ACTION)
+            row = _action_values(sample, plans[role], first[0].size if first else None, where)
         else:
             row = _role_values(role, sample)
         for key, v in row.items():

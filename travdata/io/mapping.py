@@ -20,7 +20,10 @@ from travdata.schemas import load_config
 TIME_SOURCES = ("header", "log")
 """header: each message's header stamp (log time for messages without one); log: the recorder's time."""
 
-ROLES = ("color", "depth", "odometry", "command", "goal", "imu", "joints", "locomotion_state", "ground_truth")
+ROLES = ("color", "depth", "odometry", "command", "goal", "imu", "joints", "locomotion_state", "ground_truth",
+         "last_action")
+"""Every role a mapping may name. `last_action` (the locomotion policy's previous output) is in no preset: a
+mapping file enables it by naming its topic, e.g. `last_action: {topics: [/locomotion/last_action]}`."""
 
 INTERPOLATION = {
     "color": "nearest",
@@ -32,6 +35,7 @@ INTERPOLATION = {
     "joints": "linear",
     "locomotion_state": "hold",
     "ground_truth": "hold",
+    "last_action": "hold",
 }
 """How each role is resampled: images take the nearest frame, odometry and velocities interpolate linearly,
 low-rate signals hold the last value. Fixed per role because it follows from what the signal is."""
@@ -46,6 +50,7 @@ ROLE_FEATURES = {
     "joints": (F.JOINT_POSITION, F.JOINT_VELOCITY),
     "locomotion_state": (F.LOCO_JOINT_TARGETS, F.LOCO_GAIT_PHASE),
     "ground_truth": (F.GT_FRICTION, F.GT_ON_POOL, F.GT_COLLISION),
+    "last_action": (F.LOCO_LAST_ACTION,),
 }
 """Dataset features each role produces."""
 

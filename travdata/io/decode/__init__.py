@@ -4,10 +4,11 @@ Pure functions: they take a message object from rosbags (ROS1 or ROS2 typestore)
 mcap-ros1-support and return arrays in SI units or records; they know nothing of files or topics. Pick
 a decoder with `decoder_for(role, msgtype)`. Decoders raise `DecodeError` (a `CorruptLogError`) for
 content that is inconsistent or corrupt, and for NaN or infinite values except where a documented
-"not provided" policy applies (sensors.py: IMU parts, JointState velocity and effort); the reader adds
+"not provided" policy applies (sensors.py: IMU parts, JointState velocity and effort; actions.py: none); the reader adds
 file, topic and time to the message.
 """
 
+from travdata.io.decode.actions import decode_joint_state_action, decode_multi_array_action
 from travdata.io.decode.compressed_depth import (
     decode_compressed_depth_m,
     encode_compressed_depth,
@@ -27,6 +28,7 @@ from travdata.io.decode.motion import (
 )
 from travdata.io.decode.raw_image import COLOR_ENCODINGS, DEPTH_ENCODINGS, RAW_ENCODINGS
 from travdata.io.decode.records import (
+    ActionSample,
     GoalSample,
     GroundTruthSample,
     ImuSample,
@@ -59,6 +61,7 @@ __all__ = [
     "DEPTH_ENCODINGS",
     "RAW_ENCODINGS",
     "ROLES",
+    "ActionSample",
     "DecodeError",
     "Decoder",
     "GoalSample",
@@ -74,7 +77,9 @@ __all__ = [
     "decode_ground_truth",
     "decode_imu",
     "decode_joint_state",
+    "decode_joint_state_action",
     "decode_locomotion_state",
+    "decode_multi_array_action",
     "decode_odometry",
     "decode_point_goal",
     "decode_pose_goal",

@@ -105,6 +105,18 @@ class LocomotionStateSample:
     """(3,) the velocity command the controller tracks: vx m/s, vy m/s, yaw rate rad/s."""
 
 
+@dataclass(frozen=True, eq=False)
+class ActionSample:
+    """The locomotion policy's output (std_msgs Float32/Float64MultiArray, or JointState positions)."""
+
+    stamp_ns: int | None
+    """Header stamp for JointState, None for a MultiArray (the reader uses the log time)."""
+    names: tuple[str, ...]
+    """One name per value (JointState), or empty (MultiArray: the policy's order, unnamed)."""
+    values: np.ndarray
+    """(A,) finite action values, in the policy's units."""
+
+
 @dataclass(frozen=True)
 class GroundTruthSample:
     """travdata_msgs/GroundTruth: what a simulator knows and a real robot does not."""
@@ -121,6 +133,7 @@ class GroundTruthSample:
 
 
 __all__ = [
+    "ActionSample",
     "GoalSample",
     "GroundTruthSample",
     "ImuSample",

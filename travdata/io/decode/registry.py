@@ -11,6 +11,7 @@ from collections.abc import Callable
 from typing import Any
 
 from travdata.errors import ConfigError, UnknownMessageTypeError
+from travdata.io.decode.actions import decode_joint_state_action, decode_multi_array_action
 from travdata.io.decode.images import decode_color, decode_depth_m
 from travdata.io.decode.motion import (
     decode_odometry,
@@ -47,6 +48,11 @@ DECODERS: dict[str, dict[str, Decoder]] = {
     "joints": {"sensor_msgs/msg/JointState": decode_joint_state},
     "locomotion_state": {"travdata_msgs/msg/LocomotionState": decode_locomotion_state},
     "ground_truth": {"travdata_msgs/msg/GroundTruth": decode_ground_truth},
+    "last_action": {
+        "std_msgs/msg/Float32MultiArray": decode_multi_array_action,
+        "std_msgs/msg/Float64MultiArray": decode_multi_array_action,
+        "sensor_msgs/msg/JointState": decode_joint_state_action,
+    },
 }
 """role -> {message type in "pkg/msg/Type" spelling -> decoder}."""
 
