@@ -24,6 +24,7 @@ from pathlib import Path
 
 from travdata.errors import ConfigError, TravdataError
 from travdata.io.convert_log import ConvertOptions, LogSummary, convert_log
+from travdata.io.features import STATE
 from travdata.io.mapping import TopicMapping
 from travdata.io.open_log import LogFiles
 from travdata.io.output_dir import check_output_dir
@@ -316,6 +317,7 @@ def _write_provenance(root: Path, summaries: list[LogSummary], failed: dict[str,
         "depth": {"format": options.depth.fmt, "max_m": options.depth.max_m, "step_m": options.depth.step_m,
                   "invalid_value_m": 0.0},
         "mapping": mapping.to_dict(),
+        "state": {"feature": STATE, "layout": summaries[0].state_layout},
         "logs": [asdict(s) for s in summaries],
         "skipped_logs": failed,
     }
@@ -323,8 +325,19 @@ def _write_provenance(root: Path, summaries: list[LogSummary], failed: dict[str,
 
 
 def read_provenance(dataset_root: Path) -> dict:
-    """The travdata metadata of a converted dataset."""
+    """The travdata metadata of a converted dataset.
+
+    LeRobot's dataset tools (delete / split / merge episodes, `lerobot-edit-dataset`) rebuild meta/ from
+    LeRobot's own files and do not copy meta/travdata.json, so an edited dataset has none: that is a
+    TravdataError saying so (observation.state's layout is still in meta/info.json, in the feature's info).
+    """
     path = Path(dataset_root) / META_FILE
+    if not path.is_file() and (Path(dataset_root) / "meta" / "info.json").is_file():
+        raise TravdataError(
+            f"{path}: no travdata conversion record; LeRobot's dataset tools (delete, split, merge) do not copy "
+            "meta/travdata.json, so a dataset they wrote has none. Copy it from the dataset it was made from "
+            "(its per-log summaries then describe that dataset), or re-convert the logs"
+        )
     try:
         return json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:

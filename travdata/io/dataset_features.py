@@ -127,15 +127,73 @@ def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[st
         feats[F.GT_FRICTION] = _vec(["mu"])
         feats[F.GT_ON_POOL] = _vec(["on_pool"])
         feats[F.GT_COLLISION] = _vec(["collision"])
+    if "last_action" in plans:
+        plan = plans["last_action"]
+        n = plan.stream.values[F.LOCO_LAST_ACTION].shape[1]
+        feats[F.LOCO_LAST_ACTION] = _vec(list(plan.joint_names) or [f"action_{i}" for i in range(n)])
+    layout = state_layout(feats)
+    if layout:
+        names = [f"{source}.{name}" for source in layout for name in feats[source]["names"]]
+        feats[F.STATE] = {**_vec(names), "info": {STATE_LAYOUT_INFO: {k: list(v) for k, v in layout.items()}}}
     return feats
+
+
+STATE_SOURCES = (
+    F.VELOCITY,
+    F.IMU_ANGULAR_VELOCITY,
+    F.IMU_LINEAR_ACCELERATION,
+    F.IMU_ORIENTATION,
+    F.JOINT_POSITION,
+    F.JOINT_VELOCITY,
+    F.LOCO_LAST_ACTION,
+)
+"""The named features observation.state concatenates, in this order, each when the dataset has it: body
+velocity (3), gyro (3), accelerometer (3), IMU quaternion x, y, z, w (4), joint positions (J), joint velocities
+(J), the policy's last action (A). Pose, goal and command are left out: the pose is a position in the odometry
+frame, not proprioception, and the goal and command are what a policy is given or outputs."""
+STATE_LAYOUT_INFO = "travdata.state_layout"
+"""Key, in observation.state's feature `info` (meta/info.json), of its layout: source feature -> [start, stop).
+Kept there because LeRobot's dataset tools copy the features with the data (they drop meta/travdata.json)."""
+
+
+def state_layout(features: dict[str, dict]) -> dict[str, tuple[int, int]]:
+    """Source feature -> [start, stop) slice of observation.state, for the STATE_SOURCES in `features`, in order.
+
+    Empty when the dataset has none of them (no odometry, IMU, joints or last action): then no observation.state
+    is written.
+    """
+    layout: dict[str, tuple[int, int]] = {}
+    start = 0
+    for source in STATE_SOURCES:
+        if source in features:
+            stop = start + int(features[source]["shape"][0])
+            layout[source] = (start, stop)
+            start = stop
+    return layout
+
+
+def state_vector(frame: dict[str, np.ndarray], layout: dict[str, tuple[int, int]]) -> np.ndarray:
+    """(D,) float32 observation.state of one frame from its named features; non-finite entries become 0.
+
+    Sources may say "not provided" with NaN (an IMU part marked so, a JointState without velocities): the named
+    feature keeps the NaN, the state stores 0 there so LeRobot's normalisation stays finite (the conversion
+    summary counts such frames per source, LogSummary.state_filled_frames).
+    """
+    parts = [np.asarray(frame[source], dtype=np.float32).reshape(-1) for source in layout]
+    vector = np.concatenate(parts) if parts else np.zeros(0, dtype=np.float32)
+    return np.where(np.isfinite(vector), vector, np.float32(0.0))
 
 
 __all__ = [
     "DEPTH_FORMATS",
     "MIN_VIDEO_HEIGHT",
     "MIN_VIDEO_WIDTH",
+    "STATE_LAYOUT_INFO",
+    "STATE_SOURCES",
     "DepthStorage",
     "buffered_bytes_per_frame",
     "lerobot_features",
+    "state_layout",
+    "state_vector",
     "video_size_problems",
 ]
