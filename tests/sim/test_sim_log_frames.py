@@ -12,14 +12,19 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 from mcap.reader import make_reader
+from mcap.writer import Writer as McapWriter
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from travdata.errors import ConfigError
-from travdata.io.open_log import discover_log, open_log
+from travdata.io.convert_log import ConvertOptions
+from travdata.io.convert_many import convert_logs, read_provenance
+from travdata.io.mapping import load_mapping
+from travdata.io.open_log import discover_log, group_logs, open_log
 from travdata.sim import camera as camera_module
 from travdata.sim.record import (
     FRAME_BASE,
@@ -289,3 +294,52 @@ def test_scene_info_is_read_from_inside_the_log_without_the_sidecar(
             assert read_scene_info(out) == with_sidecar
     finally:
         moved.rename(sidecar)
+
+
+FRAME_TOPICS = ("/tf", "/tf_static", *INFO_TOPICS)
+
+
+def _copy_without(src: Path, dst: Path, drop: tuple[str, ...]) -> None:
+    """Copy an MCAP file message by message (same times and bytes), leaving out the channels on `drop`."""
+    with src.open("rb") as stream, dst.open("wb") as out:
+        reader = make_reader(stream)
+        writer = McapWriter(out)
+        writer.start(profile=reader.get_header().profile, library="test")
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.topic in drop:
+                continue
+            if channel.id not in channels:
+                if schema.id not in schemas:
+                    schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+                channels[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schemas[schema.id], channel.metadata
+                )
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
+        writer.finish()
+
+
+def _frames(dataset: Path) -> pd.DataFrame:
+    files = sorted((dataset / "data").rglob("*.parquet"))
+    return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+
+
+@pytest.mark.slow
+def test_conversion_skips_the_frame_topics_and_is_unchanged(tmp_path: Path) -> None:
+    """`convert logs` with the go1 preset gives the same dataset with or without /tf, /tf_static, CameraInfo."""
+    log = tmp_path / "run.mcap"
+    record(log, scene="sparse", demonstrator="human", seconds=2.0, seed=2)
+    bare = tmp_path / "bare.mcap"
+    _copy_without(log, bare, FRAME_TOPICS)
+    with open_log(discover_log(bare)) as reader:
+        assert not set(reader.topics()) & set(FRAME_TOPICS)
+    options = ConvertOptions(fps=5.0)
+    with_frames = convert_logs(group_logs([log]), tmp_path / "ds", load_mapping(), options, executor="inline")
+    without = convert_logs(group_logs([bare]), tmp_path / "ds_bare", load_mapping(), options, executor="inline")
+    assert not with_frames.failed and not without.failed
+    info, info_bare = (json.loads((tmp_path / d / "meta" / "info.json").read_text()) for d in ("ds", "ds_bare"))
+    assert info["features"] == info_bare["features"] and info["total_frames"] == info_bare["total_frames"] >= 10
+    pd.testing.assert_frame_equal(_frames(tmp_path / "ds"), _frames(tmp_path / "ds_bare"))
+    (summary,) = read_provenance(tmp_path / "ds")["logs"]
+    assert summary["skipped_topics"] == {}  # every frame topic decodes; unmapped, so none is read
