@@ -136,8 +136,9 @@ def test_pluggable_encoders_replace_frames_with_embeddings() -> None:
 def test_passes_gymnasiums_env_checker() -> None:
     from gymnasium.utils.env_checker import check_env
 
-    env = PlannerEnv(PlannerEnvConfig(scene="sparse", camera=CameraConfig(width=16, height=12)))
-    check_env(env, skip_render_check=True)  # raises on API violations, incl. non-deterministic resets
+    config = PlannerEnvConfig(scene="sparse", camera=CameraConfig(width=16, height=12))
+    env = PlannerEnv(config, render_mode="rgb_array")
+    check_env(env)  # raises on API violations, incl. non-deterministic resets; tests/sim/test_gym_api.py: gym.make
 
 
 def test_reset_can_set_the_goals_and_they_stay_for_later_episodes() -> None:

@@ -16,6 +16,7 @@ from travdata.errors import ConfigError
 from travdata.sim.camera import CameraConfig, ChaseViewConfig
 from travdata.sim.planner_env import RENDER_MODES, PlannerEnv, PlannerEnvConfig
 from travdata.sim.scene import Obstacle, Pool, SceneSpec
+from travdata.sim.view import TopDownMap
 
 SMALL = CameraConfig(width=16, height=12)
 SPEC = SceneSpec(
@@ -138,6 +139,15 @@ def test_topdown_map_draws_the_robot_where_it_stands() -> None:
     assert image[100, 10].max() > 100  # grass far from it
     pool_row, pool_col = int((6.0 + 2.0) / 0.1), int((1.5 + 6.0) / 0.1)
     assert tuple(image[pool_row, pool_col]) == (148, 148, 153)  # POOL_RGBA
+
+
+def test_topdown_map_draws_the_path_and_highlights_the_active_goal() -> None:
+    topdown = TopDownMap(SPEC, size_px=120)
+    image = topdown.frame(np.array([4.0, 4.0]), 0.0, np.array(SPEC.goals), 1, np.array([[-5.0, 4.5], [5.0, 4.5]]))
+    trail_row = int((6.0 - 4.5) / 0.1)
+    assert all(tuple(image[trail_row, c]) == (220, 30, 60) for c in range(15, 105, 10))  # a continuous line
+    ring = image[int((6.0 - 3.0) / 0.1), int((-2.0 + 0.5 + 6.0) / 0.1)]  # on the 0.5 m circle round goal 2
+    assert tuple(ring) == (250, 220, 40)
 
 
 def test_chase_view_shows_the_robot_in_the_middle() -> None:
