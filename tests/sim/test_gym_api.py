@@ -162,9 +162,21 @@ def test_chase_view_shows_the_robot_in_the_middle() -> None:
     assert np.array_equal(with_robot[:5], ground[:5])  # the sky above it is the same
 
 
-def test_unknown_render_mode_is_refused() -> None:
-    with pytest.raises(ConfigError, match="render_mode 'human_3d' unknown"):
-        PlannerEnv(PlannerEnvConfig(camera=SMALL), scene=SPEC, render_mode="human_3d")
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"render_mode": "human_3d"}, "render_mode 'human_3d' unknown"),
+        ({"render_mode": "rgb_array_topdown", "topdown_size_px": 8}, "top-down map size 8 px is too small"),
+    ],
+)
+def test_render_options_are_refused_when_made(options: dict, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        PlannerEnv(PlannerEnvConfig(camera=SMALL), scene=SPEC, **options)
+
+
+def test_chase_view_config_is_checked_when_built() -> None:
+    with pytest.raises(ConfigError, match="chase view needs 0 < fovy_deg < 180"):
+        ChaseViewConfig(fovy_deg=0.0)
 
 
 def test_metadata_lists_the_modes_and_the_planner_rate() -> None:

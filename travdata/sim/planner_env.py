@@ -253,7 +253,7 @@ class PlannerEnv(gym.Env):
             ChaseCamera(self.world.model, chase_view or ChaseViewConfig()) if render_mode == "rgb_array_chase" else None
         )
         self._topdown_size_px = topdown_size_px
-        self._topdown: TopDownMap | None = None
+        self._topdown = TopDownMap(self.scene, topdown_size_px) if render_mode == "rgb_array_topdown" else None
 
     def to_command_change(self, action: np.ndarray) -> np.ndarray:
         """The command change (3,) float64, physical units, that `action` (in `action_space`) asks for, clipped
@@ -386,7 +386,7 @@ class PlannerEnv(gym.Env):
         if self.render_mode == "rgb_array_chase":
             assert self._chase is not None
             return self._chase.render(world.data, world.base_position(), world.base_yaw())
-        if self._topdown is None or self._topdown.scene is not self.scene:
+        if self._topdown is None or self._topdown.scene is not self.scene:  # reset chose another goal sequence
             self._topdown = TopDownMap(self.scene, self._topdown_size_px)
         trail = np.array(self._trail)
         return self._topdown.frame(world.base_xy(), world.base_yaw(), world.goals, world.goal_index, trail)
