@@ -25,12 +25,10 @@ from travdata.io.convert_many import convert_logs
 from travdata.io.mapping import load_mapping
 from travdata.io.open_log import group_logs
 from travdata.io.sample_log import SampleLogSpec, write_sample_log
-from travdata.label import relabel as relabel_module
 from travdata.label.critic_import import import_critic
 from travdata.label.critic_spec import load_critic_spec
 from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
 from travdata.label.estimator_file import load_estimator
-from travdata.label.estimators import make_estimator
 from travdata.label.mc_dropout import plain_forward
 from travdata.label.relabel import RelabelSettings, relabel_dataset
 
@@ -128,16 +126,7 @@ def relabelled(converted, tmp_path_factory) -> dict:
     made.estimator.save(tmp / "go1.safetensors")
     loaded = load_estimator(tmp / "go1.safetensors")
     info = json.loads((converted / "meta" / "info.json").read_text())
-    # relabel_dataset does not yet hand the dataset's feature names to make_estimator (proposed change in
-    # travdata/label/relabel.py: make_estimator(..., features=dataset.meta.features)); until it does, the same
-    # names (the dataset's meta/info.json) are bound here. Harmless once relabel passes them itself.
-    mp = pytest.MonkeyPatch()
-    mp.setattr(relabel_module, "make_estimator",
-               lambda *a, **k: make_estimator(*a, **{**k, "features": info["features"]}))
-    try:
-        relabel_dataset(converted, tmp / "out", loaded, RelabelSettings(inference="closed_form"))
-    finally:
-        mp.undo()
+    relabel_dataset(converted, tmp / "out", loaded, RelabelSettings(inference="closed_form"))
     return {"model": model, "estimator": loaded.estimator, "out": tmp / "out", "info": info}
 
 

@@ -114,7 +114,9 @@ def relabel_dataset(
     check_output_dir(Path(out), inputs=[Path(src), estimator.path], overwrite=overwrite, what="--out")
     src, out = Path(src).resolve(), Path(out).absolute()
     dataset = open_local_dataset(src)
-    est = make_estimator(estimator.estimator, settings.inference, settings.passes, settings.seed)
+    # the dataset's feature table binds by-name critic inputs (joint order, components) to this dataset's columns
+    est = make_estimator(estimator.estimator, settings.inference, settings.passes, settings.seed,
+                         features=dataset.meta.features)
     shapes = {k: tuple(v["shape"]) for k, v in dataset.meta.features.items()}
     requirements = dict(est.requirements())
     for name, width in REWARD_WIDTHS.items():
