@@ -1,7 +1,8 @@
 """Simulated logs place the camera as a robot's driver stack does: /tf, /tf_static, CameraInfo, the scene inside.
 
 Each recording is read back with travdata's own reader (`open_log`) and checked against what the simulator had:
-the camera pose MuJoCo used to render each image, the ray directions the camera cast, the scene spec it built.
+the camera pose MuJoCo used to render each image, the depth it measured, the scene spec it built. The frame
+messages go through `LogWriter`, whose latched topics and metadata are checked in each of its formats.
 """
 
 from __future__ import annotations
@@ -18,12 +19,15 @@ import yaml
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability
 from rosbags.typesys import Stores, get_typestore
 
 from travdata.errors import ConfigError
 from travdata.io.convert_log import ConvertOptions
 from travdata.io.convert_many import convert_logs, read_provenance
+from travdata.io.log_writer import LogWriter
 from travdata.io.mapping import load_mapping
+from travdata.io.msgs import TF_MESSAGE_TYPE
 from travdata.io.open_log import discover_log, group_logs, open_log
 from travdata.sim import camera as camera_module
 from travdata.sim.record import (
@@ -343,3 +347,45 @@ def test_conversion_skips_the_frame_topics_and_is_unchanged(tmp_path: Path) -> N
     pd.testing.assert_frame_equal(_frames(tmp_path / "ds"), _frames(tmp_path / "ds_bare"))
     (summary,) = read_provenance(tmp_path / "ds")["logs"]
     assert summary["skipped_topics"] == {}  # every frame topic decodes; unmapped, so none is read
+
+
+WRITER_SUFFIX = {"mcap": ".mcap", "mcap-ros1": ".mcap", "rosbag2": "", "rosbag2-mcap": "", "ros1": ".bag"}
+
+
+def _latched_topics(fmt: str, path: Path) -> set[str]:
+    """Topics the log marks latched, read with each format's own library."""
+    if fmt in ("mcap", "mcap-ros1"):
+        with path.open("rb") as stream:
+            channels = make_reader(stream).get_summary().channels.values()
+        key, wanted = ("latching", "1") if fmt == "mcap-ros1" else ("offered_qos_profiles", "durability: 1")
+        return {c.topic for c in channels if wanted in c.metadata.get(key, "")}
+    with AnyReader([path]) as reader:
+        if fmt == "ros1":
+            return {c.topic for c in reader.connections if c.ext.latching == 1}
+        return {
+            c.topic
+            for c in reader.connections
+            if any(q.durability == QosDurability.TRANSIENT_LOCAL for q in c.ext.offered_qos_profiles)
+        }
+
+
+@pytest.mark.parametrize("fmt", sorted(WRITER_SUFFIX))
+def test_log_writer_writes_latched_tf_and_metadata_in_every_format(tmp_path: Path, fmt: str) -> None:
+    """The recorder's frame messages go through LogWriter, which handles them in each of its formats."""
+    path = tmp_path / f"log{WRITER_SUFFIX[fmt]}"
+    with LogWriter(path, fmt) as w:
+        vec = w.msg("geometry_msgs/msg/Vector3", x=0.1, y=0.0, z=0.2)
+        rot = w.msg("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0)
+        tf = w.msg("geometry_msgs/msg/TransformStamped", header=w.header(STAMP_OFFSET_NS, FRAME_BASE),
+                   child_frame_id=FRAME_CAMERA, transform=w.msg("geometry_msgs/msg/Transform", translation=vec,
+                                                                rotation=rot))
+        w.write("/tf_static", TF_MESSAGE_TYPE, STAMP_OFFSET_NS, w.msg(TF_MESSAGE_TYPE, transforms=[tf]), latched=True)
+        w.write("/tf", TF_MESSAGE_TYPE, STAMP_OFFSET_NS + 1, w.msg(TF_MESSAGE_TYPE, transforms=[tf]))
+        stored = w.add_metadata(SCENE_METADATA, {"scene": '{"name": "x"}'})
+    assert stored == w.supports_metadata == (fmt != "ros1")
+    assert _latched_topics(fmt, path) == {"/tf_static"}
+    with open_log(discover_log(path)) as reader:
+        assert reader.unreadable_topics() == {}
+        decoded = [m.decode() for m in reader.messages(["/tf_static", "/tf"])]
+    assert [m.transforms[0].child_frame_id for m in decoded] == [FRAME_CAMERA, FRAME_CAMERA]
+    assert decoded[0].transforms[0].transform.translation.z == 0.2
