@@ -31,6 +31,8 @@ def test_preset_is_the_default() -> None:
         ({"time_source": "wall"}, "wall"),
         ({"gap_s": -1}, "gap_s"),
         ({"roles": {"odometry": {"topics": ["odom_without_slash"]}}}, "odom_without_slash"),
+        ({"roles": {"last_action": {"topic": "/policy/action"}}}, "topic"),
+        ({"roles": {"last_action": {"max_staleness_s": 0.2}}}, "role 'last_action' is enabled but names no topics"),
     ],
 )
 def test_invalid_mapping_files_are_refused_with_the_problem(tmp_path: Path, data: dict, problem: str) -> None:
@@ -88,6 +90,12 @@ def test_one_topic_in_two_roles_names_the_file_and_both_roles(tmp_path: Path) ->
     with pytest.raises(ConfigError) as err:
         load_mapping(path=path)
     assert str(path) in str(err.value) and "/joint_states is mapped to roles imu, joints" in str(err.value)
+
+
+def test_the_last_action_cannot_share_the_joint_states_topic(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "m.yaml", {"roles": {"last_action": {"topics": ["/joint_states"]}}})
+    with pytest.raises(ConfigError, match="/joint_states is mapped to roles joints, last_action"):
+        load_mapping(path=path)
 
 
 def test_a_null_staleness_means_no_limit(tmp_path: Path) -> None:
