@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2.metadata import dump_qos_v8
+from rosbags.rosbag2.metadata import dump_qos_v8  # the YAML ros2 bag stores in an MCAP channel's metadata
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
