@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability
 from typer.testing import CliRunner
 
 from travdata.errors import ConfigError
@@ -27,9 +28,18 @@ def recorded(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
     messages: dict[str, list[tuple[int, object]]] = {}
     with AnyReader([out]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
+        latched = {c.topic for c in reader.connections if _is_latched(c)}
         for conn, log_time, raw in reader.messages():
             messages.setdefault(conn.topic, []).append((log_time, reader.deserialize(raw, conn.msgtype)))
-    return summary, {"types": types, "messages": messages}
+    return summary, {"types": types, "messages": messages, "latched": latched}
+
+
+def _is_latched(connection: object) -> bool:
+    """A ROS1 latching connection, or a ROS2 one offering transient-local durability (as tf2 static publishers)."""
+    ext = connection.ext  # type: ignore[attr-defined]
+    if hasattr(ext, "latching"):
+        return ext.latching == 1
+    return any(q.durability == QosDurability.TRANSIENT_LOCAL for q in ext.offered_qos_profiles)
 
 
 def test_topics_and_types_follow_the_contract(recorded: tuple[RecordSummary, dict]) -> None:
@@ -42,15 +52,26 @@ def test_rates_follow_the_contract(recorded: tuple[RecordSummary, dict], topic: 
     _summary, log = recorded
     count = len(log["messages"][topic])
     nominal = TOPICS[topic][1]
+    if nominal == 0:  # latched, published once
+        assert count == 1
+        return
     assert abs(count - nominal * SECONDS) <= 1 + 0.02 * nominal * SECONDS
 
 
 def _stamp_ns(msg: object) -> int:
-    stamp = msg.header.stamp  # type: ignore[attr-defined]
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+    header = msg.transforms[0].header if hasattr(msg, "transforms") else msg.header  # type: ignore[attr-defined]
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
-@pytest.mark.parametrize("topic", sorted(t for t in TOPICS if t != "/cmd_vel"))
+def test_tf_static_is_the_first_message_and_latched(recorded: tuple[RecordSummary, dict]) -> None:
+    _summary, log = recorded
+    ((log_time, msg),) = log["messages"]["/tf_static"]
+    assert log_time == _stamp_ns(msg) == STAMP_OFFSET_NS
+    assert log_time <= min(t for msgs in log["messages"].values() for t, _m in msgs)
+    assert log["latched"] == {"/tf_static"}
+
+
+@pytest.mark.parametrize("topic", sorted(t for t in TOPICS if t not in ("/cmd_vel", "/tf_static")))
 def test_log_time_is_stamp_plus_one_ms_from_the_sim_epoch(recorded: tuple[RecordSummary, dict], topic: str) -> None:
     _summary, log = recorded
     for log_time, msg in log["messages"][topic]:
@@ -72,8 +93,8 @@ def test_colour_and_depth_share_stamps_and_encodings(recorded: tuple[RecordSumma
     depth = [m for _t, m in log["messages"]["/camera/depth/image_rect_raw"]]
     assert [_stamp_ns(m) for m in colour] == [_stamp_ns(m) for m in depth]
     c, d = colour[-1], depth[-1]
-    assert (c.encoding, c.width, c.height, c.header.frame_id) == ("rgb8", 64, 48, "camera")
-    assert (d.encoding, d.step, d.header.frame_id) == ("16UC1", 128, "camera")
+    assert (c.encoding, c.width, c.height, c.header.frame_id) == ("rgb8", 64, 48, "camera_optical_frame")
+    assert (d.encoding, d.step, d.header.frame_id) == ("16UC1", 128, "camera_optical_frame")
     mm = np.frombuffer(np.asarray(d.data, np.uint8).tobytes(), "<u2").reshape(48, 64)
     assert 100 < np.median(mm[mm > 0]) < 10_000  # millimetres, not metres
     assert len(np.asarray(c.data)) == 48 * 64 * 3
@@ -82,7 +103,7 @@ def test_colour_and_depth_share_stamps_and_encodings(recorded: tuple[RecordSumma
 def test_odometry_and_joint_states_are_consistent(recorded: tuple[RecordSummary, dict]) -> None:
     summary, log = recorded
     odom = [m for _t, m in log["messages"]["/odom"]]
-    assert (odom[0].header.frame_id, odom[0].child_frame_id) == ("odom", "base")
+    assert (odom[0].header.frame_id, odom[0].child_frame_id) == ("odom", "base_link")
     xy = np.array([(m.pose.pose.position.x, m.pose.pose.position.y) for m in odom])
     np.testing.assert_allclose(xy[1:], summary.trajectory_xy, atol=1e-9)
     joints = log["messages"]["/joint_states"][-1][1]
