@@ -330,11 +330,12 @@ def view_cmd(
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ) -> None:
     """Write a top-down PNG of a scene with pools, obstacles, goals and optionally a recorded trajectory."""
+    from travdata.sim.record import read_scene_info
     from travdata.sim.scene import SceneSpec, generate_scene, load_scene_spec
     from travdata.sim.view import render_topdown, trajectory_from_log
 
     inputs = [p for p in (log, spec_file) if p is not None]
-    if log is not None:
+    if log is not None and log.with_name(log.name + ".scene.json").exists():
         inputs.append(log.with_name(log.name + ".scene.json"))
     check_output_file(out, inputs, overwrite)
     if write_spec is not None:
@@ -343,10 +344,8 @@ def view_cmd(
             raise ConfigError(f"--write-spec {write_spec} is the same file as --out; give them different names")
     trajectory = None
     if log is not None:
-        sidecar = log.with_name(log.name + ".scene.json")
-        if not sidecar.exists():
-            raise ConfigError(f"{sidecar} not found: --log needs the scene file `travdata sim record` writes beside it")
-        spec = SceneSpec.from_dict(json.loads(sidecar.read_text())["scene"], where=str(sidecar))
+        # the scene travels inside MCAP and rosbag2 logs; ROS1 bags (and older logs) keep it in <log>.scene.json
+        spec = SceneSpec.from_dict(read_scene_info(log)["scene"], where=str(log))
         trajectory = trajectory_from_log(log)
     elif spec_file is not None:
         spec = load_scene_spec(spec_file)

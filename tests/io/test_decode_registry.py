@@ -12,7 +12,9 @@ from travdata.io.decode import (
     decode_ground_truth,
     decode_imu,
     decode_joint_state,
+    decode_joint_state_action,
     decode_locomotion_state,
+    decode_multi_array_action,
     decode_odometry,
     decode_point_goal,
     decode_pose_goal,
@@ -24,6 +26,9 @@ from travdata.io.decode import (
 )
 
 EXPECTED = [
+    ("last_action", "std_msgs/msg/Float32MultiArray", decode_multi_array_action),
+    ("last_action", "std_msgs/msg/Float64MultiArray", decode_multi_array_action),
+    ("last_action", "sensor_msgs/msg/JointState", decode_joint_state_action),
     ("color", "sensor_msgs/msg/Image", decode_color),
     ("color", "sensor_msgs/msg/CompressedImage", decode_color),
     ("depth", "sensor_msgs/msg/Image", decode_depth_m),

@@ -152,6 +152,12 @@ def test_cli_records_and_views(tmp_path: Path) -> None:
     result = runner.invoke(app, ["sim", "view", "--log", str(log), "--out", str(png)])
     assert result.exit_code == 0, result.output
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # an MCAP log carries its scene inside: the view works without the sidecar, and draws the same picture
+    (tmp_path / "cli.mcap.scene.json").unlink()
+    again = tmp_path / "view2.png"
+    result = runner.invoke(app, ["sim", "view", "--log", str(log), "--out", str(again)])
+    assert result.exit_code == 0, result.output
+    assert again.read_bytes() == png.read_bytes()
 
 
 def test_recording_converts_with_the_go1_preset(tmp_path: Path) -> None:

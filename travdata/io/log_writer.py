@@ -17,11 +17,9 @@ from typing import Any
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2.metadata import dump_qos_v8  # the YAML ros2 bag stores in an MCAP channel's metadata
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from travdata.errors import ConfigError
-from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS, ROS1_STANDARD_GAPS
 from travdata.io.typestores import default_typestore
 
 LOG_FORMATS = ("mcap", "mcap-ros1", "rosbag2", "rosbag2-mcap", "ros1")
@@ -45,17 +43,9 @@ LATCHED_QOS = Qos(
 
 @cache
 def writer_typestore(ros1: bool) -> Typestore:
-    """The default typestore plus the standard types rosbags' ROS1 Noetic store lacks (tf2_msgs/TFMessage).
-
-    A separate store, so the shared `default_typestore` readers fall back to stays as it is.
-    """
-    store = default_typestore(ros1)
-    if not ros1:
-        return store
-    store = get_typestore(Stores.ROS1_NOETIC)
-    for name, text in {**CUSTOM_MSG_DEFINITIONS, **ROS1_STANDARD_GAPS}.items():
-        store.register(get_types_from_msg(text, name))
-    return store
+    """The typestore logs are written with: `default_typestore` (which includes the standard types rosbags' ROS1
+    Noetic store lacks, such as tf2_msgs/TFMessage)."""
+    return default_typestore(ros1)
 
 
 class LogWriter:

@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_
 from rosbags.typesys.store import Typestore
 
 from travdata.io.log_types import ros2_type_name
-from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS
+from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS, ROS1_STANDARD_GAPS
 
 _IDL_SEPARATOR = "=" * 80 + "\n"
 
@@ -26,7 +26,9 @@ _IDL_SEPARATOR = "=" * 80 + "\n"
 def default_typestore(ros1: bool) -> Typestore:
     """ROS1 Noetic or ROS2 Humble types plus travdata_msgs, for logs that embed no definitions and for writing."""
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
-    for name, text in CUSTOM_MSG_DEFINITIONS.items():
+    # rosbags' Noetic store lacks some standard types (tf2_msgs/TFMessage) that ROS1 logs use
+    extra = {**CUSTOM_MSG_DEFINITIONS, **(ROS1_STANDARD_GAPS if ros1 else {})}
+    for name, text in extra.items():
         store.register(get_types_from_msg(text, name))
     return store
 
