@@ -14,9 +14,7 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import shutil
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -27,7 +25,14 @@ from travdata.io.convert_log import ConvertOptions, LogSummary, convert_log
 from travdata.io.features import STATE
 from travdata.io.mapping import TopicMapping
 from travdata.io.open_log import LogFiles
-from travdata.io.output_dir import check_output_dir
+from travdata.io.output_dir import (
+    check_output_dir,
+    make_parents,
+    new_staging_dir,
+    remove_empty,
+    remove_stale_staging,
+    replace_folder,
+)
 from travdata.io.worker_pool import EXECUTORS, ParentBoundPool, check_executor, worker_queue
 
 META_FILE = "meta/travdata.json"
@@ -109,59 +114,6 @@ def log_key(log: LogFiles) -> str:
     return str((first if len(log.files) == 1 else first.parent).absolute())
 
 
-def _staging_prefix(out_dir: Path) -> str:
-    return f".{out_dir.name}.partial-"
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # exists, owned by someone else
-        return True
-    return True
-
-
-def remove_stale_staging(out_dir: Path) -> list[Path]:
-    """Remove staging folders of earlier conversions into `out_dir` whose process is dead; return them.
-
-    A conversion stages in `.<name>.partial-<pid>-<random>` beside `out_dir` and removes it itself unless it
-    was killed. A folder whose pid still runs (a concurrent conversion, or a reused pid) is left alone, and so
-    is one whose name carries no pid (written by another tool or an older travdata).
-    """
-    out_dir = Path(out_dir)
-    pattern = re.compile(re.escape(_staging_prefix(out_dir)) + r"(\d+)-[^/]+")
-    removed = []
-    if not out_dir.parent.is_dir():
-        return removed
-    for path in out_dir.parent.iterdir():
-        match = pattern.fullmatch(path.name)
-        if match and path.is_dir() and not path.is_symlink() and not _pid_alive(int(match.group(1))):
-            shutil.rmtree(path, ignore_errors=True)
-            removed.append(path)
-    return removed
-
-
-def _make_parents(folder: Path) -> list[Path]:
-    """mkdir -p `folder`; return the folders it created, deepest first (to remove them after a failure)."""
-    created = []
-    for parent in [folder, *folder.parents]:
-        if parent.exists():
-            break
-        created.append(parent)
-    folder.mkdir(parents=True, exist_ok=True)
-    return created
-
-
-def _remove_empty(folders: list[Path]) -> None:
-    for folder in folders:
-        try:
-            folder.rmdir()
-        except OSError:  # not empty any more (someone else wrote there) or already gone: keep it
-            return
-
-
 def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping, options: ConvertOptions,
                  workers: int = 1, executor: str = "process", skip_bad: bool = False,
                  progress: Callable[[int, str, int], None] | None = None, overwrite: bool = False,
@@ -181,11 +133,11 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
     out_dir = Path(out_dir)
     inputs = [f for log in logs for f in log.files]
     check_output_dir(out_dir, inputs, overwrite)
-    created = _make_parents(out_dir.parent)
+    created = make_parents(out_dir.parent)
     remove_stale_staging(out_dir)
     quiet_encoders()
     started = time.perf_counter()
-    staging = Path(tempfile.mkdtemp(prefix=f"{_staging_prefix(out_dir)}{os.getpid()}-", dir=out_dir.parent))
+    staging = new_staging_dir(out_dir)
     done = False
     try:
         results = _run_all(logs, mapping, options, staging, workers, executor, progress, ray_address)
@@ -218,22 +170,14 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
     finally:
         shutil.rmtree(staging, ignore_errors=True)
         if not done:
-            _remove_empty(created)
+            remove_empty(created)
     return ConversionResult(out_dir, summaries, failed, time.perf_counter() - started)
 
 
 def _replace(new: Path, out_dir: Path, inputs: list[Path], overwrite: bool, old_place: Path) -> None:
     """Move `new` to `out_dir`; an existing dataset there (checked again now) is moved aside, then dropped."""
     check_output_dir(out_dir, inputs, overwrite)  # the folder may have changed during the conversion
-    if not out_dir.exists():
-        new.rename(out_dir)
-        return
-    out_dir.rename(old_place)  # inside the staging folder, which the caller removes
-    try:
-        new.rename(out_dir)
-    except OSError:
-        old_place.rename(out_dir)  # put the old dataset back before reporting the failure
-        raise
+    replace_folder(new, out_dir, old_place)  # old_place is inside the staging folder, which the caller removes
 
 
 def _run_all(logs, mapping, options, staging: Path, workers: int, executor: str, progress,

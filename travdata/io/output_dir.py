@@ -7,6 +7,10 @@ so a mistyped `--out` can never delete a user's logs or an unrelated folder, eve
 
 from __future__ import annotations
 
+import os
+import re
+import shutil
+import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -119,6 +123,100 @@ def check_output_file(out: Path, inputs: Sequence[Path], overwrite: bool, what: 
         raise ConfigError(f"{what} {out} already exists; choose another {what} or pass --overwrite to replace it")
 
 
+# Staging: a writer builds its output in a hidden sibling folder and renames it into place only when complete.
+
+STAGING_MARK = ".partial-"
+"""Staging folders are named `.<out name>.partial-<pid>-<random>` beside the output."""
+
+
+def staging_prefix(out: Path) -> str:
+    """The name prefix of every staging folder for the output `out`."""
+    return f".{Path(out).name}{STAGING_MARK}"
+
+
+def new_staging_dir(out: Path) -> Path:
+    """Create and return a fresh staging folder beside `out`, named with this process's pid (see
+    `remove_stale_staging`)."""
+    out = Path(out)
+    return Path(tempfile.mkdtemp(prefix=f"{staging_prefix(out)}{os.getpid()}-", dir=out.parent))
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale_staging(out: Path) -> list[Path]:
+    """Remove staging folders of earlier writes to `out` whose process is dead; return them.
+
+    A writer stages in `.<name>.partial-<pid>-<random>` beside `out` and removes it itself unless it was
+    killed. A folder whose pid still runs (a concurrent write, or a reused pid) is left alone, and so is one
+    whose name carries no pid (written by another tool or an older travdata).
+    """
+    out = Path(out)
+    pattern = re.compile(re.escape(staging_prefix(out)) + r"(\d+)-[^/]+")
+    removed: list[Path] = []
+    if not out.parent.is_dir():
+        return removed
+    for path in out.parent.iterdir():
+        match = pattern.fullmatch(path.name)
+        if match and path.is_dir() and not path.is_symlink() and not _pid_alive(int(match.group(1))):
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
+def make_parents(folder: Path) -> list[Path]:
+    """mkdir -p `folder`; return the folders it created, deepest first (for `remove_empty` after a failure)."""
+    created = []
+    for parent in [folder, *folder.parents]:
+        if parent.exists():
+            break
+        created.append(parent)
+    folder.mkdir(parents=True, exist_ok=True)
+    return created
+
+
+def remove_empty(folders: Sequence[Path]) -> None:
+    """Remove the folders a failed write created (deepest first), stopping at the first that is not empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:  # not empty any more (someone else wrote there) or already gone: keep it
+            return
+
+
+def replace_folder(new: Path, out: Path, old_place: Path) -> None:
+    """Rename the finished folder `new` to `out`. An existing `out` (already checked to be replaceable) is moved
+    to `old_place` first and put back if the rename fails; removing `old_place` afterwards is the caller's."""
+    if not out.exists():
+        new.rename(out)
+        return
+    out.rename(old_place)
+    try:
+        new.rename(out)
+    except OSError:
+        old_place.rename(out)  # the old dataset back before reporting the failure
+        raise
+
+
 __all__ = [
-    "DATASET_MARKER", "check_output_dir", "check_output_file", "check_output_log", "is_dataset_dir", "is_rosbag2_dir",
+    "DATASET_MARKER",
+    "STAGING_MARK",
+    "check_output_dir",
+    "check_output_file",
+    "check_output_log",
+    "is_dataset_dir",
+    "is_rosbag2_dir",
+    "make_parents",
+    "new_staging_dir",
+    "remove_empty",
+    "remove_stale_staging",
+    "replace_folder",
+    "staging_prefix",
 ]

@@ -29,8 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from travdata.errors import ConfigError, FeatureSpecError, TravdataError
-from travdata.io.convert_many import remove_stale_staging
-from travdata.io.output_dir import check_output_dir
+from travdata.io.output_dir import check_output_dir, make_parents, remove_empty, remove_stale_staging, replace_folder
 from travdata.label.compose import Traversability
 from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
 from travdata.label.estimator_file import INFERENCE_MODES, MAX_SEED, LoadedEstimator, check_passes
@@ -141,7 +140,7 @@ def relabel_dataset(
     tag = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
     tmp = out.parent / f".{out.name}.partial-{tag}"
     stage = out.parent / f".{out.name}.partial-{tag}-stage"
-    created = _make_parents(out.parent)
+    created = make_parents(out.parent)
     done = False
     try:
         try:
@@ -163,7 +162,7 @@ def relabel_dataset(
             if folder.exists():
                 shutil.rmtree(folder)
         if not done:
-            _remove_empty(created)
+            remove_empty(created)
     return RelabelReport(out, len(episode), int(np.unique(episode).size), time.perf_counter() - t0, record)
 
 
@@ -285,39 +284,12 @@ def _check_finite(columns: Mapping[str, np.ndarray], episode: np.ndarray, src: P
             )
 
 
-def _make_parents(folder: Path) -> list[Path]:
-    """Create `folder` and its missing parents; return the ones created, deepest first."""
-    created = []
-    probe = folder
-    while not probe.exists():
-        created.append(probe)
-        probe = probe.parent
-    folder.mkdir(parents=True, exist_ok=True)
-    return created
-
-
-def _remove_empty(folders: list[Path]) -> None:
-    """Remove the folders a failed write created, deepest first, as long as they are empty."""
-    for folder in folders:
-        try:
-            folder.rmdir()
-        except OSError:
-            return
-
-
 def _replace(tmp: Path, out: Path, old: Path) -> None:
     """Rename the finished copy `tmp` to `out`; an existing `out` (a dataset, checked) is moved aside first and
     removed only after the rename, and put back if the rename fails."""
-    if not out.exists():
-        tmp.rename(out)
-        return
-    out.rename(old)
-    try:
-        tmp.rename(out)
-    except OSError:
-        old.rename(out)
-        raise
-    shutil.rmtree(old)
+    replace_folder(tmp, out, old)
+    if old.exists():
+        shutil.rmtree(old)
 
 
 def _record(src: Path, loaded: LoadedEstimator, est, settings: RelabelSettings, trav, values) -> dict:
