@@ -65,7 +65,7 @@ class CameraBackend(StrEnum):
 def track(
     friction: Annotated[
         list[float] | None,
-        typer.Option("--friction", help="Ground friction(s) to test; repeat the option. Default: 1.0 and 0.15."),
+        typer.Option("--friction", help="Ground friction(s) to test; repeat the option. Default: 1.0 (grass), 0.1 and 0.05 (the pools' range)."),
     ] = None,
     seconds: float = typer.Option(4.0, "--seconds", help="Seconds each command is held (the first 1 s is ignored)."),
     walk_seconds: float = typer.Option(
@@ -88,7 +88,7 @@ def track(
 
     if out is not None:
         check_output_file(out, [], overwrite, what="--out")
-    frictions = friction or [1.0, 0.15]
+    frictions = friction or [1.0, 0.1, 0.05]
     report: dict = {}
     walks: dict = {}
     # The library reports no progress within a report: one step per friction and kind of trial.
