@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDCamera, RGBDFrame
-from travdata.sim.scene import SceneSpec, scene_mjcf_parts
+from travdata.sim.scene import SceneSpec
+from travdata.sim.scene_mjcf import scene_mjcf_parts
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
