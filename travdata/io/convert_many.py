@@ -33,10 +33,11 @@ from travdata.io.output_dir import (
     remove_stale_staging,
     replace_folder,
 )
+from travdata.io.provenance import PROVENANCE_KEY, current_provenance
 from travdata.io.worker_pool import EXECUTORS, ParentBoundPool, check_executor, worker_queue
 
 META_FILE = "meta/travdata.json"
-"""Where the provenance of a converted dataset is recorded (source files, mapping, travdata version)."""
+"""Where the provenance of a converted dataset is recorded (source files, mapping, travdata.io.provenance)."""
 
 
 @dataclass
@@ -252,10 +253,10 @@ def _check_same_features(summaries: list[LogSummary]) -> None:
 
 def _write_provenance(root: Path, summaries: list[LogSummary], failed: dict[str, str], mapping: TopicMapping,
                       options: ConvertOptions) -> None:
-    from travdata import __version__
-
+    provenance = current_provenance().to_dict()
     record = {
-        "travdata_version": __version__,
+        "travdata_version": provenance["travdata_version"],
+        PROVENANCE_KEY: provenance,
         "created_unix_s": time.time(),
         "fps": options.fps,
         "depth": {"format": options.depth.fmt, "max_m": options.depth.max_m, "step_m": options.depth.step_m,

@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import subprocess
 import time
 import uuid
 from collections.abc import Mapping
@@ -30,6 +29,7 @@ import numpy as np
 
 from travdata.errors import ConfigError, FeatureSpecError, TravdataError
 from travdata.io.output_dir import check_output_dir, make_parents, remove_empty, remove_stale_staging, replace_folder
+from travdata.io.provenance import PROVENANCE_KEY, current_provenance
 from travdata.label.compose import Traversability
 from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
 from travdata.label.estimator_file import INFERENCE_MODES, MAX_SEED, LoadedEstimator, check_passes
@@ -293,14 +293,13 @@ def _replace(tmp: Path, out: Path, old: Path) -> None:
 
 
 def _record(src: Path, loaded: LoadedEstimator, est, settings: RelabelSettings, trav, values) -> dict:
-    from travdata import __version__
-
     est_settings = {"method": est.method}
     if est.method == "value":
         est_settings.update(inference=est.inference, passes=est.passes, seed=est.seed)
+    provenance = current_provenance().to_dict()
     return {
-        "travdata_version": __version__,
-        "travdata_commit": _git_commit(),
+        "travdata_version": provenance["travdata_version"],
+        PROVENANCE_KEY: provenance,
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "source_dataset": str(src),
         "estimator": {
@@ -318,21 +317,6 @@ def _record(src: Path, loaded: LoadedEstimator, est, settings: RelabelSettings, 
             "mean_weight": float(np.mean(trav.weight)) if len(trav.weight) else 0.0,
         },
     }
-
-
-def _git_commit() -> str | None:
-    here = Path(__file__).resolve().parent
-    try:
-        proc = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=True,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return proc.stdout.strip() or None
 
 
 __all__ = [

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,11 +44,11 @@ import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from travdata import __version__
 from travdata.errors import ConfigError
 from travdata.io.log_writer import LogWriter
 from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE, TF_MESSAGE_TYPE
 from travdata.io.output_dir import check_output_file, check_output_log
+from travdata.io.provenance import PROVENANCE_KEY, current_provenance
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
 from travdata.sim.demonstrators import Demonstrator, PolicyDemonstrator, make_demonstrator
@@ -140,17 +139,6 @@ class RecordSummary:
     """Base (x, y) at 50 Hz, for `travdata sim view`."""
     steps: EnvSteps | None = None
     """The planner environment's per-step outputs (reward, terms, termination)."""
-
-
-def _git_commit() -> str:
-    """The travdata checkout's commit, or "" outside a git checkout (installed package)."""
-    try:
-        result = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False, cwd=Path(__file__).parent
-        )
-    except OSError:
-        return ""
-    return result.stdout.strip() if result.returncode == 0 else ""
 
 
 def sidecar_path(out: Path) -> Path:
@@ -538,8 +526,8 @@ def record(
             "format": fmt,
             "seconds": seconds_run,
             "camera": dataclasses.asdict(camera),
-            "travdata_version": __version__,
-            "git_commit": _git_commit(),
+            "travdata_version": current_provenance().travdata_version,
+            PROVENANCE_KEY: current_provenance().to_dict(),
         }
         writer.add_metadata(SCENE_METADATA, _scene_metadata(scene_doc))
     truth = world.truth

@@ -14,12 +14,9 @@ from __future__ import annotations
 import json
 import math
 import os
-import platform
 import shutil
-import subprocess
 import time
 from dataclasses import dataclass, field
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +25,8 @@ from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.benchmark.runs import RESULT_FILE, TENSORBOARD_RUN_DIR, run_budget, write_tensorboard
 from travdata.eval.benchmark.store import StageStore, digest
 from travdata.eval.benchmark.studies import Cell, expand, study_cells
+from travdata.io.provenance import PROVENANCE_KEY, current_provenance
+from travdata.io.provenance import package_versions as installed_versions
 from travdata.io.worker_pool import check_executor
 
 RESULTS_FILE = "results.json"
@@ -95,40 +94,32 @@ class BenchmarkConfig:
             raise ConfigError(f"benchmark test {self.test!r} is not one of {SEED_TESTS}; use permutation or t")
 
 
-def _git_commit() -> str | None:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-        )
-    except OSError:
-        return None
-    return out.stdout.strip() or None
-
-
-def _version(package: str = "travdata") -> str:
-    try:
-        return version(package)
-    except PackageNotFoundError:
-        return "unknown"
-
-
 def package_versions() -> dict[str, str]:
-    """Installed version of every package of VERSIONED_PACKAGES ('unknown' where not installed), and Python's."""
-    return {**{name: _version(name) for name in VERSIONED_PACKAGES}, "python": platform.python_version()}
+    """Installed version of every package of VERSIONED_PACKAGES ('unknown' where not installed), and Python's.
+
+    results.json's `versions` block (kept for report.md and older readers; `provenance` holds the same facts in
+    the form every travdata output shares)."""
+    prov = current_provenance()
+    found = {name: version or "unknown" for name, version in installed_versions(VERSIONED_PACKAGES).items()}
+    return {**found, "travdata": prov.travdata_version, "python": prov.python}
 
 
 def machine_info() -> dict[str, Any]:
-    """Platform, processor, CPU count and load of this machine."""
+    """Platform, processor, CPU count and memory of this machine (travdata.io.provenance), and its load now."""
+    machine = current_provenance().to_dict()["machine"]
+    return {**machine, "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None}
+
+
+def provenance_fields() -> dict[str, Any]:
+    """results.json's provenance: the shared `provenance` record, and the fields read before it existed
+    (`travdata_version`, `versions`, `git_commit`, `machine`: report.md reads them)."""
+    prov = current_provenance()
     return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpus": os.cpu_count(),
-        "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        "travdata_version": prov.travdata_version,
+        "versions": package_versions(),
+        "git_commit": prov.git_commit,
+        PROVENANCE_KEY: prov.to_dict(),
+        "machine": machine_info(),
     }
 
 
@@ -223,9 +214,7 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     doc = {
         "$schema": RESULTS_SCHEMA,
         "format": RESULTS_FORMAT,
-        "travdata_version": _version(),
-        "versions": package_versions(),
-        "git_commit": _git_commit(),
+        **provenance_fields(),
         "created_unix_s": time.time(),
         "study": config.study,
         "seeds": config.seeds,
@@ -233,7 +222,6 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         "device": config.device,
         "stage_seed": config.stage_seed,
         "profile": profile.to_dict(),
-        "machine": machine_info(),
         "wall_s": time.perf_counter() - t0,
         "reseed_stages": config.reseed_stages,
         "stages": {
@@ -382,5 +370,6 @@ __all__ = [
     "finite_json",
     "machine_info",
     "package_versions",
+    "provenance_fields",
     "run_benchmark",
 ]
