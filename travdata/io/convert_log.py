@@ -16,23 +16,24 @@ import numpy as np
 
 from travdata.errors import ConfigError, CorruptLogError, FeatureSpecError, TravdataError
 from travdata.io.convert_plan import (
-    IMAGE_ROLES,
     LogPlan,
     plan_frames,
     read_samples,
+    resolve_info_topics,
     resolve_topics,
     skipped_topics,
 )
 from travdata.io.dataset_features import (
     DepthStorage,
     buffered_bytes_per_frame,
+    image_plans,
     lerobot_features,
     state_layout,
     state_vector,
     video_size_problems,
 )
 from travdata.io.decode import DecodeError, decoder_for
-from travdata.io.features import DEPTH, RGB, STATE
+from travdata.io.features import STATE
 from travdata.io.mapping import TopicMapping
 from travdata.io.open_log import LogFiles, open_log
 from travdata.io.timefmt import format_time_ns
@@ -123,6 +124,9 @@ class LogSummary:
     empty when the log has none of the sources and no observation.state is written."""
     state_filled_frames: dict[str, int] = field(default_factory=dict)
     """Source feature -> kept frames where it was not provided (NaN) and observation.state holds 0 instead."""
+    camera_info: dict[str, dict] = field(default_factory=dict)
+    """Camera feature -> its intrinsics from the log's first CameraInfo (CameraInfoSample.to_dict), for the
+    cameras whose info topic the log has; the same as in meta/info.json under the feature's info.camera_info."""
 
 
 ProgressFn = Callable[[int], None]
@@ -138,12 +142,13 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
     with open_log(log) as reader:
         topic_counts = reader.topics()
         resolved = resolve_topics(reader, mapping, topic_counts)
-        skipped = skipped_topics(reader, resolved)
-        n_first = sum(topic_counts[t].count for t, _ in resolved.values())
-        n_second = sum(topic_counts[resolved[r][0]].count for r in IMAGE_ROLES if r in resolved)
+        info_topics = resolve_info_topics(reader, mapping, resolved, topic_counts)
+        skipped = skipped_topics(reader, resolved, info_topics)
+        n_first = sum(topic_counts[t].count for t, _ in [*resolved.values(), *info_topics.values()])
+        n_second = sum(topic_counts[resolved[r][0]].count for r in mapping.image_sources() if r in resolved)
         if total_fn is not None:
             total_fn(n_first + n_second)
-        samples = read_samples(reader, resolved, mapping, on_message)
+        samples = read_samples(reader, resolved, mapping, on_message, info_topics)
         plan = plan_frames(samples, mapping, options.fps)
         if not plan.episodes:
             reasons = ", ".join(f"{k}: {v}" for k, v in plan.drop_reasons.items()) or "the topics never overlap"
@@ -184,6 +189,8 @@ def convert_log(log: LogFiles, mapping: TopicMapping, options: ConvertOptions, o
         skipped_topics=skipped,
         state_layout={k: list(v) for k, v in state_layout(features).items()},
         state_filled_frames=_state_filled_frames(plan, features),
+        camera_info={p.image.feature: p.camera_info.to_dict() for p in image_plans(samples.roles).values()
+                     if p.camera_info is not None},
     )
 
 
@@ -294,7 +301,8 @@ def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]],
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     logging.getLogger("lerobot").setLevel(logging.WARNING)
-    depth_video = options.depth.fmt == "video" and DEPTH in features
+    depth_video = options.depth.fmt == "video" and any(
+        p.image.kind == "depth" for p in image_plans(plan.roles).values())
     dataset = create_lossless_writer(
         LeRobotDataset, repo_id, fps=int(options.fps), features=features, root=out_dir,
         robot_type=options.robot_type, encoder_queue_maxsize=ENCODER_QUEUE_FRAMES,
@@ -327,15 +335,16 @@ def _write_episodes(dataset, frames: _ImageFrames, plan: LogPlan, episodes: list
                 frame[key] = plan.roles[role].frame_values[key][k].astype(np.float32)
             if layout:
                 frame[STATE] = state_vector(frame, layout)
-            if "color" in plan.roles:
-                frame[RGB] = images["color"]
-            if "depth" in plan.roles:
-                depth = images["depth"]
-                depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+            for key, image in images.items():
+                source = plan.roles[key].image
+                if source.kind == "rgb":
+                    frame[source.feature] = image
+                    continue
+                depth = np.where(np.isfinite(image), image, 0.0).astype(np.float32)
                 depth_range.add(depth)
                 if depth_video:
                     depth = np.clip(depth, 0.0, options.depth.max_m)
-                frame[DEPTH] = depth[..., None]
+                frame[source.feature] = depth[..., None]
             dataset.add_frame(frame)
         dataset.save_episode()
         dropped = getattr(getattr(dataset.writer, "_streaming_encoder", None), "_dropped_frames", None) or {}
@@ -348,7 +357,7 @@ class _ImageFrames:
 
     def __init__(self, reader, plan: LogPlan, on_message: ProgressFn | None) -> None:
         self._plan = plan
-        self._roles = [r for r in IMAGE_ROLES if r in plan.roles]
+        self._roles = list(image_plans(plan.roles))
         self._need: dict[str, dict[int, int]] = {}
         for role in self._roles:
             ordinals = np.asarray(plan.roles[role].frame_image_ordinal, dtype=np.int64)
@@ -357,7 +366,7 @@ class _ImageFrames:
             last = ordinals.size - 1 - reverse_first
             self._need[role] = dict(zip(reverse_unique.tolist(), last.tolist(), strict=True))
         topics = {plan.roles[r].topic: r for r in self._roles}
-        self._decoders = {r: decoder_for(r, plan.roles[r].msgtype) for r in self._roles}
+        self._decoders = {r: decoder_for(plan.roles[r].image.decode_role, plan.roles[r].msgtype) for r in self._roles}
         self._iter = reader.messages(list(topics)) if topics else iter(())
         self._topic_role = topics
         self._ordinal = dict.fromkeys(self._roles, -1)

@@ -20,9 +20,9 @@ import numpy as np
 from travdata.errors import CorruptLogError, MissingTopicError, TravdataError, UnknownMessageTypeError
 from travdata.io import features as F
 from travdata.io.clock import ClockChoice, RoleTimes, choose_clocks
-from travdata.io.decode import DecodeError, decoder_for, stamp_ns
+from travdata.io.decode import CameraInfoSample, DecodeError, camera_info_decoder, decoder_for, stamp_ns
 from travdata.io.log_types import LogReader, TopicInfo
-from travdata.io.mapping import INTERPOLATION, TopicMapping
+from travdata.io.mapping import ImageSource, TopicMapping
 from travdata.io.resample import (
     INF_NS,
     NS,
@@ -38,15 +38,22 @@ from travdata.io.resample import (
 from travdata.io.timefmt import format_time_ns
 
 IMAGE_ROLES = ("color", "depth")
+"""The two image roles; cameras of the mapping's `cameras` block are image sources too (RolePlan.image)."""
 
 
 @dataclass
 class RolePlan:
-    """One role's resolved topic, sorted samples, and per-frame sampling result."""
+    """One role's (or camera's) resolved topic, sorted samples, and per-frame sampling result."""
 
     role: str
+    """The role, or `cameras.<name>` for a camera of the mapping's cameras block."""
     topic: str
     msgtype: str
+    image: ImageSource | None = None
+    """Set for image sources (the color and depth roles, cameras): kind and feature."""
+    camera_info: CameraInfoSample | None = None
+    """The camera's first CameraInfo in this log, when its info topic is mapped and present."""
+    info_topic: str | None = None
     stream: Stream | None = None
     original_index: np.ndarray | None = None
     """For image roles: the message ordinal (on its topic) of each sorted sample."""
@@ -113,7 +120,7 @@ def resolve_topics(reader: LogReader, mapping: TopicMapping,
     unreadable = reader.unreadable_topics()
     where = ", ".join(str(p) for p in reader.paths)
     resolved: dict[str, tuple[str, str]] = {}
-    for role, rm in mapping.active_roles().items():
+    for role, rm in mapping.active_sources().items():
         present = [t for t in rm.topics if t in topics]
         topic = next((t for t in present if t not in unreadable), None)
         if topic is None and present:
@@ -132,16 +139,50 @@ def resolve_topics(reader: LogReader, mapping: TopicMapping,
             continue
         msgtype = topics[topic].msgtype
         try:
-            decoder_for(role, msgtype)
+            decoder_for(_decode_role(mapping, role), msgtype)
         except UnknownMessageTypeError as exc:
             raise UnknownMessageTypeError(f"{where}: topic {topic}: {exc}") from exc
         resolved[role] = (topic, msgtype)
     return resolved
 
 
-def skipped_topics(reader: LogReader, resolved: dict[str, tuple[str, str]]) -> dict[str, str]:
+def _decode_role(mapping: TopicMapping, key: str) -> str:
+    image = mapping.image_sources().get(key)
+    return key if image is None else image.decode_role
+
+
+def resolve_info_topics(reader: LogReader, mapping: TopicMapping, resolved: dict[str, tuple[str, str]],
+                        topics: dict[str, TopicInfo] | None = None) -> dict[str, tuple[str, str]]:
+    """Camera key -> (CameraInfo topic, msgtype) for each resolved camera whose info topic the log has.
+
+    An info topic missing from the log is no error (the camera gets no intrinsics); one of another type, or
+    one the reader cannot decode, raises UnknownMessageTypeError naming file and topic.
+    """
+    topics = reader.topics() if topics is None else topics
+    unreadable = reader.unreadable_topics()
+    where = ", ".join(str(p) for p in reader.paths)
+    out: dict[str, tuple[str, str]] = {}
+    for key, image in mapping.image_sources().items():
+        if key not in resolved or image.info is None or image.info not in topics:
+            continue
+        if image.info in unreadable:
+            raise UnknownMessageTypeError(
+                f"{where}: topic {image.info} (the CameraInfo of {image.feature}) cannot be decoded: "
+                f"{unreadable[image.info]}. Fix the definition when recording, or remove info from the mapping."
+            )
+        msgtype = topics[image.info].msgtype
+        try:
+            camera_info_decoder(msgtype)
+        except UnknownMessageTypeError as exc:
+            raise UnknownMessageTypeError(f"{where}: topic {image.info}: {exc}") from exc
+        out[key] = (image.info, msgtype)
+    return out
+
+
+def skipped_topics(reader: LogReader, resolved: dict[str, tuple[str, str]],
+                   info_topics: dict[str, tuple[str, str]] | None = None) -> dict[str, str]:
     """Topic -> why it cannot be decoded, for every such topic no role uses (they are never read)."""
-    used = {topic for topic, _t in resolved.values()}
+    used = {topic for topic, _t in resolved.values()} | {t for t, _m in (info_topics or {}).values()}
     return {t: why for t, why in sorted(reader.unreadable_topics().items()) if t not in used}
 
 
@@ -212,31 +253,78 @@ def _action_values(sample: Any, plan: RolePlan, size: int | None, where: str) ->
     return {F.LOCO_LAST_ACTION: values}
 
 
+def _check_camera_info(plan: RolePlan, info: CameraInfoSample, where: str) -> None:
+    """Keep the first CameraInfo of a camera; a later one with other calibration is a CorruptLogError."""
+    first = plan.camera_info
+    if first is None:
+        plan.camera_info = info
+        return
+    if info.calibration() != first.calibration():
+        names = ("width", "height", "distortion_model", "K", "D", "P")
+        changed = [n for n, a, b in zip(names, first.calibration(), info.calibration(), strict=True) if a != b]
+        raise CorruptLogError(
+            f"{where}: the camera's calibration changed within the log ({', '.join(changed)} differ from the "
+            "first CameraInfo on this topic); one dataset feature has one calibration, so split the log there "
+            "or remove info from the mapping"
+        )
+
+
+def _check_info_size(plan: RolePlan, where: str) -> None:
+    """A CameraInfo must describe images of the size the camera's topic carries."""
+    info = plan.camera_info
+    if info is None or plan.image_shape is None:
+        return
+    h, w = plan.image_shape[:2]
+    if (info.width, info.height) != (w, h):
+        raise CorruptLogError(
+            f"{where}: topic {plan.info_topic} at {format_time_ns(info.stamp_ns)}: CameraInfo is "
+            f"{info.width}x{info.height} but the images on {plan.topic} are {w}x{h}; map the CameraInfo of "
+            "these images (for rectified images, the rectified camera's info)"
+        )
+
+
 def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mapping: TopicMapping,
-                 on_message: Callable[[int], None] | None = None) -> Samples:
-    """Pass 1: decode every non-image message and the stamps of image messages, then choose each role's clock.
+                 on_message: Callable[[int], None] | None = None,
+                 info_topics: dict[str, tuple[str, str]] | None = None) -> Samples:
+    """Pass 1: decode every non-image message, the stamps of image messages and the cameras' CameraInfo, then
+    choose each role's clock.
 
     Returns role plans with sorted streams on the chosen clocks (travdata.io.clock), all message times on
     those clocks (for silence detection), the message count and the clock choice. A mapped topic that holds no
-    message is an error for a required role and leaves an optional role out.
+    message is an error for a required role and leaves an optional role out. `info_topics` (from
+    resolve_info_topics) gives each camera's CameraInfo topic: the first message is kept (RolePlan.camera_info),
+    a change of calibration within the log or a size other than the images' is a CorruptLogError.
     """
+    images = mapping.image_sources()
+    info_topics = info_topics or {}
     topic_role = {topic: role for role, (topic, _t) in resolved.items()}
-    decoders = {role: decoder_for(role, msgtype) for role, (_topic, msgtype) in resolved.items()}
+    info_role = {topic: key for key, (topic, _t) in info_topics.items()}
+    decoders = {role: decoder_for(_decode_role(mapping, role), msgtype)
+                for role, (_topic, msgtype) in resolved.items()}
     log_times: dict[str, list[int]] = {r: [] for r in resolved}
     header_times: dict[str, list[int]] = {r: [] for r in resolved}
     has_header: dict[str, bool] = dict.fromkeys(resolved, True)
     values: dict[str, dict[str, list[np.ndarray]]] = {r: {} for r in resolved}
-    plans = {role: RolePlan(role, topic, msgtype) for role, (topic, msgtype) in resolved.items()}
+    plans = {role: RolePlan(role, topic, msgtype, image=images.get(role),
+                            info_topic=info_topics.get(role, (None,))[0])
+             for role, (topic, msgtype) in resolved.items()}
     count = 0
-    for msg in reader.messages(list(topic_role)):
-        role = topic_role[msg.topic]
+    for msg in reader.messages([*topic_role, *info_role]):
         count += 1
         if on_message is not None and count % 256 == 0:
             on_message(256)
         where = f"{msg.source}: topic {msg.topic} at {format_time_ns(msg.log_time_ns)}"
+        if msg.topic in info_role:
+            try:
+                info = camera_info_decoder(info_topics[info_role[msg.topic]][1])(msg.decode())
+            except DecodeError as exc:
+                raise CorruptLogError(f"{where}: {exc}") from exc
+            _check_camera_info(plans[info_role[msg.topic]], info, where)
+            continue
+        role = topic_role[msg.topic]
         obj = msg.decode()
         try:
-            if role in IMAGE_ROLES:
+            if plans[role].image is not None:
                 if plans[role].image_shape is None:
                     image = decoders[role](obj)
                     plans[role].image_shape = tuple(image.shape)
@@ -251,7 +339,7 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
             has_header[role] = False
         else:
             header_times[role].append(stamp)
-        if role in IMAGE_ROLES:
+        if plans[role].image is not None:
             continue
         if role == "joints":
             if not plans[role].joint_names:
@@ -272,7 +360,9 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
             f"({', '.join(topic_role)}); is it empty?"
         )
     where = ", ".join(str(p) for p in reader.paths)
-    active = mapping.active_roles()
+    active = mapping.active_sources()
+    for plan in plans.values():
+        _check_info_size(plan, where)
     for role in [r for r in resolved if not log_times[r]]:  # listed in the log's index, but never published
         if active[role].required:
             raise MissingTopicError(
@@ -295,7 +385,7 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
 
 def _grid_window(plans: dict[str, RolePlan], mapping: TopicMapping, fps: float) -> FrameGrid:
     """The grid over the span every role covers: from the latest first sample to the earliest end."""
-    active = mapping.active_roles()
+    active = mapping.active_sources()
     starts, ends, lasts = [], [], []
     for role, plan in plans.items():
         t = plan.stream.times_ns
@@ -304,7 +394,7 @@ def _grid_window(plans: dict[str, RolePlan], mapping: TopicMapping, fps: float) 
         starts.append(int(t[0]))
         lasts.append(int(t[-1]))
         limit = active[role].max_staleness_s
-        if INTERPOLATION[role] == "hold":
+        if mapping.interpolation(role) == "hold":
             ends.append(INF_NS if limit is None else int(t[-1]) + int(limit * NS))
         else:
             ends.append(int(t[-1]))
@@ -315,10 +405,10 @@ def _grid_window(plans: dict[str, RolePlan], mapping: TopicMapping, fps: float) 
     return FrameGrid(max(starts), end, fps)
 
 
-def _sample_role(plan: RolePlan, grid: np.ndarray) -> np.ndarray:
-    """Sample one role at the frame times `grid`; fills the plan's per-frame arrays, returns staleness (ns)."""
+def _sample_role(plan: RolePlan, grid: np.ndarray, mode: str) -> np.ndarray:
+    """Sample one role at the frame times `grid` by `mode` (nearest, hold, linear); fills the plan's per-frame
+    arrays, returns staleness (ns)."""
     stream = plan.stream
-    mode = INTERPOLATION[plan.role]
     if mode == "nearest":
         idx, stale = sample_nearest(stream.times_ns, grid)
         plan.frame_image_ordinal = plan.original_index[np.clip(idx, 0, None)] if idx.size else idx
@@ -358,7 +448,7 @@ def plan_frames(samples: Samples, mapping: TopicMapping, fps: float) -> LogPlan:
     silences, become episodes ("episode shorter than N frames" for runs below min_episode_frames).
     """
     plans = samples.roles
-    active = mapping.active_roles()
+    active = mapping.active_sources()
     window = _grid_window(plans, mapping, fps)
     index, in_gaps = active_frames(window, samples.all_times_ns, int(mapping.gap_s * NS))
     grid = window.times(index)
@@ -366,7 +456,7 @@ def plan_frames(samples: Samples, mapping: TopicMapping, fps: float) -> LogPlan:
     drop_code = np.zeros(grid.size, dtype=np.int16)  # 0: kept so far, else 1 + index into reasons
     for role in (r for r in active if r in plans):
         plan = plans[role]
-        stale = _sample_role(plan, grid)
+        stale = _sample_role(plan, grid, mapping.interpolation(role))
         plan.staleness_ns = stale
         limit = active[role].max_staleness_s
         bad = stale >= INF_NS if limit is None else stale > int(limit * NS)
@@ -392,5 +482,5 @@ def plan_frames(samples: Samples, mapping: TopicMapping, fps: float) -> LogPlan:
                    samples.clocks)
 
 
-__all__ = ["IMAGE_ROLES", "LogPlan", "RolePlan", "Samples", "plan_frames", "read_samples", "resolve_topics",
-           "skipped_topics"]
+__all__ = ["IMAGE_ROLES", "LogPlan", "RolePlan", "Samples", "plan_frames", "read_samples", "resolve_info_topics",
+           "resolve_topics", "skipped_topics"]

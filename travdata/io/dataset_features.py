@@ -50,16 +50,45 @@ MIN_VIDEO_HEIGHT = 16
 def video_size_problems(plans: dict[str, RolePlan], features: dict[str, dict]) -> list[str]:
     """One line per image role whose frames are too small for its video codec (checked before encoding)."""
     problems = []
-    for role, key in (("color", F.RGB), ("depth", F.DEPTH)):
-        if role not in plans or features.get(key, {}).get("dtype") != "video":
+    for plan in image_plans(plans).values():
+        if features.get(plan.image.feature, {}).get("dtype") != "video":
             continue
-        h, w = plans[role].image_shape[:2]
+        h, w = plan.image_shape[:2]
         if w < MIN_VIDEO_WIDTH or h < MIN_VIDEO_HEIGHT:
             problems.append(
-                f"topic {plans[role].topic}: {w}x{h} images are too small for LeRobot's video codecs (at least "
+                f"topic {plan.topic}: {w}x{h} images are too small for LeRobot's video codecs (at least "
                 f"{MIN_VIDEO_WIDTH}x{MIN_VIDEO_HEIGHT})"
             )
     return problems
+
+
+def image_plans(plans: dict[str, RolePlan]) -> dict[str, RolePlan]:
+    """The plans of image sources (the color and depth roles, then the mapping's cameras), in plan order."""
+    return {key: plan for key, plan in plans.items() if plan.image is not None}
+
+
+CAMERA_INFO = "camera_info"
+"""Key, in a camera feature's `info` (meta/info.json), of its intrinsics from the log's sensor_msgs/CameraInfo:
+{frame_id, width, height, distortion_model, K (9, row-major), D, P (12, row-major)}. Kept there because
+LeRobot's dataset tools copy features' info when they rebuild meta/ (meta/travdata.json is dropped)."""
+
+
+def _image_feature(plan: RolePlan, depth: DepthStorage) -> dict:
+    """One camera's feature: colour video, or depth as the depth storage says; with its intrinsics when known."""
+    h, w = plan.image_shape[:2]
+    names = ["height", "width", "channels"]
+    info: dict = {}
+    if plan.image.kind == "rgb":
+        feature = {"dtype": "video", "shape": (h, w, 3), "names": names}
+    else:
+        # float32: LeRobot's own lossless depth image, float32 metres as a raw TIFF per frame embedded in the
+        # parquet. Unlike a float32 array feature it streams to disk frame by frame, and its statistics have
+        # the (1, 1, 1) shape LeRobot requires of every observation.images.* feature.
+        feature = {"dtype": "video" if depth.fmt == "video" else "image", "shape": (h, w, 1), "names": names}
+        info["is_depth_map"] = True
+    if plan.camera_info is not None:
+        info[CAMERA_INFO] = plan.camera_info.to_dict()
+    return {**feature, "info": info} if info else feature
 
 
 def _vec(names: list[str]) -> dict:
@@ -87,21 +116,8 @@ def buffered_bytes_per_frame(features: dict[str, dict]) -> int:
 
 def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[str, dict]:
     """Feature dict for LeRobotDataset.create, covering every role present in `plans`."""
-    feats: dict[str, dict] = {}
-    if "color" in plans:
-        h, w = plans["color"].image_shape[:2]
-        feats[F.RGB] = {"dtype": "video", "shape": (h, w, 3), "names": ["height", "width", "channels"]}
-    if "depth" in plans:
-        h, w = plans["depth"].image_shape[:2]
-        if depth.fmt == "video":
-            feats[F.DEPTH] = {"dtype": "video", "shape": (h, w, 1), "names": ["height", "width", "channels"],
-                              "info": {"is_depth_map": True}}
-        else:
-            # LeRobot's own lossless depth image: float32 metres as a raw TIFF per frame, embedded in the
-            # parquet. Unlike a float32 array feature it streams to disk frame by frame, and its statistics
-            # have the (1, 1, 1) shape LeRobot requires of every observation.images.* feature.
-            feats[F.DEPTH] = {"dtype": "image", "shape": (h, w, 1), "names": ["height", "width", "channels"],
-                              "info": {"is_depth_map": True}}
+    feats: dict[str, dict] = {plan.image.feature: _image_feature(plan, depth)
+                              for plan in image_plans(plans).values()}
     if "odometry" in plans:
         feats[F.VELOCITY] = _vec(["vx", "vy", "yaw_rate"])
         feats[F.POSE] = _vec(["x", "y", "yaw"])
@@ -185,6 +201,7 @@ def state_vector(frame: dict[str, np.ndarray], layout: dict[str, tuple[int, int]
 
 
 __all__ = [
+    "CAMERA_INFO",
     "DEPTH_FORMATS",
     "MIN_VIDEO_HEIGHT",
     "MIN_VIDEO_WIDTH",
@@ -192,6 +209,7 @@ __all__ = [
     "STATE_SOURCES",
     "DepthStorage",
     "buffered_bytes_per_frame",
+    "image_plans",
     "lerobot_features",
     "state_layout",
     "state_vector",

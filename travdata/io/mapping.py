@@ -8,6 +8,7 @@ can loosen them for a robot that publishes slowly.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -55,6 +56,16 @@ ROLE_FEATURES = {
 """Dataset features each role produces."""
 
 
+IMAGE_ROLE_KINDS = {"color": "rgb", "depth": "depth"}
+"""The two image roles, the cameras every preset has: role -> camera kind (their features are F.RGB, F.DEPTH)."""
+CAMERA_KINDS = ("rgb", "depth")
+"""rgb: a colour camera (uint8 video); depth: a depth camera (metres, stored as --depth-format says)."""
+CAMERA_NAME = re.compile(r"^[a-z0-9_]+$")
+"""A camera's name: its feature is observation.images.<name>."""
+CAMERA_PREFIX = "cameras."
+"""Cameras of the `cameras` block appear in plans and summaries as `cameras.<name>` (roles keep their names)."""
+
+
 @dataclass(frozen=True)
 class RoleMapping:
     """Where one role's data comes from and how stale it may get."""
@@ -63,6 +74,43 @@ class RoleMapping:
     required: bool = False
     max_staleness_s: float | None = 0.1
     enabled: bool = True
+    info: str | None = None
+    """Image roles only: the camera's sensor_msgs/CameraInfo topic; its intrinsics go into the feature's
+    metadata when the log has it (a log without it converts, without intrinsics)."""
+
+
+@dataclass(frozen=True)
+class CameraMapping:
+    """One camera of the `cameras` block: an image source beside the color and depth roles."""
+
+    kind: str
+    """One of CAMERA_KINDS."""
+    source: RoleMapping
+    """Its topics, required, max_staleness_s, enabled and info, as for a role."""
+
+
+@dataclass(frozen=True)
+class ImageSource:
+    """One active camera as the planner and writer see it, from an image role or the `cameras` block."""
+
+    key: str
+    """The role ('color', 'depth') or 'cameras.<name>': how plans, clocks and drop reasons name it."""
+    kind: str
+    """rgb or depth."""
+    feature: str
+    """Its dataset feature: F.RGB, F.DEPTH or observation.images.<name>."""
+    info: str | None
+    """Its CameraInfo topic, if mapped."""
+
+    @property
+    def decode_role(self) -> str:
+        """The decoder table this camera's images use (travdata.io.decode.registry)."""
+        return "color" if self.kind == "rgb" else "depth"
+
+
+def camera_feature(name: str) -> str:
+    """The feature a camera named `name` writes."""
+    return f"observation.images.{name}"
 
 
 @dataclass(frozen=True)
@@ -71,6 +119,8 @@ class TopicMapping:
 
     name: str
     roles: dict[str, RoleMapping] = field(default_factory=dict)
+    cameras: dict[str, CameraMapping] = field(default_factory=dict)
+    """Cameras beyond the color and depth roles: name -> camera; feature observation.images.<name>."""
     time_source: str = "header"
     """'header' (message stamps; log time for messages without a header) or 'log'."""
     gap_s: float = 1.0
@@ -78,13 +128,33 @@ class TopicMapping:
     min_episode_frames: int = 2
 
     def __post_init__(self) -> None:
-        problems = mapping_problems(self.roles, self.time_source, self.gap_s, self.min_episode_frames)
+        problems = mapping_problems(self.roles, self.time_source, self.gap_s, self.min_episode_frames,
+                                    self.cameras)
         if problems:
             raise ConfigError(f"mapping {self.name}: {'; '.join(problems)}")
 
     def active_roles(self) -> dict[str, RoleMapping]:
         """Enabled roles in ROLES order."""
         return {r: self.roles[r] for r in ROLES if r in self.roles and self.roles[r].enabled}
+
+    def active_sources(self) -> dict[str, RoleMapping]:
+        """Enabled roles (ROLES order), then enabled cameras as `cameras.<name>` (mapping order)."""
+        cams = {CAMERA_PREFIX + n: c.source for n, c in self.cameras.items() if c.source.enabled}
+        return {**self.active_roles(), **cams}
+
+    def image_sources(self) -> dict[str, ImageSource]:
+        """Every enabled camera, the color and depth roles first: key -> ImageSource."""
+        out = {r: ImageSource(r, IMAGE_ROLE_KINDS[r], ROLE_FEATURES[r][0], m.info)
+               for r, m in self.active_roles().items() if r in IMAGE_ROLE_KINDS}
+        for name, cam in self.cameras.items():
+            if cam.source.enabled:
+                key = CAMERA_PREFIX + name
+                out[key] = ImageSource(key, cam.kind, camera_feature(name), cam.source.info)
+        return out
+
+    def interpolation(self, key: str) -> str:
+        """How the role or camera `key` is resampled (cameras: nearest frame)."""
+        return "nearest" if key.startswith(CAMERA_PREFIX) else INTERPOLATION[key]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/YAML-ready form, recorded in the dataset's metadata."""
@@ -95,8 +165,16 @@ class TopicMapping:
             "min_episode_frames": self.min_episode_frames,
             "roles": {
                 r: {"topics": list(m.topics), "required": m.required, "max_staleness_s": m.max_staleness_s,
-                    "enabled": m.enabled, "interpolation": INTERPOLATION[r]}
+                    "enabled": m.enabled, "interpolation": INTERPOLATION[r],
+                    **({"info": m.info} if r in IMAGE_ROLE_KINDS else {})}
                 for r, m in self.roles.items()
+            },
+            "cameras": {
+                n: {"kind": c.kind, "feature": camera_feature(n), "topics": list(c.source.topics),
+                    "info": c.source.info, "required": c.source.required,
+                    "max_staleness_s": c.source.max_staleness_s, "enabled": c.source.enabled,
+                    "interpolation": "nearest"}
+                for n, c in self.cameras.items()
             },
         }
 
@@ -106,7 +184,7 @@ def _positive_seconds(value: object) -> bool:
 
 
 def mapping_problems(roles: Mapping[str, RoleMapping], time_source: str, gap_s: float,
-                     min_episode_frames: int) -> list[str]:
+                     min_episode_frames: int, cameras: Mapping[str, CameraMapping] | None = None) -> list[str]:
     """Every reason these settings cannot be a mapping (empty when they can), each saying what to change.
 
     Checked in code as well as by the schema, because JSON Schema cannot reject NaN and mappings are also
@@ -123,16 +201,22 @@ def mapping_problems(roles: Mapping[str, RoleMapping], time_source: str, gap_s: 
     if unknown:
         problems.append(f"unknown roles {unknown}; known: {', '.join(ROLES)}")
     owners: dict[str, list[str]] = {}
-    for role, m in roles.items():
+    sources = [(f"role {r!r}", r, m) for r, m in roles.items()]
+    sources += [(f"camera {n!r}", f"camera {n}", c.source) for n, c in (cameras or {}).items()]
+    for label, owner, m in sources:
         limit = m.max_staleness_s
         if limit is not None and not _positive_seconds(limit):
-            problems.append(f"role {role!r}: max_staleness_s must be a finite number of seconds > 0 or null "
+            problems.append(f"{label}: max_staleness_s must be a finite number of seconds > 0 or null "
                             f"(no limit), not {limit!r}")
         if m.enabled and not m.topics:
-            problems.append(f"role {role!r} is enabled but names no topics")
+            problems.append(f"{label} is enabled but names no topics")
+        if m.info is not None and owner in ROLES and owner not in IMAGE_ROLE_KINDS:
+            problems.append(f"{label}: info (a CameraInfo topic) belongs to cameras and the color and depth "
+                            "roles only")
         if m.enabled:
-            for topic in dict.fromkeys(m.topics):
-                owners.setdefault(topic, []).append(role)
+            for topic in dict.fromkeys((*m.topics, *((m.info,) if m.info else ()))):
+                owners.setdefault(topic, []).append(owner)
+    problems += _camera_problems(roles, cameras or {})
     for topic, owning in owners.items():
         if len(owning) > 1:
             problems.append(f"topic {topic} is mapped to roles {', '.join(owning)}; a topic feeds one role, so "
@@ -140,12 +224,31 @@ def mapping_problems(roles: Mapping[str, RoleMapping], time_source: str, gap_s: 
     return problems
 
 
+def _camera_problems(roles: Mapping[str, RoleMapping], cameras: Mapping[str, CameraMapping]) -> list[str]:
+    """Names, kinds and feature collisions of the `cameras` block."""
+    problems = []
+    taken = {ROLE_FEATURES[r][0]: f"the {r} role" for r, m in roles.items() if r in IMAGE_ROLE_KINDS and m.enabled}
+    for name, cam in cameras.items():
+        if not isinstance(name, str) or not CAMERA_NAME.match(name):
+            problems.append(f"camera name {name!r} must be lower-case letters, digits and _ (it names the "
+                            "feature observation.images.<name>)")
+            continue
+        if cam.kind not in CAMERA_KINDS:
+            problems.append(f"camera {name!r}: kind must be one of {', '.join(CAMERA_KINDS)}, not {cam.kind!r}")
+        feature = camera_feature(name)
+        if cam.source.enabled and feature in taken:
+            problems.append(f"camera {name!r} would write {feature}, which {taken[feature]} writes; rename the "
+                            "camera, or disable that role (enabled: false)")
+    return problems
+
+
 GO1 = TopicMapping(
     name="go1",
     roles={
-        "color": RoleMapping(("/camera/color/image_raw", "/camera/color/image_raw/compressed"), True, 0.1),
+        "color": RoleMapping(("/camera/color/image_raw", "/camera/color/image_raw/compressed"), True, 0.1,
+                             info="/camera/color/camera_info"),
         "depth": RoleMapping(("/camera/depth/image_rect_raw", "/camera/depth/image_rect_raw/compressedDepth"),
-                             True, 0.1),
+                             True, 0.1, info="/camera/depth/camera_info"),
         "odometry": RoleMapping(("/odom",), True, 0.1),
         "command": RoleMapping(("/cmd_vel",), True, 1.0),
         "goal": RoleMapping(("/goal_pose",), False, None),
@@ -155,7 +258,8 @@ GO1 = TopicMapping(
         "ground_truth": RoleMapping(("/ground_truth",), False, 0.1),
     },
 )
-"""A Unitree Go1 with a RealSense, as the paper's robot publishes; simulated runs use the same topics."""
+"""A Unitree Go1 with a RealSense, as the paper's robot publishes; simulated runs use the same topics. The
+cameras' CameraInfo topics are read when a log has them (intrinsics in the features' metadata)."""
 
 PRESETS = {"go1": GO1}
 
@@ -182,16 +286,27 @@ def load_mapping(preset: str | None = None, path: Path | None = None) -> TopicMa
             required=override.get("required", current.required),
             max_staleness_s=override.get("max_staleness_s", current.max_staleness_s),
             enabled=override.get("enabled", current.enabled),
+            info=override.get("info", current.info),
         )
+    cameras = dict(base.cameras)
+    for name, cam in (data.get("cameras") or {}).items():
+        cameras[name] = CameraMapping(cam["kind"], RoleMapping(
+            topics=tuple(cam["topics"]),
+            required=cam.get("required", False),
+            max_staleness_s=cam.get("max_staleness_s", 0.1),
+            enabled=cam.get("enabled", True),
+            info=cam.get("info"),
+        ))
     time_source = data.get("time_source", base.time_source)
     gap_s = data.get("gap_s", base.gap_s)
     min_episode_frames = data.get("min_episode_frames", base.min_episode_frames)
-    problems = mapping_problems(roles, time_source, gap_s, min_episode_frames)
+    problems = mapping_problems(roles, time_source, gap_s, min_episode_frames, cameras)
     if problems:
         raise ConfigError(f"{where}: {'; '.join(problems)}")
     return TopicMapping(
         name=f"{base.name}+{Path(path).name}",
         roles=roles,
+        cameras=cameras,
         time_source=time_source,
         gap_s=float(gap_s),
         min_episode_frames=int(min_episode_frames),
@@ -199,14 +314,21 @@ def load_mapping(preset: str | None = None, path: Path | None = None) -> TopicMa
 
 
 __all__ = [
+    "CAMERA_KINDS",
+    "CAMERA_NAME",
+    "CAMERA_PREFIX",
     "GO1",
+    "IMAGE_ROLE_KINDS",
     "INTERPOLATION",
     "PRESETS",
     "ROLES",
     "ROLE_FEATURES",
     "TIME_SOURCES",
+    "CameraMapping",
+    "ImageSource",
     "RoleMapping",
     "TopicMapping",
+    "camera_feature",
     "load_mapping",
     "mapping_problems",
 ]

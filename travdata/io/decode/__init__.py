@@ -9,6 +9,7 @@ file, topic and time to the message.
 """
 
 from travdata.io.decode.actions import decode_joint_state_action, decode_multi_array_action
+from travdata.io.decode.camera_info import CameraInfoSample, decode_camera_info
 from travdata.io.decode.compressed_depth import (
     decode_compressed_depth_m,
     encode_compressed_depth,
@@ -38,9 +39,11 @@ from travdata.io.decode.records import (
     TwistSample,
 )
 from travdata.io.decode.registry import (
+    CAMERA_INFO_TYPE,
     DECODERS,
     ROLES,
     Decoder,
+    camera_info_decoder,
     decoder_for,
     msgtype_of,
     normalize_msgtype,
@@ -56,12 +59,14 @@ from travdata.io.decode.sensors import (
 from travdata.io.decode.stamps import stamp_ns
 
 __all__ = [
+    "CAMERA_INFO_TYPE",
     "COLOR_ENCODINGS",
     "DECODERS",
     "DEPTH_ENCODINGS",
     "RAW_ENCODINGS",
     "ROLES",
     "ActionSample",
+    "CameraInfoSample",
     "DecodeError",
     "Decoder",
     "GoalSample",
@@ -71,6 +76,8 @@ __all__ = [
     "LocomotionStateSample",
     "OdometrySample",
     "TwistSample",
+    "camera_info_decoder",
+    "decode_camera_info",
     "decode_color",
     "decode_compressed_depth_m",
     "decode_depth_m",

@@ -12,6 +12,7 @@ from typing import Any
 
 from travdata.errors import ConfigError, UnknownMessageTypeError
 from travdata.io.decode.actions import decode_joint_state_action, decode_multi_array_action
+from travdata.io.decode.camera_info import decode_camera_info
 from travdata.io.decode.images import decode_color, decode_depth_m
 from travdata.io.decode.motion import (
     decode_odometry,
@@ -58,6 +59,21 @@ DECODERS: dict[str, dict[str, Decoder]] = {
 
 ROLES: tuple[str, ...] = tuple(DECODERS)
 """Every role a topic mapping may assign."""
+
+
+CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
+"""The message type of a camera's `info` topic (not a role: it feeds the metadata of a camera's feature)."""
+
+
+def camera_info_decoder(msgtype: str) -> Decoder:
+    """The CameraInfo decoder for a camera's info topic of type `msgtype` (either spelling);
+    UnknownMessageTypeError naming the type when it is not sensor_msgs/CameraInfo."""
+    if normalize_msgtype(msgtype) != CAMERA_INFO_TYPE:
+        raise UnknownMessageTypeError(
+            f"a camera's info topic must carry {CAMERA_INFO_TYPE}, not {msgtype!r}; map the camera's "
+            "sensor_msgs/CameraInfo topic as its info, or leave info out"
+        )
+    return decode_camera_info
 
 
 def normalize_msgtype(msgtype: str) -> str:
@@ -108,9 +124,11 @@ def decoder_for(role: str, msgtype: str) -> Decoder:
 
 
 __all__ = [
+    "CAMERA_INFO_TYPE",
     "DECODERS",
     "ROLES",
     "Decoder",
+    "camera_info_decoder",
     "decoder_for",
     "msgtype_of",
     "normalize_msgtype",
