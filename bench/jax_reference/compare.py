@@ -51,6 +51,8 @@ def main() -> None:
         print(f"## {threads} thread(s), cores {agents.cores_for(threads)}: GEMM {gemm['gflops']:.0f} GFLOP/s "
               f"({gemm['gflops_cpu']:.0f} per CPU-s)", flush=True)  # fmt: skip
         xla = {"XLA_FLAGS": ONE_THREAD_XLA} if threads == 1 else {}
+        # compiled programs persist across the fresh worker processes (RLPD's UTD-20 program takes minutes)
+        xla["JAX_COMPILATION_CACHE_DIR"] = str(Path(args.venv) / "compile-cache")
         for name in names:
             runs: dict[str, list[dict]] = {"travdata": [], "jax": []}
             for _ in range(args.rounds):

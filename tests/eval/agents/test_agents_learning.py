@@ -2,8 +2,9 @@
 
 Thresholds were measured on this code: a random policy scores about -1200 to -1600 on Pendulum, the
 hand-written expert about -130; vanilla SAC (64x64, lr 1e-3) reaches about -90 to -130 after 3000 steps,
-RLPD without offline data (UTD 2) about -85 after 2000, RLPD with expert data about -85 after 1250 steps
-while SAC is still near -1600 there.
+RLPD without offline data (UTD 2) about -85 after 2000, RLPD with expert data -85 and -125 after 1500 steps
+(seeds 0 and 1; at 1250 it is still on the steep part of its curve, -130 to -570 over seeds 0-4) while SAC
+is still far from solving it there.
 """
 
 from __future__ import annotations
@@ -65,8 +66,8 @@ def test_rlpd_with_expert_data_learns_faster_than_sac() -> None:
     rlpd_curves, sac_curves = [], []
     for seed in (0, 1):
         offline = expert_buffer(episodes=5, seed=100 + seed)
-        rlpd_curves.append(train_pendulum(rlpd(utd_ratio=2, **SMALL, seed=seed), 1250, 0, offline, seed))
-        sac_curves.append(train_pendulum(sac(**SMALL, seed=seed), 1250, 500, None, seed))
+        rlpd_curves.append(train_pendulum(rlpd(utd_ratio=2, **SMALL, seed=seed), 1500, 0, offline, seed))
+        sac_curves.append(train_pendulum(sac(**SMALL, seed=seed), 1500, 500, None, seed))
     rlpd_auc, sac_auc = np.mean(rlpd_curves), np.mean(sac_curves)
     assert rlpd_auc > sac_auc + 300, (rlpd_curves, sac_curves)
     assert np.mean([c[-1] for c in rlpd_curves]) > -300, rlpd_curves
