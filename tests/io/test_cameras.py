@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from convert_helpers import convert, frame_times_s, load
 
-from travdata.errors import ConfigError, CorruptLogError
+from travdata.errors import ConfigError, CorruptLogError, UnknownMessageTypeError
 from travdata.io import features as F
 from travdata.io.dataset_features import CAMERA_INFO
 from travdata.io.decode import DecodeError, decode_camera_info
@@ -122,6 +122,22 @@ def test_a_third_camera_is_its_own_feature_with_its_intrinsics(tmp_path: Path, k
             np.testing.assert_allclose(image, front_value(nearest[i]) / 100.0, atol=0.003)
 
 
+def test_intrinsics_survive_merging_logs_and_lerobots_edit_tools(tmp_path: Path) -> None:
+    from lerobot.datasets.dataset_tools import delete_episodes
+
+    logs = []
+    for name in ("a", "b"):
+        folder = tmp_path / name
+        write_sample_log(folder / "robot.mcap", "mcap", SPEC)
+        logs.append(_write_extra(folder / "extra.mcap", kind="rgb").parent)
+    out = tmp_path / "ds"
+    convert(logs, out, load_mapping(path=_front_mapping(tmp_path, "rgb")))
+    front = "observation.images.front"
+    assert _features(out)[front]["info"][CAMERA_INFO]["K"] == list(K)
+    delete_episodes(load(out), [0], output_dir=tmp_path / "deleted", repo_id="local/deleted")
+    assert _features(tmp_path / "deleted")[front]["info"][CAMERA_INFO] == _features(out)[front]["info"][CAMERA_INFO]
+
+
 def test_a_missing_optional_camera_leaves_its_feature_out(tmp_path: Path) -> None:
     log = _log(tmp_path, kind=None, info_topic=None)
     out = tmp_path / "ds"
@@ -187,6 +203,18 @@ def test_a_camera_info_of_another_size_is_one_line(tmp_path: Path) -> None:
     assert "\n" not in text
     assert "topic /camera/depth/camera_info at " in text and "64x16" in text and "32x16" in text
     assert "/camera/depth/image_rect_raw" in text
+    assert not out.exists()
+
+
+def test_an_info_topic_of_another_type_is_one_line(tmp_path: Path) -> None:
+    log = _log(tmp_path, kind="rgb", info_topic=None)
+    path = tmp_path / "mapping.yaml"
+    path.write_text(f"roles:\n  color: {{info: {FRONT}}}\n")
+    out = tmp_path / "ds"
+    with pytest.raises(UnknownMessageTypeError) as info:
+        convert([log], out, load_mapping(path=path))
+    text = str(info.value)
+    assert "\n" not in text and f"topic {FRONT}: a camera's info topic must carry sensor_msgs/msg/CameraInfo" in text
     assert not out.exists()
 
 

@@ -6,7 +6,10 @@ import pytest
 
 from travdata.errors import ConfigError, UnknownMessageTypeError
 from travdata.io.decode import (
+    CAMERA_INFO_TYPE,
     ROLES,
+    camera_info_decoder,
+    decode_camera_info,
     decode_color,
     decode_depth_m,
     decode_ground_truth,
@@ -74,6 +77,17 @@ def test_type_of_other_role_is_unknown() -> None:
 def test_unknown_role_raises_config_error() -> None:
     with pytest.raises(ConfigError, match=r"unknown topic role 'lidar'; known roles: color, depth"):
         decoder_for("lidar", "sensor_msgs/msg/PointCloud2")
+
+
+@pytest.mark.parametrize("name", [CAMERA_INFO_TYPE, "sensor_msgs/CameraInfo"])
+def test_camera_info_decoder_takes_both_spellings(name: str) -> None:
+    assert camera_info_decoder(name) is decode_camera_info
+
+
+def test_camera_info_is_no_role_and_another_type_is_refused() -> None:
+    assert "camera_info" not in ROLES
+    with pytest.raises(UnknownMessageTypeError, match=r"must carry sensor_msgs/msg/CameraInfo, not 'sensor_msgs/Im"):
+        camera_info_decoder("sensor_msgs/Image")
 
 
 @pytest.mark.parametrize(
