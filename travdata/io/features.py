@@ -7,7 +7,9 @@ names in one module stops stringly-typed feature keys drifting apart across the 
 from __future__ import annotations
 
 RGB = "observation.images.rgb"
-"""Colour video, uint8 (H, W, 3)."""
+"""Colour video, uint8 (H, W, 3). The mapping's `cameras` block adds cameras as `observation.images.<name>`
+(mapping.camera_feature); a camera's intrinsics, when its log has CameraInfo, are in its feature's
+`info.camera_info` (dataset_features.CAMERA_INFO)."""
 DEPTH = "observation.images.depth"
 """Depth in metres (LeRobot depth video by default, float32 array as an option), shape (H, W) or (H, W, 1)."""
 VELOCITY = "observation.velocity"

@@ -2,7 +2,8 @@
 
 A mapping is a preset (`go1`) optionally overridden by a YAML file validated against
 schemas/topic_mapping.schema.json. Resampling modes and staleness limits are part of the mapping so a user
-can loosen them for a robot that publishes slowly.
+can loosen them for a robot that publishes slowly. Cameras are the color and depth roles plus any number in
+the `cameras` block (name -> kind, topics, CameraInfo topic), each written as its own image feature.
 """
 
 from __future__ import annotations
