@@ -34,8 +34,10 @@ from travdata.io.output_dir import (
     replace_folder,
 )
 from travdata.io.provenance import PROVENANCE_KEY, current_provenance
-from travdata.io.worker_pool import EXECUTORS, ParentBoundPool, check_executor, worker_queue
+from travdata.io.worker_pool import EXECUTORS, check_executor, run_jobs
 
+PROGRESS_PERIOD_S = 0.1
+"""Longest a worker holds back the count of messages it has read before reporting it."""
 META_FILE = "meta/travdata.json"
 """Where the provenance of a converted dataset is recorded (source files, mapping, travdata.io.provenance)."""
 
@@ -72,28 +74,39 @@ def quiet_encoders() -> None:
 
 
 class _Progress:
-    """Callbacks a worker uses to report progress (to a queue in another process, or directly)."""
+    """Callbacks a worker uses to report progress (to a queue in another process, or directly).
+
+    Advances are summed and sent at most every PROGRESS_PERIOD_S (and by `flush`): one put per message would be
+    one pipe write per message on the pool, and one queue-actor call per message on Ray.
+    """
 
     def __init__(self, index: int, queue) -> None:
         self.index, self.queue = index, queue
+        self.unsent, self.sent_s = 0, time.monotonic()
 
     def total(self, n: int) -> None:
         self.queue.put((self.index, "total", n))
 
     def advance(self, n: int) -> None:
-        self.queue.put((self.index, "advance", n))
+        self.unsent += n
+        if time.monotonic() - self.sent_s >= PROGRESS_PERIOD_S:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.unsent:
+            self.queue.put((self.index, "advance", self.unsent))
+        self.unsent, self.sent_s = 0, time.monotonic()
 
 
 def _convert_one(index: int, log: LogFiles, mapping: TopicMapping, options: ConvertOptions, part_dir: str,
                  queue) -> tuple[int, LogSummary | None, TravdataError | None]:
     """Worker entry point: convert one log, return (index, summary, error)."""
     quiet_encoders()
-    progress = _Progress(index, queue) if queue is not None else None
+    progress = _Progress(index, queue)
     try:
-        summary = convert_log(
-            log, mapping, options, Path(part_dir), f"local/part{index}",
-            on_message=progress.advance if progress else None, total_fn=progress.total if progress else None,
-        )
+        summary = convert_log(log, mapping, options, Path(part_dir), f"local/part{index}",
+                              on_message=progress.advance, total_fn=progress.total)
+        progress.flush()
         return index, summary, None
     except TravdataError as exc:
         shutil.rmtree(part_dir, ignore_errors=True)
@@ -101,12 +114,6 @@ def _convert_one(index: int, log: LogFiles, mapping: TopicMapping, options: Conv
         said = exc.__cause__ is None or str(exc.__cause__) in str(exc)
         cause = "" if said else f" ({type(exc.__cause__).__name__}: {exc.__cause__})"
         return index, None, type(exc)(f"{exc}{cause}")
-
-
-def _convert_in_pool(index: int, log: LogFiles, mapping: TopicMapping, options: ConvertOptions,
-                     part_dir: str) -> tuple[int, LogSummary | None, TravdataError | None]:
-    """Pool worker entry point: `_convert_one` reporting progress on the pool's queue."""
-    return _convert_one(index, log, mapping, options, part_dir, worker_queue())
 
 
 def log_key(log: LogFiles) -> str:
@@ -121,12 +128,13 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
                  ray_address: str | None = None) -> ConversionResult:
     """Convert `logs` into one LeRobot dataset at `out_dir`.
 
-    `progress(log_index, kind, n)` receives ('total', n) and ('advance', n) events per log. Raises the first
-    log's error unless `skip_bad`, in which case bad logs are listed in the result (keyed by `log_key`) and the
-    good ones merged. Before any work, refuses (ConfigError) an unknown executor, `workers` < 1, and an
-    `out_dir` that `check_output_dir` refuses: one that is, holds or lies inside a log, or that exists and is
-    not a dataset (or exists at all without `overwrite`). An existing dataset is replaced only once the new
-    one is complete. On failure nothing is left behind: no staging folder and no parent folder it created.
+    `progress(log_index, kind, n)` receives ('total', n), ('advance', n) and, once the log is converted,
+    ('done', 0) events per log. Raises the first log's error unless `skip_bad`, in which case bad logs are
+    listed in the result (keyed by `log_key`) and the good ones merged. Before any work, refuses (ConfigError)
+    an unknown executor, `workers` < 1, and an `out_dir` that `check_output_dir` refuses: one that is, holds
+    or lies inside a log, or that exists and is not a dataset (or exists at all without `overwrite`). An
+    existing dataset is replaced only once the new one is complete. On failure nothing is left behind: no
+    staging folder and no parent folder it created.
     """
     check_executor(executor, workers)
     if not logs:
@@ -184,59 +192,22 @@ def _replace(new: Path, out_dir: Path, inputs: list[Path], overwrite: bool, old_
 def _run_all(logs, mapping, options, staging: Path, workers: int, executor: str, progress,
              ray_address: str | None) -> list[tuple[int, LogSummary | None, TravdataError | None]]:
     jobs = [(i, log, mapping, options, str(staging / f"part{i}")) for i, log in enumerate(logs)]
-    if executor == "ray":
-        return _run_ray(jobs, workers, progress, ray_address)
-    if executor == "inline" or workers <= 1 or len(jobs) == 1:
-        queue = _DirectQueue(progress)
-        return [_convert_one(*job, queue) for job in jobs]
-    with ParentBoundPool(min(workers, len(jobs))) as pool:
-        futures = [pool.submit(_convert_in_pool, *job) for job in jobs]
-        pending = set(futures)
-        while pending:
-            _forward(pool.drain(), progress)
-            pending = {f for f in pending if not f.done()}
-            time.sleep(0.05)
-        _forward(pool.drain(), progress)
-        return [f.result() for f in futures]
+    if executor != "ray" and (workers <= 1 or len(jobs) == 1):
+        executor = "inline"  # one worker process would only add its start-up time
+    results = []
 
-
-def _run_ray(jobs, workers: int, progress, ray_address: str | None):
-    try:
-        import ray
-    except ImportError as exc:
-        raise ConfigError("--executor ray needs Ray: pip install 'travdata[ray]'") from exc
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(address=ray_address, num_cpus=None if ray_address else max(workers, 1),
-                 include_dashboard=False, log_to_driver=False)
-    try:
-        remote = ray.remote(num_cpus=1)(_convert_one)
-        refs = [remote.remote(*job, None) for job in jobs]
-        results = []
-        for ref in refs:
-            result = ray.get(ref)
-            if progress is not None:
-                progress(result[0], "done", 0)
-            results.append(result)
-        return results
-    finally:
-        if started_here:
-            ray.shutdown()
-
-
-class _DirectQueue:
-    def __init__(self, progress) -> None:
-        self.progress = progress
-
-    def put(self, item: tuple[int, str, int]) -> None:
-        if self.progress is not None:
-            self.progress(*item)
-
-
-def _forward(items: list[tuple[int, str, int]], progress) -> None:
-    if progress is not None:
-        for item in items:
+    def on_progress(*item) -> None:
+        if progress is not None:
             progress(*item)
+
+    def on_done(_index: int, result: tuple[int, LogSummary | None, TravdataError | None]) -> None:
+        results.append(result)
+        on_progress(result[0], "done", 0)
+
+    failures = run_jobs(_convert_one, jobs, executor, workers, on_progress, on_done, ray_address)
+    if failures:  # a worker that crashed, not a bad log (those come back as results)
+        raise next(iter(failures.values()))
+    return results
 
 
 def _check_same_features(summaries: list[LogSummary]) -> None:

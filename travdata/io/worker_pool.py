@@ -1,6 +1,8 @@
-"""Local worker processes that die with their parent, and the executor options both parallel commands share.
+"""The one executor of travdata's parallel commands: inline, a pool of workers that die with their parent, or Ray.
 
-`convert logs --workers N` and `benchmark` run their jobs in a process pool. If the parent is killed
+`convert logs` and `benchmark` hand `run_jobs` a top-level function and its jobs; each job runs as
+`fn(*job, queue)`, reports progress with `queue.put(item)` (the parent calls `on_progress(*item)`) and its result
+goes to `on_done(index, result)` as it finishes. By default the jobs run in a process pool. If the parent is killed
 (SIGKILL, the kernel's OOM killer) it cannot shut the pool down, and an idle worker waits forever on a queue
 whose other end it holds itself. So every worker of a `ParentBoundPool`, right after it starts, asks the
 kernel to SIGKILL it when its parent dies (Linux `prctl(PR_SET_PDEATHSIG)`), and also runs a watchdog thread
@@ -23,8 +25,8 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
 from travdata.errors import ConfigError
@@ -37,6 +39,8 @@ PR_SET_PDEATHSIG = 1
 """prctl option (linux/prctl.h): the signal this process gets when its parent dies."""
 WATCHDOG_PERIOD_S = 0.5
 """How often a worker's watchdog thread checks that its parent is still alive."""
+POLL_S = 0.1
+"""How often `run_jobs` forwards the progress that pool or Ray workers sent while no job finished."""
 
 _queue: Any = None
 """In a pool worker: the queue to the parent (set by the pool's initializer)."""
@@ -134,4 +138,105 @@ class ParentBoundPool:
         self._queue.close()
 
 
-__all__ = ["EXECUTORS", "ParentBoundPool", "check_executor", "die_with_parent", "worker_queue"]
+class _Forward:
+    """The progress queue of inline jobs: each item goes to `on_progress` at once."""
+
+    def __init__(self, on_progress: Callable[..., None]) -> None:
+        self.on_progress = on_progress
+
+    def put(self, item: tuple) -> None:
+        self.on_progress(*item)
+
+
+def _call_with_queue(fn: Callable[..., Any], job: tuple) -> Any:
+    """Pool worker entry point: `fn(*job, queue)` with the queue back to the parent."""
+    return fn(*job, worker_queue())
+
+
+def run_jobs(
+    fn: Callable[..., Any],
+    jobs: Sequence[tuple],
+    executor: str,
+    workers: int,
+    on_progress: Callable[..., None],
+    on_done: Callable[[int, Any], None],
+    ray_address: str | None = None,
+) -> dict[int, Exception]:
+    """Run `fn(*job, queue)` for every job with `executor`; return the failures, {job index: exception}.
+
+    `fn` must be a top-level function (pool and Ray workers import it by name); inside it `queue.put(item)`
+    sends a small picklable progress item, on which the parent calls `on_progress(*item)` (keep them few: on
+    Ray each put is a call to a queue actor). `on_done(index, result)` is called in the parent as each job
+    finishes, in the order they finish. process and ray run every job to its end and return each failure (an
+    exception `fn` or `on_done` raised) by job index, in order; inline runs the jobs one after another in this
+    process and lets the first failure propagate as it is (for debugging). Refuses (ConfigError) an unknown
+    executor, `workers` < 1 and, for ray, a missing Ray, before running anything.
+    """
+    check_executor(executor, workers)
+    if executor == "inline":
+        queue = _Forward(on_progress)
+        for index, job in enumerate(jobs):
+            on_done(index, fn(*job, queue))
+        return {}
+    if not jobs:
+        return {}
+    if executor == "process":
+        return _run_pool(fn, jobs, min(workers, len(jobs)), on_progress, on_done)
+    return _run_ray(fn, jobs, workers, on_progress, on_done, ray_address)
+
+
+def _run_pool(fn, jobs, workers: int, on_progress, on_done) -> dict[int, Exception]:
+    failures: dict[int, Exception] = {}
+    with ParentBoundPool(workers) as pool:
+        pending = {pool.submit(_call_with_queue, fn, job): index for index, job in enumerate(jobs)}
+        while pending:
+            done, _ = wait(list(pending), timeout=POLL_S, return_when=FIRST_COMPLETED)
+            for item in pool.drain():
+                on_progress(*item)
+            for future in done:
+                index = pending.pop(future)
+                try:
+                    on_done(index, future.result())
+                except Exception as exc:  # returned by job index; the caller words the error
+                    failures[index] = exc
+        for item in pool.drain():
+            on_progress(*item)
+    return dict(sorted(failures.items()))
+
+
+def _run_ray(fn, jobs, workers: int, on_progress, on_done, ray_address: str | None) -> dict[int, Exception]:
+    try:
+        import ray  # an optional extra, imported only when asked for
+        from ray.util.queue import Queue
+    except ImportError as exc:
+        raise ConfigError("--executor ray needs Ray: pip install 'travdata[ray]'") from exc
+    started = not ray.is_initialized()
+    if started:
+        if ray_address:
+            ray.init(address=ray_address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    try:
+        queue = Queue()
+        remote = ray.remote(num_cpus=1)(fn)
+        pending = {remote.remote(*job, queue): index for index, job in enumerate(jobs)}
+        failures: dict[int, Exception] = {}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
+            while not queue.empty():
+                on_progress(*queue.get())
+            for ref in done:
+                index = pending.pop(ref)
+                try:
+                    on_done(index, ray.get(ref))
+                except Exception as exc:  # Ray re-raises the worker's error (as a subclass of its type)
+                    failures[index] = exc
+        while not queue.empty():
+            on_progress(*queue.get())
+        return dict(sorted(failures.items()))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+__all__ = ["EXECUTORS", "ParentBoundPool", "check_executor", "die_with_parent", "run_jobs", "worker_queue"]
