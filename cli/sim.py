@@ -355,3 +355,69 @@ def view_cmd(
     if write_spec is not None:
         write_spec.write_text(json.dumps(spec.to_dict(), indent=1) + "\n")
     typer.echo(f"wrote {out}" + (f" and {write_spec}" if write_spec else ""))
+
+
+# --- UNCERTAINTY: the paper's sigma under a large disturbance ---------------------------------------------
+
+
+@app.command("disturbance")
+def disturbance_cmd(
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="PNG to write (sigma over time, both runs); the JSON goes beside it.")
+    ] = Path("sigma.png"),
+    estimator: str = typer.Option("builtin", "--estimator", help="A value estimator file, or builtin."),
+    push_speed: float = typer.Option(1.5, "--push-speed", help="Planar velocity kick of the push, m/s (0: none)."),
+    push_direction: float = typer.Option(
+        90.0, "--push-direction", help="Push direction in the body frame, degrees (0 forward, 90 to the left)."
+    ),
+    friction_drop: float | None = typer.Option(
+        None, "--friction-drop", help="Also (or instead) drop the ground friction to this value at the disturbance."
+    ),
+    friction_drop_s: float = typer.Option(1.0, "--friction-drop-seconds", help="How long the friction drop lasts."),
+    friction: float = typer.Option(0.8, "--friction", help="Ground friction otherwise (grass-like)."),
+    vx: float = typer.Option(0.5, "--vx", help="Forward command held throughout, m/s."),
+    seconds: float = typer.Option(10.0, "--seconds", help="Simulated seconds of each run."),
+    at: float = typer.Option(5.0, "--at", help="Time of the disturbance, s."),
+    window: float = typer.Option(2.0, "--window", help="Seconds after the disturbance in which the peak is read."),
+    rate_hz: float = typer.Option(50.0, "--rate-hz", help="Rate sigma is read at (50: every control step; 5: the planner's)."),
+    inference: str | None = typer.Option(None, "--inference", help="MC-dropout mode (default: the file's)."),
+    passes: int | None = typer.Option(None, "--passes", help="Dropout passes n (default: the file's)."),
+    seed: int = typer.Option(0, "--seed", help="Seeds the start heading, gait phase and dropout masks."),
+    overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+) -> None:
+    """Push the walking robot hard once and plot sigma beside nominal walking (the paper's Sec. VI figure)."""
+    from travdata.cli.line_progress import phase
+
+    from travdata.eval.uncertainty import DisturbanceConfig, disturbance_experiment, json_path
+    from travdata.label.estimator_file import BUILTIN, resolve_estimator_path
+
+    if out.suffix.lower() != ".png":
+        raise ConfigError(f"--out {out} must name a .png file (the JSON is written beside it, as .json)")
+    config = DisturbanceConfig(
+        seconds=seconds, disturb_at_s=at, push_speed_m_s=push_speed, push_direction_deg=push_direction,
+        friction_drop=friction_drop, friction_drop_s=friction_drop_s, friction=friction, command=(vx, 0.0, 0.0),
+        window_s=window, rate_hz=rate_hz, inference=inference, passes=passes, seed=seed,
+    )
+    source = resolve_estimator_path(estimator)
+    inputs = [] if estimator == BUILTIN or estimator.startswith(f"{BUILTIN}:") else [source]
+    check_output_file(out, inputs, overwrite)
+    check_output_file(json_path(out), inputs, overwrite, what="JSON file")
+    with phase(progress_console(as_json), f"nominal and disturbed runs of {seconds:g} s"):
+        result = disturbance_experiment(config, estimator, out)
+    summary = {
+        "png": out, "json": json_path(out), "rise_ratio": result.rise_ratio,
+        "nominal_rise_ratio": result.nominal_rise_ratio, "mean_ratio": result.mean_ratio,
+        "nominal_mean_ratio": result.nominal_mean_ratio, "disturbed_fell_at_s": result.disturbed.fell_at_s,
+        "nominal_fell_at_s": result.nominal.fell_at_s,
+    }
+    if as_json:
+        print_json(summary)
+        return
+    fell = result.disturbed.fell_at_s
+    typer.echo(
+        f"wrote {out} and {json_path(out)}: sigma peak in the {window:g} s after the disturbance / mean before = "
+        f"{result.rise_ratio:.2f} (nominal run {result.nominal_rise_ratio:.2f}); window mean / mean before = "
+        f"{result.mean_ratio:.2f} (nominal {result.nominal_mean_ratio:.2f})"
+        + (f"; the disturbed robot fell at {fell:.2f} s" if fell is not None else "")
+    )
