@@ -134,7 +134,15 @@ def fit_cmd(
         ..., "--out", "-o", help="Estimator file to write (.safetensors); missing parent folders are created."
     ),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out and --report if they exist."),
-    critic: str = typer.Option("builtin", help="Critic V^c to start from: 'builtin' (the simulator's) or a file."),
+    critic: str = typer.Option(
+        "builtin", help="Critic V^c to start from: 'builtin' (the simulator's), 'fit' (fit a small one now) or a file."
+    ),
+    input_spec: str | None = typer.Option(
+        None,
+        "--input-spec",
+        help="The --critic file's input spec: a YAML/JSON file (schemas/critic_input_spec.schema.json) or a preset "
+        "name (legged_gym-go1), built from the simulator's columns; recorded in the estimator file.",
+    ),
     method: Method = typer.Option(Method.VALUE, help="value (the paper), sysid or tracking (the baselines)."),
     episodes: int = typer.Option(72, help="Rollout episodes per data set (flat, terrain); 72 reached held-out R^2 0.84 (V_flat) and 0.58 (V_terrain) in about 7 min on one core, 24 gave 0.37 and 0.50."),
     episode_s: float = typer.Option(8.0, help="Simulated seconds per episode."),
@@ -145,13 +153,21 @@ def fit_cmd(
     report: Path | None = typer.Option(None, help="Also write the fit report (R^2, sigma growth) as JSON here."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
-    """Algorithm 1: fit V_flat on flat-ground returns and V_terrain from V^c + dropout on complex terrain."""
+    """Algorithm 1: fit V_flat on flat-ground returns and V_terrain from V^c + dropout on complex terrain.
+
+    A critic trained elsewhere (e.g. a legged_gym Go1 checkpoint) needs its input spec: --critic FILE
+    --input-spec legged_gym-go1. V_terrain is then that critic fine-tuned on simulated returns, and V_flat and the
+    gains are fitted for it. The simulator has no policy action: locomotion.last_action is approximated by its
+    controller's last joint targets in legged_gym's units, (targets - default pose) / 0.25.
+    """
     from travdata.cli.line_progress import phase
 
     from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
     from travdata.io.output_dir import check_output_file
 
     inputs = [] if critic in ("builtin", "fit") else [Path(critic)]
+    if input_spec is not None and Path(input_spec).is_file():
+        inputs.append(Path(input_spec))
     check_output_file(out, inputs=inputs, overwrite=overwrite, what="--out")
     if report is not None:
         check_output_file(report, inputs=[*inputs, out], overwrite=overwrite, what="--report")
@@ -159,6 +175,7 @@ def fit_cmd(
     cfg = EstimatorFitConfig(
         method=method,
         critic=critic,
+        input_spec=input_spec,
         episodes=episodes,
         episode_s=episode_s,
         dropout=dropout,

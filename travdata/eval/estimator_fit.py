@@ -15,6 +15,11 @@ a Monte-Carlo return of 3.2), which would leak into both networks' targets.
 b is set so that w1 = a - b sigma reaches 0 at `sigma_zero_factor` times the 95th percentile of sigma on
 held-out training-like frames. This module lives in eval because it drives the simulator; the fitting itself
 (`travdata.label.fit`) only knows arrays.
+
+A critic trained elsewhere (`critic` a file, `input_spec` its input spec, e.g. the legged_gym-go1 preset) reads
+its inputs built by that spec from the simulator's feature columns (`sim_columns`), so V_terrain is fine-tuned,
+and V_flat and b are fitted, on the simulator's reward scale, as for the builtin critic. The file keeps the spec
+unbound, so relabelling binds it to each dataset's own joint names.
 """
 
 from __future__ import annotations
@@ -26,15 +31,22 @@ import numpy as np
 
 from travdata.errors import ConfigError, EstimatorError
 from travdata.io import features as F
+from travdata.io.critic_obs import CriticInputSpec, previous_frame
 from travdata.label.compose import Gains, TrackSpec
+from travdata.label.critic_spec import CriticSpecFile, bind_to_features, load_critic_spec
 from travdata.label.estimator_file import EstimatorFile
 from travdata.label.estimators import sysid_signal
 from travdata.label.fit import TrainConfig, fine_tune_v_terrain, fit_v_flat, r2_score, split_episodes
 from travdata.label.sysid import fit_sysid
+from travdata.sim import robot as R
 from travdata.sim.scene import POOL_FRICTION_RANGE
 
 CONTROL_HZ = 50.0
 """Rate of the rollouts' steps (the controller's)."""
+LEGGED_GYM_ACTION_SCALE = 0.25
+"""legged_gym's control.action_scale: joint target = 0.25 * action + default pose (rad)."""
+SIM_FEATURES = "the simulator's feature columns"
+"""How errors name the columns a foreign critic's input spec is bound to."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +57,9 @@ class EstimatorFitConfig:
     """value (the paper's), sysid or tracking (the baselines)."""
     critic: str = "builtin"
     """'builtin' (the simulator's shipped V^c), 'fit' (fit a small V^c now), or a critic file."""
+    input_spec: str | None = None
+    """The critic file's input spec (a YAML/JSON file or a preset name, `travdata.label.critic_spec`), built from
+    the simulator's columns (`sim_columns`); None: the builtin 47-value layout."""
     episodes: int = 24
     """Episodes in each rollout set (terrain; flat has `flat_episodes_factor` times as many; each unseen set a
     third)."""
@@ -84,6 +99,13 @@ class EstimatorFitConfig:
             raise ConfigError(f"method must be value, sysid or tracking, got {self.method!r}")
         if self.episodes < 3:
             raise ConfigError(f"need at least 3 episodes per rollout set (a held-out split), got {self.episodes}")
+        if self.input_spec is not None and self.critic in ("builtin", "fit"):
+            raise ConfigError(
+                f"--input-spec is for a critic file (--critic FILE); the {self.critic!r} critic reads the builtin "
+                "47-value layout"
+            )
+        if self.input_spec is not None and self.method != "value":
+            raise ConfigError(f"--input-spec is for --method value (the critic's inputs), got --method {self.method}")
 
 
 @dataclass(frozen=True)
@@ -100,7 +122,9 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     from travdata.sim.critic_input import default_spec
     from travdata.sim.rollout import RolloutConfig
 
-    spec = default_spec()
+    spec_file = load_critic_spec(config.input_spec) if config.input_spec is not None else None
+    spec = spec_file.spec if spec_file is not None else default_spec()
+    bound = _bind_to_sim(spec, spec_file)  # a missing feature fails before simulating
     track = TrackSpec()
     report: dict = {"config": _jsonable(asdict(config)), "command": reproduce_command(config)}
     base = RolloutConfig(n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed)
@@ -108,14 +132,18 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
         est = EstimatorFile(method="tracking", track=track, passes=config.passes, provenance=report)
         return EstimatorFitResult(est.save(out), est, est.provenance)
 
-    terrain = _rollouts(base, frictions=config.terrain_frictions, seed=config.seed + 1)
     if config.method == "sysid":
+        terrain = _rollouts(base, frictions=config.terrain_frictions, seed=config.seed + 1)
         est = _fit_sysid(spec, track, terrain, config, report)
         return EstimatorFitResult(est.save(out), est, est.provenance)
 
     critic, gamma, critic_info = _critic(config)
+    _check_critic_size(critic, spec, spec_file, config.critic)
     report["critic"] = critic_info
     report["gamma"] = gamma
+    if spec_file is not None:
+        report["input_spec"] = _spec_report(spec_file)
+    terrain = _rollouts(base, frictions=config.terrain_frictions, seed=config.seed + 1)
     train_cfg = TrainConfig(epochs=config.epochs, lr=config.lr, seed=config.seed)
 
     held = config.episode_s + 1.0  # one command for the whole episode
@@ -136,8 +164,9 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
 
     terrain_ret = terrain.discounted_returns(gamma, values=steady_state_values(terrain, gamma, config.bootstrap_tail_s))
     _, hold = split_episodes(terrain.episode, train_cfg.holdout, train_cfg.seed)
-    r2_before = r2_score(_values(critic, terrain.critic_obs[hold]), terrain_ret[hold])
-    v_terrain = fine_tune_v_terrain(critic, terrain.critic_obs, terrain_ret, terrain.episode, config.dropout, train_cfg)
+    terrain_obs = critic_obs(bound, terrain)
+    r2_before = r2_score(_values(critic, terrain_obs[hold]), terrain_ret[hold])
+    v_terrain = fine_tune_v_terrain(critic, terrain_obs, terrain_ret, terrain.episode, config.dropout, train_cfg)
     report["v_terrain"] = {
         "r2_holdout_critic_before": r2_before,
         "r2_train": v_terrain.r2_train,
@@ -151,8 +180,8 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     third = max(4, config.episodes // 3)
     test_cfg = RolloutConfig(n_episodes=third, episode_s=config.episode_s, seed=config.seed + 5)
     test = _rollouts(test_cfg, config.terrain_frictions, seed=config.seed + 5, friction_switch_prob=0.0)
-    report["test"] = _test_report(critic, v_flat.net, v_terrain.net, test, gamma, config.bootstrap_tail_s)
-    sig_seen = mc_dropout(v_terrain.net, test.critic_obs, "closed_form").std
+    report["test"] = _test_report(critic, v_flat.net, v_terrain.net, test, bound, gamma, config.bootstrap_tail_s)
+    sig_seen = mc_dropout(v_terrain.net, critic_obs(bound, test), "closed_form").std
     unseen_mu = _rollouts(test_cfg, (config.unseen_friction,), seed=config.seed + 7)
     pushes = _rollouts(
         test_cfg,
@@ -163,7 +192,7 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     )
     sigma = {"seen_test": _summary(sig_seen)}
     for name, data in (("unseen_friction", unseen_mu), ("pushes", pushes)):
-        sig = mc_dropout(v_terrain.net, data.critic_obs, "closed_form").std
+        sig = mc_dropout(v_terrain.net, critic_obs(bound, data), "closed_form").std
         sigma[name] = _summary(sig)
         sigma[name]["ratio_to_seen_mean"] = sigma[name]["mean"] / max(sigma["seen_test"]["mean"], 1e-12)
         if name == "pushes":
@@ -176,7 +205,7 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     est = EstimatorFile(
         method="value",
         track=track,
-        critic_input=spec,
+        critic_input=spec,  # unbound: relabel binds it to each dataset's joint names
         command_feature=F.ACTION,
         v_flat=v_flat.net,
         v_terrain=v_terrain.net,
@@ -195,7 +224,91 @@ def reproduce_command(config: EstimatorFitConfig) -> str:
         f"travdata estimator fit --method {config.method} --critic {config.critic} --episodes {config.episodes} "
         f"--episode-s {config.episode_s} --dropout {config.dropout} --epochs {config.epochs} "
         f"--passes {config.passes} --seed {config.seed} --out FILE"
+        + (f" --input-spec {config.input_spec}" if config.input_spec is not None else "")
     )
+
+
+def sim_columns(columns: dict[str, np.ndarray], velocity: np.ndarray, episode: np.ndarray | None) -> dict:
+    """The rollouts' feature columns (N, ...) plus the two a foreign critic's spec may read that they lack.
+
+    - observation.velocity: the body-frame (vx, vy, yaw rate) at the end of the step before, zero on an episode's
+      first step (the robot starts standing), i.e. what odometry reports when the observation is taken. The
+      rollouts' own `velocity` is measured after the step's physics, 20 ms later than the other columns.
+    - locomotion.last_action: an approximation. The simulator's trot controller is no legged_gym policy and has
+      no action; its last joint targets are written in legged_gym's action units, (targets - default pose) /
+      0.25, JOINT_NAMES order (named, so a spec picks legged_gym's order by name). A critic trained on a policy's
+      own actions sees actions of a different controller here; the spec's joint-targets block (see the
+      legged_gym-go1 preset's comment) reads the same numbers.
+    """
+    cols = dict(columns)
+    cols[F.VELOCITY] = previous_frame(np.asarray(velocity, dtype=np.float64), episode)
+    targets = np.asarray(cols[F.LOCO_JOINT_TARGETS], dtype=np.float64)
+    cols[F.LOCO_LAST_ACTION] = (targets - R.DEFAULT_JOINT_POS) / LEGGED_GYM_ACTION_SCALE
+    return cols
+
+
+def sim_feature_table() -> dict[str, dict]:
+    """`sim_columns` shaped like LeRobot's meta.features ({name: {"shape", "names"}}), joints named JOINT_NAMES.
+
+    Built from one simulated frame of the standing robot, so it lists exactly the columns the rollouts have.
+    """
+    import mujoco
+
+    from travdata.sim.critic_input import RobotState
+
+    model = mujoco.MjModel.from_xml_string(R.robot_mjcf())
+    data = mujoco.MjData(model)
+    R.reset_to_stand(model, data)
+    frame = RobotState(model).state_features(data, np.zeros(3), R.DEFAULT_JOINT_POS, 0.0)
+    cols = sim_columns(frame, np.zeros((1, 3)), None)
+    joints = (F.JOINT_POSITION, F.JOINT_VELOCITY, F.LOCO_JOINT_TARGETS, F.LOCO_LAST_ACTION)
+    return {
+        name: {"shape": list(values.shape[1:]) or [1], "names": list(R.JOINT_NAMES) if name in joints else None}
+        for name, values in cols.items()
+    }
+
+
+def critic_obs(bound: CriticInputSpec, data) -> np.ndarray:
+    """(N, bound.size) float32 critic inputs of rollouts `data`, built by `bound` (a spec bound to
+    `sim_feature_table`) from `sim_columns`; for the builtin spec they equal `data.critic_obs`."""
+    return bound.build(sim_columns(data.columns, data.velocity, data.episode), data.episode)
+
+
+def _bind_to_sim(spec: CriticInputSpec, spec_file: CriticSpecFile | None) -> CriticInputSpec:
+    """`spec` bound to `sim_feature_table`; ConfigError in one line naming the columns the simulator lacks."""
+    table = sim_feature_table()
+    missing = [name for name in spec.features if name not in table]
+    if missing:
+        source = spec_file.source if spec_file is not None else "builtin"
+        raise ConfigError(
+            f"critic input spec {source}: the simulator has no {', '.join(missing)} (it has {', '.join(table)}); "
+            "estimator fit builds the critic's inputs from these columns"
+        )
+    return bind_to_features(spec, table, SIM_FEATURES)
+
+
+def _check_critic_size(critic, spec: CriticInputSpec, spec_file: CriticSpecFile | None, source: str) -> None:
+    if critic.input_size == spec.size:
+        return
+    if spec_file is None:
+        raise ConfigError(
+            f"{source}: the critic reads {critic.input_size} inputs but the builtin layout builds {spec.size}; "
+            "give the critic's input spec with --input-spec FILE|PRESET (e.g. legged_gym-go1)"
+        )
+    raise ConfigError(
+        f"{source}: the critic reads {critic.input_size} inputs but the input spec {spec_file.source} builds "
+        f"{spec.size}; give the spec the critic was trained with"
+    )
+
+
+def _spec_report(spec_file: CriticSpecFile) -> dict:
+    out = {"source": spec_file.source, "name": spec_file.name, "size": spec_file.spec.size}
+    if F.LOCO_LAST_ACTION in spec_file.spec.features:
+        out["last_action"] = (
+            "approximated in simulation by the trot controller's last joint targets, (targets - default pose) / "
+            f"{LEGGED_GYM_ACTION_SCALE:g}"
+        )
+    return out
 
 
 def steady_state_values(data, gamma: float, tail_s: float) -> np.ndarray:
@@ -300,18 +413,19 @@ def _values(net, obs: np.ndarray) -> np.ndarray:
     return plain_forward(net, obs)
 
 
-def _test_report(critic, v_flat, v_terrain, data, gamma: float, tail_s: float) -> dict:
+def _test_report(critic, v_flat, v_terrain, data, bound: CriticInputSpec, gamma: float, tail_s: float) -> dict:
     """Fit and separation on fresh terrain episodes without friction switches (grass-like vs pool-like)."""
     from travdata.label.mc_dropout import plain_forward
 
     ret = data.discounted_returns(gamma, values=steady_state_values(data, gamma, tail_s))
-    v_t = plain_forward(v_terrain, data.critic_obs)
+    obs = critic_obs(bound, data)
+    v_t = plain_forward(v_terrain, obs)
     t_value = plain_forward(v_flat, data.command) - v_t
     t_track = np.linalg.norm(data.command[:, :2] - data.velocity[:, :2], axis=1)
     out: dict = {
         "steps": data.n_steps,
         "r2_v_terrain": r2_score(v_t, ret),
-        "r2_critic": r2_score(plain_forward(critic, data.critic_obs), ret),
+        "r2_critic": r2_score(plain_forward(critic, obs), ret),
     }
     for name, mask in (("friction_ge_0.5", data.friction >= 0.5), ("friction_lt_0.3", data.friction < 0.3)):
         if mask.any():
@@ -360,4 +474,14 @@ def _jsonable(obj):
     return obj
 
 
-__all__ = ["EstimatorFitConfig", "EstimatorFitResult", "fit_estimator", "reproduce_command", "steady_state_values"]
+__all__ = [
+    "LEGGED_GYM_ACTION_SCALE",
+    "EstimatorFitConfig",
+    "EstimatorFitResult",
+    "critic_obs",
+    "fit_estimator",
+    "reproduce_command",
+    "sim_columns",
+    "sim_feature_table",
+    "steady_state_values",
+]
