@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
+from travdata.eval.estimator_fit import SIM_FEATURES, EstimatorFitConfig, critic_obs, fit_estimator, sim_feature_table
+from travdata.label.critic_spec import bind_to_features
 from travdata.label.estimator_file import load_estimator
+from travdata.sim.critic_input import default_spec
+from travdata.sim.rollout import RolloutConfig, collect_locomotion_rollouts
 
 TINY = {"episodes": 3, "episode_s": 2.0, "epochs": 2}
 
@@ -35,10 +38,15 @@ def test_steady_state_bootstrap_makes_a_constant_reward_worth_its_infinite_sum()
     import dataclasses
 
     from travdata.eval.estimator_fit import steady_state_values
-    from travdata.sim.rollout import RolloutConfig, collect_locomotion_rollouts
 
     data = collect_locomotion_rollouts(RolloutConfig(n_episodes=2, episode_s=1.0, frictions=((1.0, 1.0),)))
     assert not data.terminated.any()
     constant = dataclasses.replace(data, reward=np.where(data.episode == 0, 0.02, 0.05))
     returns = constant.discounted_returns(0.99, values=steady_state_values(constant, 0.99, tail_s=0.5))
     np.testing.assert_allclose(returns, np.where(data.episode == 0, 2.0, 5.0), rtol=1e-9)
+
+
+def test_builtin_spec_bound_to_the_simulators_columns_builds_the_rollouts_own_critic_inputs() -> None:
+    data = collect_locomotion_rollouts(RolloutConfig(n_episodes=2, episode_s=0.5))
+    bound = bind_to_features(default_spec(), sim_feature_table(), SIM_FEATURES)
+    np.testing.assert_array_equal(critic_obs(bound, data), data.critic_obs)
