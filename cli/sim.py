@@ -173,13 +173,13 @@ def fit_critic_cmd(
     """
     import dataclasses
     import os
-    import subprocess
     import time
 
     import torch
     from travdata.cli.line_progress import phase
 
     from travdata import __version__
+    from travdata.io.provenance import current_provenance
     from travdata.sim.critic import CriticFitConfig, fit_critic, save_critic
     from travdata.sim.rollout import collect_locomotion_rollouts
 
@@ -201,16 +201,7 @@ def fit_critic_cmd(
         rollouts = collect_locomotion_rollouts(config.rollout)
     with phase(console, f"TD(lambda) fit: {config.td_rounds} rounds x {epochs} epochs"):
         model, report = fit_critic(config, rollouts)
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=False,
-            cwd=Path(__file__).parent,
-        ).stdout.strip()
-    except OSError:
-        commit = ""
+    commit = current_provenance().git_commit or ""
     recipe = {
         "command": (
             f"travdata sim fit-critic --episodes {episodes} --episode-seconds {episode_s:g} "

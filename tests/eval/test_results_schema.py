@@ -16,7 +16,7 @@ from travdata.eval.benchmark.envs import TEST_SCENES
 from travdata.eval.benchmark.evaluation import evaluation_design, missing_metrics, scene_means
 from travdata.eval.benchmark.profile import get_profile
 from travdata.eval.benchmark.report import markdown, write_report
-from travdata.eval.benchmark.runner import RESULTS_FORMAT, RESULTS_SCHEMA, finite_json, machine_info, package_versions
+from travdata.eval.benchmark.runner import RESULTS_FORMAT, RESULTS_SCHEMA, finite_json, provenance_fields
 from travdata.eval.benchmark.stats import StatsSettings, summarise
 from travdata.eval.benchmark.studies import study_cells
 
@@ -76,16 +76,13 @@ def make_doc(seeds: int, goals: int = 3) -> dict:
     doc = {
         "$schema": RESULTS_SCHEMA,
         "format": RESULTS_FORMAT,
-        "travdata_version": "0.1.0",
-        "versions": package_versions(),
-        "git_commit": None,
+        **provenance_fields(),
         "study": "methods",
         "seeds": seeds,
         "executor": "inline",
         "device": "cpu",
         "stage_seed": 0,
         "profile": profile.to_dict(),
-        "machine": machine_info(),
         "wall_s": 1.0,
         "stages": {
             "depth_planner": {"path": "x", "seconds": 1.0, "curve": [{"charts/env_steps": 5.0, "eval/return": 2.0}]},

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from convert_helpers import convert, frame_times_s, load
 
-from travdata.errors import ConfigError, CorruptLogError, UnknownMessageTypeError
+from travdata.errors import ConfigError, CorruptLogError, TravdataError, UnknownMessageTypeError
 from travdata.io import features as F
 from travdata.io.dataset_features import CAMERA_INFO
 from travdata.io.decode import DecodeError, decode_camera_info
@@ -181,6 +181,21 @@ def test_a_sim_log_stores_the_simulators_pinhole_intrinsics(tmp_path: Path) -> N
 
 
 # --- bad CameraInfo ------------------------------------------------------------------------------------------
+
+
+def test_logs_with_different_calibrations_of_one_camera_are_one_line(tmp_path: Path) -> None:
+    logs = []
+    for name, change_k_at in (("a", None), ("b", 0)):  # log b's front camera has another K from its first message
+        folder = tmp_path / name
+        write_sample_log(folder / "robot.mcap", "mcap", SPEC)
+        logs.append(_write_extra(folder / "extra.mcap", kind="rgb", change_k_at=change_k_at).parent)
+    out = tmp_path / "ds"
+    with pytest.raises(TravdataError) as info:
+        convert(logs, out, load_mapping(path=_front_mapping(tmp_path, "rgb")))
+    text = str(info.value)
+    assert "\n" not in text and "observation.images.front different camera calibrations (K, P differ)" in text
+    assert text.startswith("logs extra.mcap")
+    assert not out.exists()
 
 
 def test_calibration_changing_within_a_log_is_one_line(tmp_path: Path) -> None:

@@ -220,6 +220,14 @@ def _check_same_features(summaries: list[LogSummary]) -> None:
                 f"logs {reference.log} and {s.log} give different features (only in {reference.log}: {only_ref}; "
                 f"only in {s.log}: {only_s}); disable the optional roles that not every log has in a --mapping file"
             )
+        for feature, calibration in s.camera_info.items():
+            if feature in reference.camera_info and calibration != reference.camera_info[feature]:
+                differ = sorted(k for k in calibration if calibration.get(k) != reference.camera_info[feature].get(k))
+                raise TravdataError(
+                    f"logs {reference.log} and {s.log} give {feature} different camera calibrations "
+                    f"({', '.join(differ)} differ); convert them separately, or remove that camera's info topic "
+                    "from the mapping"
+                )
 
 
 def _write_provenance(root: Path, summaries: list[LogSummary], failed: dict[str, str], mapping: TopicMapping,
