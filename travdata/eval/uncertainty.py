@@ -278,8 +278,10 @@ def _write_png(result: DisturbanceResult, out: Path) -> None:
     if cfg.friction_drop is not None:
         what.append(f"friction {cfg.friction:g} -> {cfg.friction_drop:g} for {cfg.friction_drop_s:g} s")
     fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
-    ax.plot(result.time_s, result.nominal.sigma, color="tab:blue", label="nominal walking")
-    ax.plot(result.time_s, result.disturbed.sigma, color="tab:orange", label="disturbed: " + ", ".join(what))
+    # the nominal line goes on top, thinner: both runs share the seed, so they coincide before the disturbance
+    label = "disturbed: " + ", ".join(what)
+    ax.plot(result.time_s, result.disturbed.sigma, color="tab:orange", linewidth=2.0, label=label)
+    ax.plot(result.time_s, result.nominal.sigma, color="tab:blue", linewidth=0.9, label="nominal walking (same seed)")
     ax.axvline(cfg.disturb_at_s, color="k", linestyle="--", linewidth=1)
     ax.axvspan(cfg.disturb_at_s, cfg.disturb_at_s + cfg.window_s, color="0.9", zorder=0)
     for run, colour in ((result.nominal, "tab:blue"), (result.disturbed, "tab:orange")):
