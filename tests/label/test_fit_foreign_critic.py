@@ -89,12 +89,20 @@ def test_fit_records_the_unbound_preset_and_a_48_input_v_terrain(fitted):
 
 def test_fit_derives_the_gains_from_this_critics_sigma(fitted):
     est = fitted["estimator"]
-    report = est.provenance
-    builtin = load_estimator("builtin").estimator
-    assert est.gains.b == pytest.approx(est.gains.a / (3.0 * report["sigma"]["seen_test"]["p95"]))
-    assert est.gains.b != pytest.approx(builtin.gains.b)
-    g = np.array([[0.5, 0.0, 0.0], [0.2, -0.2, 0.5]], dtype=np.float32)
-    assert not np.allclose(plain_forward(est.v_flat, g), plain_forward(builtin.v_flat, g), atol=1e-3)
+    assert est.gains.b == pytest.approx(est.gains.a / (3.0 * est.provenance["sigma"]["seen_test"]["p95"]))
+
+
+def test_v_flat_is_on_the_simulators_reward_scale_and_b_on_this_critics_sigma(fitted, tmp_path):
+    """The same budget and seeds with the builtin critic: V_flat (simulated returns against the command) is the
+    same network, so both V_terrain are fine-tuned to the returns it is fitted on; b follows each critic's sigma."""
+    builtin = fit_estimator(EstimatorFitConfig(episodes=3, episode_s=2.0, epochs=2), tmp_path / "b.safetensors")
+    est = fitted["estimator"]
+    g = np.array([[0.5, 0.0, 0.0], [0.2, -0.2, 0.5], [0.0, 0.3, -0.4]], dtype=np.float32)
+    np.testing.assert_allclose(plain_forward(est.v_flat, g), plain_forward(builtin.estimator.v_flat, g), atol=1e-6)
+    assert est.gains.b != pytest.approx(builtin.estimator.gains.b, rel=1e-3)
+    assert est.provenance["v_terrain"]["r2_holdout_critic_before"] != pytest.approx(
+        builtin.report["v_terrain"]["r2_holdout_critic_before"]
+    )
 
 
 def test_fitted_file_relabels_a_converted_log_in_its_joint_order(fitted, converted, tmp_path):
