@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from contextlib import contextmanager
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +17,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from travdata.eval.agents.errors import CheckpointError
+from travdata.io.provenance import current_provenance
 
 TENSORS_FILE = "model.safetensors"
 """Name of the tensor file inside a checkpoint directory."""
@@ -110,11 +110,8 @@ def reading(path: Path) -> Iterator[None]:
 
 
 def travdata_version() -> str:
-    """The installed travdata version, written into every checkpoint."""
-    try:
-        return metadata.version("travdata")
-    except metadata.PackageNotFoundError:
-        return "unknown"
+    """The installed travdata version, written into every checkpoint (from the one provenance record)."""
+    return current_provenance().travdata_version
 
 
 def load_module(module: torch.nn.Module, tensors: dict[str, torch.Tensor], prefix: str, where: Path) -> None:
