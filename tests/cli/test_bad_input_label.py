@@ -309,3 +309,16 @@ def test_fit_refuses_an_existing_output_before_any_rollout(tmp_path, capsys, mon
                       capsys, monkeypatch)
     assert_one_line_error(outcome, f"{which} {out if which == '--out' else report} already exists")
     assert tree_state(tmp_path) == before
+
+
+@pytest.mark.parametrize(("extra", "fragment"), [
+    ([], "--input-spec"),  # the builtin critic reads the builtin 47-value layout, not a spec's
+    (["--critic", "fit"], "--input-spec"),
+])
+def test_fit_refuses_an_input_spec_for_the_builtin_critic(tmp_path, capsys, monkeypatch, extra, fragment):
+    before = tree_state(tmp_path)
+    args = ["estimator", "fit", "--input-spec", "legged_gym-go1", "--out", str(tmp_path / "go1.safetensors"),
+            "--episodes", "3", *extra]
+    outcome = run_cli(args, capsys, monkeypatch)
+    assert_one_line_error(outcome, fragment)
+    assert tree_state(tmp_path) == before
