@@ -331,7 +331,8 @@ def _frames(dataset: Path) -> pd.DataFrame:
 
 @pytest.mark.slow
 def test_conversion_skips_the_frame_topics_and_is_unchanged(tmp_path: Path) -> None:
-    """`convert logs` with the go1 preset gives the same dataset with or without /tf, /tf_static, CameraInfo."""
+    """`convert logs` with the go1 preset gives the same frames with or without /tf, /tf_static, CameraInfo; the
+    only difference is the cameras' intrinsics, which go1 reads from CameraInfo into the image features' info."""
     log = tmp_path / "run.mcap"
     record(log, scene="sparse", demonstrator="human", seconds=2.0, seed=2)
     bare = tmp_path / "bare.mcap"
@@ -343,10 +344,14 @@ def test_conversion_skips_the_frame_topics_and_is_unchanged(tmp_path: Path) -> N
     without = convert_logs(group_logs([bare]), tmp_path / "ds_bare", load_mapping(), options, executor="inline")
     assert not with_frames.failed and not without.failed
     info, info_bare = (json.loads((tmp_path / d / "meta" / "info.json").read_text()) for d in ("ds", "ds_bare"))
+    for feature in ("observation.images.rgb", "observation.images.depth"):
+        assert "camera_info" in info["features"][feature]["info"]
+        assert "camera_info" not in info_bare["features"][feature]["info"]
+        del info["features"][feature]["info"]["camera_info"]
     assert info["features"] == info_bare["features"] and info["total_frames"] == info_bare["total_frames"] >= 10
     pd.testing.assert_frame_equal(_frames(tmp_path / "ds"), _frames(tmp_path / "ds_bare"))
     (summary,) = read_provenance(tmp_path / "ds")["logs"]
-    assert summary["skipped_topics"] == {}  # every frame topic decodes; unmapped, so none is read
+    assert summary["skipped_topics"] == {}  # every frame topic decodes; /tf and /tf_static are unmapped
 
 
 WRITER_SUFFIX = {"mcap": ".mcap", "mcap-ros1": ".mcap", "rosbag2": "", "rosbag2-mcap": "", "ros1": ".bag"}
