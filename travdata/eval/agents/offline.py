@@ -19,6 +19,7 @@ import numpy as np
 from travdata.errors import FeatureSpecError
 from travdata.eval.agents.buffers import FIELDS, ReplayBuffer
 from travdata.io import features as F
+from travdata.label.dataset_open import open_local_dataset
 
 REWARD = "next.reward"
 """Per-frame reward written by `travdata relabel rewards` (float)."""
@@ -212,10 +213,12 @@ PLANNER_FEATURES = (F.VELOCITY, F.POSE, F.GOAL, F.ACTION, REWARD, DONE, EPISODE_
 
 
 def read_planner_columns(repo_id: str, root: Path) -> PlannerColumns:
-    """Read the planner's numeric columns from the LeRobot v3.0 dataset at `root` (no video is decoded)."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    """Read the planner's numeric columns from the LeRobot v3.0 dataset at `root` (no video is decoded).
 
-    dataset = LeRobotDataset(repo_id, root=root)
+    Opened through `open_local_dataset`: checked first (a damaged dataset is one line) and offline (never a
+    Hugging Face Hub request). `repo_id` is kept for callers; the local folder is what is read."""
+    del repo_id
+    dataset = open_local_dataset(root, check_videos=False)
     missing = [name for name in PLANNER_FEATURES if name not in dataset.features]
     if missing:
         raise FeatureSpecError(
