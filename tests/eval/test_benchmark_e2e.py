@@ -55,6 +55,20 @@ def test_results_follow_the_schema_and_cover_every_method(methods_run: Path) -> 
     assert not leftovers, f"a finished benchmark left resumable or partial state: {leftovers}"
 
 
+def test_every_run_is_scored_at_half_its_budget_and_the_report_shows_it(methods_run: Path) -> None:
+    doc = json.loads((methods_run / RESULTS_FILE).read_text())
+    for run in doc["runs"]:
+        (half,) = run["budget_scenes"]
+        total = doc["profile"]["bc_steps" if run["spec"]["method"] == "bc" else "online_steps"]
+        assert half["fraction"] == 0.5 and half["steps"] == total // 2
+        assert set(half["scenes"]) == set(run["scenes"]) and all(s["episodes"] for s in half["scenes"].values())
+    rows = [r for r in doc["statistics"]["budget_curves"] if r["metric"] == "success"]
+    assert sorted(r["arm"] for r in rows) == sorted({c["arm"] for run in doc["runs"] for c in run["cells"]})
+    assert all(r["fractions"] == [0.5, 1.0] for r in rows)
+    assert "Sample efficiency on the test scenes" in (methods_run / "report.md").read_text()
+    assert (methods_run / "methods_budgets.png").stat().st_size > 1000
+
+
 def test_every_arm_faces_the_same_goals_and_evaluation_seeds(methods_run: Path) -> None:
     doc = json.loads((methods_run / RESULTS_FILE).read_text())
     for scene, design in doc["evaluation"].items():
@@ -231,4 +245,7 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(
     assert len(resumed["curve"]) == 2
     assert resumed["curve"] == whole["curve"]
     assert resumed["scenes"] == whole["scenes"]
+    # The score at half the budget was taken before the interruption and carried through the checkpoint.
+    assert [b["fraction"] for b in whole["budget_scenes"]] == [0.5] and whole["budget_scenes"][0]["steps"] == 12
+    assert resumed["budget_scenes"] == whole["budget_scenes"]
     assert not (tmp_path / "resumed" / "checkpoint").exists()

@@ -155,19 +155,42 @@ def test_tensorboard_events_hold_the_curve_and_test_metrics(tmp_path: Path) -> N
             {"charts/env_steps": 20.0, "eval/return": 2.0, "losses/critic": 0.25},
         ],
         "scenes": {"dense": {"speed_m_s": 0.4, "trav_cost_success_s": None, "episodes": []}},
+        "budget_scenes": [{"fraction": 0.5, "steps": 10, "scenes": {"dense": {"speed_m_s": 0.3, "episodes": []}}}],
     }
     out = write_tensorboard(result, tmp_path / "tb")
     acc = EventAccumulator(str(out))
     acc.Reload()
     assert [(e.step, e.value) for e in acc.Scalars("eval/return")] == [(10, 1.0), (20, 2.0)]
     assert [e.value for e in acc.Scalars("losses/critic")] == [0.5, 0.25]
-    assert [(e.step, round(e.value, 3)) for e in acc.Scalars("test/dense/speed_m_s")] == [(20, 0.4)]
+    assert [(e.step, round(e.value, 3)) for e in acc.Scalars("test/dense/speed_m_s")] == [(10, 0.3), (20, 0.4)]
     assert not (tmp_path / "tb.tmp").exists()
 
 
 def test_profile_overrides_refuse_unknown_fields() -> None:
     with pytest.raises(ConfigError, match="unknown profile fields"):
         get_profile("quick").with_overrides(online_stepz=3)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "fragment"),
+    [
+        ({"curve_points": 3, "budget_fractions": (0.5,)}, "chunk's end"),
+        ({"budget_fractions": (0.5, 0.25)}, "increase strictly"),
+        ({"budget_fractions": (1.0,)}, "between 0 and 1"),
+        ({"budget_fractions": (float("nan"),)}, "numbers between 0 and 1"),
+    ],
+)
+def test_budget_fractions_must_end_a_curve_chunk(overrides: dict, fragment: str) -> None:
+    with pytest.raises(ConfigError, match=fragment):
+        get_profile("quick").with_overrides(**overrides)
+
+
+def test_budget_fractions_map_to_finished_chunks() -> None:
+    from travdata.eval.benchmark.profile import budget_chunks
+
+    assert budget_chunks(get_profile("quick")) == {1: 0.25, 2: 0.5}  # 4 curve points
+    assert budget_chunks(get_profile("paper")) == {3: 0.25, 6: 0.5}  # 12 curve points
+    assert budget_chunks(get_profile("quick").with_overrides(budget_fractions=())) == {}
 
 
 def test_config_file_is_validated(tmp_path: Path) -> None:

@@ -75,7 +75,9 @@ def test_depth_planner_keeps_its_best_evaluated_chunk_not_its_last(
 ) -> None:
     from travdata.eval.agents import load_learner
 
-    profile = get_profile("tiny").with_overrides(depth_steps=24, depth_start_steps=4, curve_points=3)
+    profile = get_profile("tiny").with_overrides(
+        depth_steps=24, depth_start_steps=4, curve_points=3, budget_fractions=()
+    )
     _script_eval_returns(monkeypatch, [1.0, 5.0, 2.0])
     steps = _record_learner_steps(monkeypatch)
     result = depth_planner.train_depth_planner(tmp_path, profile, seed=3)
@@ -90,7 +92,9 @@ def test_a_resumed_depth_planner_keeps_the_best_chunk_from_before_the_interrupti
 ) -> None:
     from travdata.eval.agents import load_learner
 
-    profile = get_profile("tiny").with_overrides(depth_steps=24, depth_start_steps=4, curve_points=3)
+    profile = get_profile("tiny").with_overrides(
+        depth_steps=24, depth_start_steps=4, curve_points=3, budget_fractions=()
+    )
     _script_eval_returns(monkeypatch, [5.0, 1.0, 2.0])
     steps = _record_learner_steps(monkeypatch)
     recording = resume.save_state

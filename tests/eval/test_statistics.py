@@ -271,3 +271,47 @@ def test_learning_curve_stats_pair_seeds_against_the_first_arm() -> None:
     assert rows["rlpd"]["auc"]["estimate"] == pytest.approx(1.0 + 0.025, abs=1e-9)
     assert rows["sac"]["versus"] == "rlpd" and rows["sac"]["advantage_of_reference"]["estimate"] == pytest.approx(0.5)
     assert rows["sac"]["p_value"] == pytest.approx(2 / 64)
+
+
+def _budget_run(arm: str, seed: int, success_by_fraction: dict[float, float]) -> dict:
+    """A stored run whose test-scene success rate is given per budget fraction (1.0 = the final scores)."""
+
+    def scenes(success: float) -> dict:
+        return {s: {"success": success, "trav_cost_s": 1.0, "speed_m_s": 0.5} for s in ("sparse", "dense")}
+
+    budget = [
+        {"fraction": f, "steps": int(f * 100), "scenes": scenes(v)} for f, v in success_by_fraction.items() if f < 1
+    ]
+    return {
+        "spec": {"seed": seed, "method": arm},
+        "cells": [{"study": "methods", "arm": arm}],
+        "scenes": scenes(success_by_fraction[1.0]),
+        "budget_scenes": budget,
+    }
+
+
+def test_budget_curves_score_sooner_learning_higher_at_the_same_final_score() -> None:
+    from travdata.eval.benchmark.stats.budgets import budget_curve_stats
+
+    runs = [_budget_run("rlpd", s, {0.25: 0.6, 0.5: 0.8, 1.0: 1.0}) for s in range(5)]
+    runs += [_budget_run("sac", s, {0.25: 0.0 + 0.02 * s, 0.5: 0.4, 1.0: 1.0}) for s in range(5)]
+    rows = {(r["arm"], r["metric"]): r for r in budget_curve_stats({"runs": runs}, FAST)}
+    rlpd, sac = rows[("rlpd", "success")], rows[("sac", "success")]
+    assert rlpd["fractions"] == [0.25, 0.5, 1.0] and rlpd["seeds"] == [0, 1, 2, 3, 4]
+    assert [iv["estimate"] for iv in rlpd["at_fraction"]] == pytest.approx([0.6, 0.8, 1.0])
+    # trapezoid over [0.25, 1] / 0.75: (0.25 * 0.7 + 0.5 * 0.9) / 0.75
+    assert rlpd["auc"]["estimate"] == pytest.approx((0.25 * 0.7 + 0.5 * 0.9) / 0.75)
+    assert sac["versus"] == "rlpd"
+    assert sac["advantage_of_reference"]["estimate"] > 0.1  # the same final success, reached later
+    assert sac["p_value"] == pytest.approx(2 / 32)  # every seed agrees: the exact test's floor at 5 seeds
+    # Lower-is-better metrics flip the sign: equal traversability cost gives no advantage.
+    assert rows[("sac", "trav_cost_s")]["advantage_of_reference"]["estimate"] == pytest.approx(0.0)
+
+
+def test_runs_without_budget_scores_give_their_final_point_only() -> None:
+    from travdata.eval.benchmark.stats.budgets import budget_curve_stats
+
+    run = _budget_run("bc", 0, {1.0: 0.5})
+    del run["budget_scenes"]
+    (row,) = [r for r in budget_curve_stats({"runs": [run]}, FAST) if r["metric"] == "success"]
+    assert row["fractions"] == [1.0] and row["auc"]["estimate"] == pytest.approx(0.5)

@@ -78,6 +78,10 @@ class BenchmarkProfile:
     """Evaluations along training (the learning curve)."""
     curve_episode_s: float = 15.0
     """Length of one learning-curve evaluation episode in the training scene."""
+    budget_fractions: tuple[float, ...] = ()
+    """Fractions of the training budget (online steps; gradient steps for BC) after which a learner is also
+    scored on the test scenes, besides at the end (the sample-efficiency curve). Each must fall on a
+    learning-curve chunk's end: fraction x curve_points a whole number."""
     # Evaluation.
     eval_goals: int = 2
     """Goals per test scene; each is one episode from the start pose (paper: 20)."""
@@ -90,6 +94,7 @@ class BenchmarkProfile:
             problems.append(f"rlpd_critics={self.rlpd_critics} must be >= 2 (the TD target is a minimum over 2)")
         if len(self.max_delta) != 3:
             problems.append(f"max_delta={list(self.max_delta)} must have 3 values (vx, vy, yaw rate)")
+        problems += _budget_problems(self)
         if isinstance(self.image_size, int) and self.image_size % (2 ** len(self.channels)):
             problems.append(f"image_size={self.image_size} must be a multiple of {2 ** len(self.channels)}")
         if problems:
@@ -116,6 +121,30 @@ def _is_positive(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
 
 
+def _budget_problems(profile: BenchmarkProfile) -> list[str]:
+    """budget_fractions: increasing, strictly between 0 and 1, each at a learning-curve chunk's end."""
+    fractions = profile.budget_fractions
+    if not all(_is_positive(f) for f in fractions):
+        return [f"budget_fractions={list(fractions)} must hold numbers between 0 and 1"]
+    problems = []
+    if list(fractions) != sorted(set(fractions)) or any(not 0 < f < 1 for f in fractions):
+        problems.append(f"budget_fractions={list(fractions)} must increase strictly and lie between 0 and 1")
+    if not _is_int(profile.curve_points):
+        return problems
+    off_chunk = [f for f in fractions if abs(f * profile.curve_points - round(f * profile.curve_points)) > 1e-9]
+    if off_chunk:
+        problems.append(
+            f"budget_fractions {off_chunk} do not fall on a learning-curve chunk's end with curve_points="
+            f"{profile.curve_points} (fraction x curve_points must be a whole number)"
+        )
+    return problems
+
+
+def budget_chunks(profile: BenchmarkProfile) -> dict[int, float]:
+    """Finished-chunk count -> budget fraction, for the fractions of `budget_fractions` (the end is not in it)."""
+    return {round(f * profile.curve_points): float(f) for f in profile.budget_fractions}
+
+
 def _field_problems(profile: BenchmarkProfile) -> list[str]:
     """Type and range of every budget: counts are integers >= 1 (>= 0 in ZERO_ALLOWED), seconds and deltas
     finite and > 0, widths non-empty lists of integers >= 1. Checked in code because JSON Schema cannot
@@ -135,6 +164,8 @@ def _field_problems(profile: BenchmarkProfile) -> list[str]:
         elif f.type.startswith("tuple[int"):
             if not value or not all(_is_int(v) and v >= 1 for v in value):
                 problems.append(f"{f.name}={list(value)!r} must be a non-empty list of integers >= 1")
+        elif f.name == "budget_fractions":
+            continue  # _budget_problems
         elif f.type.startswith("tuple[float") and not all(_is_positive(v) for v in value):
             problems.append(f"{f.name}={list(value)!r} must hold finite numbers > 0")
     return problems
@@ -155,7 +186,8 @@ PROFILES: dict[str, BenchmarkProfile] = {
         batch=32,
         hidden=(32, 32),
         bc_steps=30,
-        curve_points=1,
+        curve_points=2,
+        budget_fractions=(0.5,),
         curve_episode_s=2.0,
         eval_goals=1,
         goal_timeout_s=3.0,
@@ -172,6 +204,7 @@ PROFILES: dict[str, BenchmarkProfile] = {
         utd=2,
         bc_steps=1600,
         curve_points=4,
+        budget_fractions=(0.25, 0.5),
         eval_goals=3,
         goal_timeout_s=40.0,
     ),
@@ -196,7 +229,8 @@ PROFILES: dict[str, BenchmarkProfile] = {
         hidden=(256, 256),
         rlpd_critics=2,
         bc_steps=20_000,
-        curve_points=9,
+        curve_points=12,
+        budget_fractions=(0.25, 0.5),
         curve_episode_s=40.0,
         eval_goals=20,
         goal_timeout_s=60.0,
@@ -231,4 +265,4 @@ def load_profile(name: str, config: Path | None = None) -> BenchmarkProfile:
         raise ConfigError(f"benchmark config {config}: {exc}") from None
 
 
-__all__ = ["PROFILES", "BenchmarkProfile", "config_overrides", "get_profile", "load_profile"]
+__all__ = ["PROFILES", "BenchmarkProfile", "budget_chunks", "config_overrides", "get_profile", "load_profile"]

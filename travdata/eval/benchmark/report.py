@@ -12,6 +12,9 @@ import numpy as np
 
 from travdata.eval.benchmark.envs import TEST_SCENES
 from travdata.eval.benchmark.evaluation import METRIC_BY_KEY, METRIC_SPECS, METRICS, PAPER_METRICS, goal_tables
+from travdata.eval.benchmark.report_budgets import budget_lines, plot_budgets
+from travdata.eval.benchmark.report_format import fmt_interval
+from travdata.eval.benchmark.report_format import fmt_p as _p
 from travdata.eval.benchmark.stats.curves import curve_xy
 from travdata.eval.benchmark.stats.resampling import seed_means
 
@@ -35,20 +38,6 @@ def seed_values(doc: dict[str, Any]) -> dict[str, dict[str, dict[str, dict[str, 
                     values = [float(v) if np.isfinite(v) else None for v in seed_means(table.values)]
                     out.setdefault(study, {}).setdefault(arm, {}).setdefault(scene, {})[m] = values
     return out
-
-
-def fmt_interval(iv: dict[str, Any] | None, digits: int = 2) -> str:
-    """'0.52 [0.41, 0.60]'; '0.52 (n = 1, no CI)' for a single value; '-' where undefined."""
-    if iv is None or iv.get("estimate") is None:
-        return "-"
-    est = f"{iv['estimate']:.{digits}f}"
-    if iv.get("ci_low") is None:
-        return f"{est} (n = 1, no CI)" if iv["n_seeds"] * iv["n_goals"] < 2 else f"{est} (no CI)"
-    return f"{est} [{iv['ci_low']:.{digits}f}, {iv['ci_high']:.{digits}f}]"
-
-
-def _p(p: float | None) -> str:
-    return "-" if p is None else f"{p:.3g}"
 
 
 def _num(x: float | None, digits: int = 2) -> str:
@@ -197,6 +186,7 @@ def _study_lines(doc: dict[str, Any], study: str) -> list[str]:
                 )
     lines += _curve_lines(stats, study)
     lines += ["", f"![learning curves]({study}_curves.png)", ""]
+    lines += budget_lines(stats, study, f"{study}_budgets.png")
     lines += [f"![{s}]({study}_{s}_trajectories.png)" for s in TEST_SCENES]
     return lines
 
@@ -242,8 +232,7 @@ def _curve_lines(stats: dict[str, Any], study: str) -> list[str]:
     lines = [
         "",
         "Sample efficiency: area under the learning curve / its x range (mean evaluation return in the training "
-        "scene along training; BC's x is gradient steps) [95 % CI over seeds]; test-scene evaluations at "
-        "intermediate budgets are not run yet:",
+        "scene along training; BC's x is gradient steps) [95 % CI over seeds]:",
         "",
         "| arm | AUC | advantage of the first arm [CI] | p |",
         "|---|---|---|---|",
@@ -424,6 +413,7 @@ def write_report(doc: dict[str, Any], out: Path) -> list[Path]:
     written = []
     for study in dict.fromkeys(r["study"] for r in doc["statistics"]["summaries"]):
         written.append(plot_curves(doc, study, out / f"{study}_curves.png"))
+        written.append(plot_budgets(doc, study, out / f"{study}_budgets.png"))
         for scene in TEST_SCENES:
             written.append(plot_trajectories(doc, study, scene, out / f"{study}_{scene}_trajectories.png"))
     (out / "report.md").write_text(markdown(doc))

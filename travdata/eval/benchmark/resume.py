@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -31,10 +32,12 @@ def save_state(
     chunk: int,
     resets: int,
     best: Any | None = None,
+    extra: dict[str, Any] | None = None,
 ) -> None:
     """Write the state after `chunk` finished chunks into `ckpt` (temporary folder, then rename).
 
     `best`: a learner to keep as the best-evaluated one; None carries over the one `ckpt` holds (if any).
+    `extra`: JSON-ready results of the run so far that are not on the curve (the budget evaluations).
     """
     ckpt = Path(ckpt)
     tmp = ckpt.with_name(ckpt.name + ".tmp")
@@ -47,7 +50,13 @@ def save_state(
         shutil.copytree(ckpt / BEST_LEARNER_DIR, tmp / BEST_LEARNER_DIR)
     if online is not None:
         online.save(tmp / "online.safetensors")
-    state = {"chunk": chunk, "curve": curve, "sampler_rng": sampler.rng_state(), "resets": resets}
+    state = {
+        "chunk": chunk,
+        "curve": curve,
+        "sampler_rng": sampler.rng_state(),
+        "resets": resets,
+        "extra": extra or {},
+    }
     (tmp / STATE_FILE).write_text(json.dumps(state))
     shutil.rmtree(ckpt, ignore_errors=True)
     tmp.rename(ckpt)
@@ -96,13 +105,16 @@ def train_in_chunks(
     start_chunk: int = 0,
     checkpoint: Path | None = None,
     keep_best: bool = False,
+    after_chunk: Callable[[int], dict[str, Any]] | None = None,
 ) -> list[dict[str, float]]:
     """Online training from chunk `start_chunk` on, one learning-curve point per chunk (appended to `curve`).
 
     Each chunk is one `run_online` call ending in an evaluation; the warm-up (`start_steps`) counts from the
     first chunk. With `checkpoint`, the state is saved after every chunk so a later call can resume there.
     With `keep_best` (needs `checkpoint`), the learner of every chunk that evaluates above all earlier ones
-    (SCORE) is kept in the checkpoint too; `load_best` returns it.
+    (SCORE) is kept in the checkpoint too; `load_best` returns it. `after_chunk(finished chunks)` runs after each
+    chunk's curve point (the Stage-4 runs score the learner on the test scenes there at budget fractions) and
+    returns the JSON-ready extra state to checkpoint with it.
     """
     from travdata.eval.agents import LoopConfig, run_online
 
@@ -121,10 +133,10 @@ def train_in_chunks(
         point = run_online(env, eval_env, learner, online, sampler, loop)[-1]
         curve.append({**point, "charts/env_steps": float(first + n)})
         is_best = keep_best and best_chunk(curve) == len(curve) - 1
+        extra = after_chunk(i + 1) if after_chunk is not None else None
         if checkpoint is not None:
-            save_state(
-                checkpoint, learner, online, sampler, curve, i + 1, env.reset_count, learner if is_best else None
-            )
+            best = learner if is_best else None
+            save_state(checkpoint, learner, online, sampler, curve, i + 1, env.reset_count, best, extra)
     return curve
 
 

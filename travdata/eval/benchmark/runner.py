@@ -323,7 +323,9 @@ def _run_spec(
 ) -> dict[str, Any]:
     factors = cell.factors()
     p = profile.to_dict()
-    key = {"version": 2, **factors, "seed": seed, "upstream": upstream, "profile": {k: p[k] for k in p if k != "name"}}
+    # version 3: the runs are also scored on the test scenes at profile.budget_fractions (result.json's
+    # budget_scenes), and every result carries them.
+    key = {"version": 3, **factors, "seed": seed, "upstream": upstream, "profile": {k: p[k] for k in p if k != "name"}}
     run_id = (
         f"{factors['method']}-{factors['inputs']}-{factors['source']}-{factors['estimator']}-s{seed}-{digest(key)[:10]}"
     )

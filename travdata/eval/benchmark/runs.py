@@ -20,7 +20,8 @@ import numpy as np
 
 from travdata.errors import ConfigError
 from travdata.eval.benchmark import resume
-from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.eval.benchmark.profile import BenchmarkProfile, budget_chunks
+from travdata.eval.benchmark.stats.budgets import BUDGET_KEY
 
 METHODS = ("rlpd", "sac", "sac_bc", "bc", "rlpd_no_offline", "sac_rlpd_critic")
 """The compared learners (the paper's Ours = RLPD, vanilla SAC, SAC with BC loss, BC) and the two controls
@@ -104,7 +105,7 @@ def run_budget(spec: dict[str, Any], profile: BenchmarkProfile) -> int:
     eval_steps = len(TEST_SCENES) * profile.eval_goals * round(profile.goal_timeout_s * 5)
     curve = profile.curve_points * round(profile.curve_episode_s * 5)
     train = profile.bc_steps if spec["method"] == "bc" else profile.online_steps
-    return train + curve + eval_steps
+    return train + curve + eval_steps * (1 + len(profile.budget_fractions))
 
 
 def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, Any]:
@@ -142,12 +143,27 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     )
     ckpt = run_dir_p / CHECKPOINT_DIR
     policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
+    train_steps = profile.bc_steps if method == "bc" else profile.online_steps
+    chunk_ends = [first + n for first, n in resume.chunks(train_steps, profile.curve_points)]
+    at_budget = budget_chunks(profile)
+    budget_scenes: list[dict[str, Any]] = []
+
+    def score_at_budget(finished: int) -> dict[str, Any]:
+        """After `finished` chunks: at a budget fraction, score the learner on the test scenes as at the end."""
+        if finished in at_budget:
+            scenes = evaluate_planner(
+                policy, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
+            )
+            budget_scenes.append({"fraction": at_budget[finished], "steps": chunk_ends[finished - 1], "scenes": scenes})
+        return {BUDGET_KEY: budget_scenes}
+
     if method == "bc":
         sampler = MixedSampler(offline, None, 1.0, seed, device=device)
         state = resume.load_state(ckpt, device)
         curve, start_chunk = [], 0
         if state is not None:
             learner, curve, start_chunk = state["learner"], state["curve"], state["chunk"]
+            budget_scenes[:] = state["extra"].get(BUDGET_KEY, [])
             sampler.set_rng_state(state["sampler_rng"])
             progress.step(sum(n for _, n in resume.chunks(profile.bc_steps, profile.curve_points)[:start_chunk]))
         for i, (first, n) in enumerate(resume.chunks(profile.bc_steps, profile.curve_points)):
@@ -159,7 +175,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
                 progress.step()
             result = evaluate(eval_env, policy, 1, seed=10_000 + seed)
             curve.append({"charts/env_steps": 0.0, "charts/updates": float(first + n), **result, **metrics})
-            resume.save_state(ckpt, learner, None, sampler, curve, i + 1, 0)
+            resume.save_state(ckpt, learner, None, sampler, curve, i + 1, 0, extra=score_at_budget(i + 1))
     else:
         train_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb)
         env = FlatPlannerEnv(
@@ -174,6 +190,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         state = resume.load_state(ckpt, device)
         if state is not None:
             learner, online, curve, start_chunk = state["learner"], state["online"], state["curve"], state["chunk"]
+            budget_scenes[:] = state["extra"].get(BUDGET_KEY, [])
             env.set_reset_count(state["resets"])
         sampler = MixedSampler(
             offline if config.offline_ratio > 0 else None, online, config.offline_ratio, seed, device=device
@@ -196,6 +213,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             curve=curve,
             start_chunk=start_chunk,
             checkpoint=ckpt,
+            after_chunk=score_at_budget,
         )
         env.close()
     eval_env.close()
@@ -211,6 +229,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         "obs_dim": offline.obs_dim,
         "curve": [{k: float(v) for k, v in point.items()} for point in curve],
         "scenes": scenes,
+        BUDGET_KEY: budget_scenes,
         "seconds": time.perf_counter() - t0,
     }
     tmp = run_dir_p / (RESULT_FILE + ".tmp")
@@ -226,7 +245,8 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
 def write_tensorboard(result: dict[str, Any], log_dir: Path) -> Path:
     """TensorBoard event files of one run: every learning-curve key (charts/, eval/, losses/ as in result.json)
     at its point's x (environment steps; gradient steps for BC), and each test scene's metric means as
-    test/<scene>/<metric> at the last point. Written to a sibling folder first, then renamed into place."""
+    test/<scene>/<metric> at every budget evaluation's x and at the last point. Written to a sibling folder
+    first, then renamed into place."""
     from torch.utils.tensorboard import SummaryWriter
 
     log_dir = Path(log_dir)
@@ -240,10 +260,12 @@ def write_tensorboard(result: dict[str, Any], log_dir: Path) -> Path:
         step = int(point.get(x_key, i))
         for key, value in point.items():
             writer.add_scalar(key, float(value), step)
-    for scene, res in (result.get("scenes") or {}).items():
-        for key, value in res.items():
-            if isinstance(value, int | float) and not isinstance(value, bool):
-                writer.add_scalar(f"test/{scene}/{key}", float(value), step)
+    scored = [(int(b["steps"]), b["scenes"]) for b in result.get(BUDGET_KEY) or []]
+    for x, scenes in [*scored, (step, result.get("scenes") or {})]:
+        for scene, res in scenes.items():
+            for key, value in res.items():
+                if isinstance(value, int | float) and not isinstance(value, bool):
+                    writer.add_scalar(f"test/{scene}/{key}", float(value), x)
     writer.close()
     shutil.rmtree(log_dir, ignore_errors=True)
     tmp.replace(log_dir)
@@ -261,6 +283,7 @@ def _config_dict(config: Any) -> dict[str, Any]:
 
 
 __all__ = [
+    "BUDGET_KEY",
     "INPUTS",
     "METHODS",
     "RESULT_FILE",

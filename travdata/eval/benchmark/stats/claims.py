@@ -10,7 +10,9 @@ and returns JSON-ready lists:
   probability of improvement over seeds;
 - claims: every claim of paper.PAPER_CLAIMS whose study ran: the same on the claim's metric, Holm-adjusted
   within the study, the power line and a verdict (`verdict`), with the metric's robust forms beside it;
-- learning_curves: per study and arm the area under the learning curve over seeds (`curves`).
+- learning_curves: per study and arm the area under the learning curve over seeds (`curves`);
+- budget_curves: per study, arm and paper metric the test-scene score at 1/4, 1/2 and all of the training
+  budget and the area under it (`budgets`).
 
 Paired means: the two arms' tables are aligned seed by seed and goal by goal, and a goal enters the
 difference only where the metric is defined for both (for the success-only metrics: goals both arms reached).
@@ -30,6 +32,7 @@ import numpy as np
 from travdata.errors import ConfigError
 from travdata.eval.benchmark.evaluation import METRIC_BY_KEY, METRICS, ROBUST_FORMS, GoalTable, goal_tables
 from travdata.eval.benchmark.paper import PAPER_CLAIMS, PAPER_FIGURES, Claim
+from travdata.eval.benchmark.stats.budgets import budget_curve_stats
 from travdata.eval.benchmark.stats.curves import learning_curve_stats
 from travdata.eval.benchmark.stats.resampling import (
     Interval,
@@ -389,6 +392,7 @@ def summarise(doc: dict[str, Any], settings: StatsSettings = StatsSettings()) ->
         out["comparisons"] += _comparisons(study, arms, settings)
         out["claims"] += _claim_rows(study, arms, settings)
     out["learning_curves"] = learning_curve_stats(doc, settings)
+    out["budget_curves"] = budget_curve_stats(doc, settings)
     return out
 
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from travdata.eval.benchmark.stats.resampling import Interval
-from travdata.eval.benchmark.stats.significance import paired_permutation_p
+from travdata.eval.benchmark.stats.significance import seed_test_p
 from travdata.eval.benchmark.studies import study_cells
 
 RETURN_KEY = "eval/return"
@@ -41,7 +41,8 @@ def curve_auc(x: Sequence[float], y: Sequence[float]) -> float | None:
     return float(np.trapezoid(y, x) / (x[-1] - x[0]))
 
 
-def _interval(values: np.ndarray, n_boot: int, level: float, rng: np.random.Generator) -> Interval:
+def seed_interval(values: np.ndarray, n_boot: int, level: float, rng: np.random.Generator) -> Interval:
+    """The mean over seeds of `values` (NaNs dropped) with its bootstrap CI over seeds."""
     values = values[np.isfinite(values)]
     if values.size == 0:
         return Interval(None, None, None, None, 0, 0)
@@ -51,7 +52,7 @@ def _interval(values: np.ndarray, n_boot: int, level: float, rng: np.random.Gene
 
 def learning_curve_stats(doc: dict[str, Any], settings: Any) -> list[dict[str, Any]]:
     """Per study and arm: the per-seed areas, their mean with a bootstrap CI over seeds, and the paired
-    advantage of the study's first arm (the paper's choice) with its permutation p-value."""
+    advantage of the study's first arm (the paper's choice) with the p-value of the seed-level test."""
     per: dict[str, dict[str, dict[int, float]]] = {}
     for run in doc["runs"]:
         auc = curve_auc(*curve_xy(run))
@@ -74,16 +75,16 @@ def learning_curve_stats(doc: dict[str, Any], settings: Any) -> list[dict[str, A
                 "arm": arm,
                 "seeds": seeds,
                 "per_seed_auc": values.tolist(),
-                "auc": _interval(values, settings.n_boot, settings.ci_level, rng).to_dict(),
+                "auc": seed_interval(values, settings.n_boot, settings.ci_level, rng).to_dict(),
             }
             if arm != ref:
                 common = [s for s in seeds if s in arms[ref]]
                 diff = np.asarray([arms[ref][s] - by_seed[s] for s in common])
                 row["versus"] = ref
-                row["advantage_of_reference"] = _interval(diff, settings.n_boot, settings.ci_level, rng).to_dict()
-                row["p_value"] = paired_permutation_p(diff, rng)
+                row["advantage_of_reference"] = seed_interval(diff, settings.n_boot, settings.ci_level, rng).to_dict()
+                row["p_value"] = seed_test_p(diff, rng, settings.test)
             rows.append(row)
     return rows
 
 
-__all__ = ["RETURN_KEY", "curve_auc", "curve_xy", "learning_curve_stats"]
+__all__ = ["RETURN_KEY", "curve_auc", "curve_xy", "learning_curve_stats", "seed_interval"]

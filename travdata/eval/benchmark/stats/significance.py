@@ -66,6 +66,11 @@ def paired_t_p(per_seed_diff: Sequence[float]) -> float | None:
     return float(ttest_1samp(d, 0.0).pvalue)
 
 
+def seed_test_p(per_seed_diff: Sequence[float], rng: np.random.Generator, test: str = "permutation") -> float | None:
+    """The two-sided p-value of the chosen seed-level test ('permutation' or 't') on per-seed differences."""
+    return paired_t_p(per_seed_diff) if test == "t" else paired_permutation_p(per_seed_diff, rng)
+
+
 def smallest_attainable_p(n_seeds: int, n_resamples: int = N_PERMUTATIONS, test: str = "permutation") -> float:
     """The smallest two-sided p-value the seed-level test can return with `n_seeds` seeds (1.0 below two)."""
     if n_seeds < 2:
@@ -125,6 +130,7 @@ __all__ = [
     "paired_permutation_p",
     "paired_t_p",
     "probability_of_improvement",
+    "seed_test_p",
     "seeds_needed",
     "smallest_attainable_p",
 ]
