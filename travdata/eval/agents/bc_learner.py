@@ -53,7 +53,7 @@ class BCLearner:
     def update(self, batch: Batch) -> dict[str, float]:
         """One Adam step on the batch's (obs, action) pairs; returns {'losses/bc': mse}."""
         loss = (self.actor.mode(batch.obs) - batch.action).pow(2).mean()
-        self.actor_opt.zero_grad(set_to_none=True)
+        self.actor_opt.zero_grad()
         loss.backward()
         self.actor_opt.step()
         self.steps += 1

@@ -35,7 +35,7 @@ from travdata.eval.agents.config import SACConfig, config_to_dict
 from travdata.eval.agents.errors import CheckpointError
 from travdata.eval.agents.memory import keep_freed_memory
 from travdata.eval.agents.networks import EnsembleCritic, TanhGaussianActor, Temperature
-from travdata.eval.agents.optim import adam
+from travdata.eval.agents.optim import adam, flatten_parameters, lerp_flat_
 
 
 @dataclass(frozen=True)
@@ -91,13 +91,16 @@ class SACLearner:
                 dropout=config.critic_dropout,
             ).to(device)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
-        self._online_params = list(self.critic.parameters())
-        self._target_params = list(self.target_critic.parameters())
         self.temperature = Temperature(config.init_temperature).to(device)
         self.target_entropy = -config.target_entropy_scale * action_dim
         self.actor_opt = adam(self.actor.parameters(), config.actor_lr, device)
         critic_params = [*self.critic.parameters(), *(encoder.parameters() if encoder is not None else [])]
         self.critic_opt = adam(critic_params, config.critic_lr, device)
+        # the critic's parameters come first in critic_opt's buffer; the targets get a buffer of their own,
+        # so the Polyak update is one lerp over both
+        n_critic = sum(p.numel() for p in self.critic.parameters())
+        self._online_flat = self.critic_opt.flat[:n_critic]
+        self._target_flat = flatten_parameters(list(self.target_critic.parameters()))
         self.temperature_opt = adam(self.temperature.parameters(), config.temperature_lr, device)
         self.steps = 0
         if compile_networks:
@@ -144,12 +147,11 @@ class SACLearner:
             target = torch.addcmul(mb.reward, (1.0 - mb.done).mul_(cfg.gamma), next_q)
         q = self.critic(self._features(mb.obs), mb.action, None, self.generator)
         loss = (q - target).square_().mean()
-        self.critic_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad()
         loss.backward()
         self.critic_opt.step()
         with torch.no_grad():
-            # one fused multi-tensor op instead of a Python loop over parameters
-            torch._foreach_lerp_(self._target_params, self._online_params, cfg.tau)
+            lerp_flat_(self._target_flat, self._online_flat, cfg.tau)
         return loss.detach(), q.detach().mean()
 
     def _actor_step(self, mb: Batch, eps: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -169,13 +171,13 @@ class SACLearner:
                 bc = (err * mb.offline).sum() / mb.offline.sum().clamp(min=1.0)
                 loss = scale * loss + bc
                 metrics["losses/bc"] = bc.detach()
-            self.actor_opt.zero_grad(set_to_none=True)
+            self.actor_opt.zero_grad()
             loss.backward()
             self.actor_opt.step()
         finally:
             self.critic.requires_grad_(True)
         temp_loss = (self.temperature() * (-logp.detach() - self.target_entropy)).mean()
-        self.temperature_opt.zero_grad(set_to_none=True)
+        self.temperature_opt.zero_grad()
         temp_loss.backward()
         self.temperature_opt.step()
         metrics["losses/temperature"] = temp_loss.detach()
