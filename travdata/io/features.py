@@ -6,11 +6,13 @@ names in one module stops stringly-typed feature keys drifting apart across the 
 
 from __future__ import annotations
 
-RGB = "observation.images.rgb"
+IMAGES_PREFIX = "observation.images."
+"""Every camera's feature is this plus the camera's name (LeRobot treats `observation.images.*` as images)."""
+RGB = f"{IMAGES_PREFIX}rgb"
 """Colour video, uint8 (H, W, 3). The mapping's `cameras` block adds cameras as `observation.images.<name>`
-(mapping.camera_feature); a camera's intrinsics, when its log has CameraInfo, are in its feature's
+(`camera_feature`); a camera's intrinsics, when its log has CameraInfo, are in its feature's
 `info.camera_info` (dataset_features.CAMERA_INFO)."""
-DEPTH = "observation.images.depth"
+DEPTH = f"{IMAGES_PREFIX}depth"
 """Depth in metres (LeRobot depth video by default, float32 array as an option), shape (H, W) or (H, W, 1)."""
 VELOCITY = "observation.velocity"
 """Measured body-frame (vx, vy, yaw rate) in m/s, m/s, rad/s, from odometry."""
@@ -47,23 +49,85 @@ GT_ON_POOL = "ground_truth.on_pool"
 GT_COLLISION = "ground_truth.collision"
 """1.0 when the robot touches an obstacle (simulation only)."""
 
+# Written by `travdata relabel` (travdata.label): the traversability cost and its parts, float32 (1,) each.
+TRAV_COST = "traversability.cost"
+"""T, the traversability cost of the frame (paper, Eq. trav_eq)."""
+TRAV_VALUE = "traversability.value"
+"""T_value, the value-based (or SysID-based) term of T."""
+TRAV_SIGMA = "traversability.sigma"
+"""The uncertainty of V_terrain (0 where the method has none)."""
+TRAV_TRACK = "traversability.track"
+"""T_track, the velocity-tracking error term of T."""
+TRAV_WEIGHT = "traversability.weight"
+"""w1 in [0, 1], the trust in T_value."""
+
+# Written by `travdata relabel`: the planner reward of the step from frame t to t+1 (travdata.label.rewards).
+REWARD_GOAL = "reward.goal"
+"""The step's unweighted r_goal (progress towards the goal, plus the arrival bonus; travdata.io.planner_reward)."""
+REWARD_FOV = "reward.fov"
+"""The step's unweighted r_FoV (forward speed)."""
+REWARD_TERRAIN = "reward.terrain"
+"""The step's unweighted r_terrain = -T of frame t."""
+NEXT_REWARD = "next.reward"
+"""The step's weighted reward (LeRobot's name)."""
+NEXT_DONE = "next.done"
+"""bool: the step ends the episode by terminating it (LeRobot's name)."""
+NEXT_TRUNCATED = "next.truncated"
+"""bool: the episode is cut after the step without terminating (Gymnasium's `truncated`)."""
+
+# LeRobot's own per-frame columns, present in every dataset.
+TIMESTAMP = "timestamp"
+"""Seconds since the episode's first frame, float32."""
+FRAME_INDEX = "frame_index"
+"""The frame's index within its episode."""
+EPISODE_INDEX = "episode_index"
+"""The episode the frame belongs to."""
+INDEX = "index"
+"""The frame's index within the dataset."""
+TASK_INDEX = "task_index"
+"""The frame's task (travdata writes one task)."""
+
+
+def camera_feature(name: str) -> str:
+    """The feature a camera named `name` writes: observation.images.<name>."""
+    return f"{IMAGES_PREFIX}{name}"
+
+
 __all__ = [
     "ACTION",
     "DEPTH",
+    "EPISODE_INDEX",
+    "FRAME_INDEX",
     "GOAL",
     "GT_COLLISION",
     "GT_FRICTION",
     "GT_ON_POOL",
+    "IMAGES_PREFIX",
     "IMU_ANGULAR_VELOCITY",
     "IMU_LINEAR_ACCELERATION",
     "IMU_ORIENTATION",
+    "INDEX",
     "JOINT_POSITION",
     "JOINT_VELOCITY",
     "LOCO_GAIT_PHASE",
     "LOCO_JOINT_TARGETS",
     "LOCO_LAST_ACTION",
+    "NEXT_DONE",
+    "NEXT_REWARD",
+    "NEXT_TRUNCATED",
     "POSE",
+    "REWARD_FOV",
+    "REWARD_GOAL",
+    "REWARD_TERRAIN",
     "RGB",
     "STATE",
+    "TASK_INDEX",
+    "TIMESTAMP",
+    "TRAV_COST",
+    "TRAV_SIGMA",
+    "TRAV_TRACK",
+    "TRAV_VALUE",
+    "TRAV_WEIGHT",
     "VELOCITY",
+    "camera_feature",
 ]
