@@ -17,9 +17,9 @@ from convert_helpers import column, convert, frame_times_s, load
 
 from travdata.errors import ConfigError, CorruptLogError
 from travdata.io import features as F
-from travdata.io.decode import DecodeError, decode_joint_state_action, decode_multi_array_action, decoder_for
+from travdata.io.decode import ROLES, DecodeError, decode_joint_state_action, decode_multi_array_action, decoder_for
 from travdata.io.log_writer import LogWriter
-from travdata.io.mapping import GO1, INTERPOLATION, ROLE_FEATURES, ROLES, load_mapping
+from travdata.io.mapping import GO1, load_mapping
 from travdata.io.sample_log import LOG_LATENCY_NS, T0_NS, SampleLogSpec, write_sample_log
 
 SPEC = SampleLogSpec(duration_s=1.6, width=32, height=16)
@@ -109,10 +109,10 @@ def test_a_joint_state_action_needs_one_position_per_name() -> None:
 # --- mapping ----------------------------------------------------------------------------------------------
 
 
-def test_the_role_is_in_every_table_and_holds() -> None:
+def test_the_role_is_in_the_role_table_and_holds() -> None:
     assert "last_action" in ROLES
-    assert INTERPOLATION["last_action"] == "hold"
-    assert ROLE_FEATURES["last_action"] == (F.LOCO_LAST_ACTION,)
+    assert ROLES["last_action"].interpolation == "hold"
+    assert ROLES["last_action"].feature_keys == (F.LOCO_LAST_ACTION,)
 
 
 def test_the_go1_preset_leaves_the_role_out() -> None:

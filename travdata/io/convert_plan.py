@@ -2,7 +2,8 @@
 
 The plan lists the kept frames of the output grid (every role within its staleness limit), counts the dropped
 ones by reason, says which image message each kept frame takes and how frames group into episodes. Images are
-not decoded here (only their stamps are read); the second pass decodes just the frames the plan keeps.
+not decoded here (only their stamps are read); the second pass decodes just the frames the plan keeps. What a
+role's messages become (decoder, feature values, interpolation) is the role table's (travdata.io.decode.roles).
 
 Planning is sparse: the timeline is first split at silences longer than the mapping's gap_s, frames are built
 only inside the active stretches, and the frames inside silences are counted arithmetically. Memory and time
@@ -17,10 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from travdata.errors import CorruptLogError, MissingTopicError, TravdataError, UnknownMessageTypeError
-from travdata.io import features as F
+from travdata.errors import CorruptLogError, MissingTopicError, UnknownMessageTypeError
 from travdata.io.clock import ClockChoice, RoleTimes, choose_clocks
-from travdata.io.decode import CameraInfoSample, DecodeError, camera_info_decoder, decoder_for, stamp_ns
+from travdata.io.decode import ROLES, CameraInfoSample, DecodeError, camera_info_decoder, decoder_for, stamp_ns
 from travdata.io.log_types import LogReader, TopicInfo
 from travdata.io.mapping import ImageSource, TopicMapping
 from travdata.io.resample import (
@@ -36,9 +36,6 @@ from travdata.io.resample import (
     sort_stream,
 )
 from travdata.io.timefmt import format_time_ns
-
-IMAGE_ROLES = ("color", "depth")
-"""The two image roles; cameras of the mapping's `cameras` block are image sources too (RolePlan.image)."""
 
 
 @dataclass
@@ -65,8 +62,8 @@ class RolePlan:
     """(n_kept,) how stale this role is at each kept frame."""
     image_shape: tuple[int, ...] | None = None
     joint_names: tuple[str, ...] = ()
-    """Component names of a named vector role, from its first message: the joints' (JointState names) and the
-    last action's (when published as a JointState; empty for a MultiArray)."""
+    """Component names of a role whose records are named (RoleSpec.named), from its first message: the joints'
+    (JointState names) and the last action's (when published as a JointState; empty for a MultiArray)."""
 
 
 @dataclass
@@ -195,64 +192,6 @@ def _header_stamp(decoded: Any) -> int | None:
     return None
 
 
-def _role_values(role: str, sample: Any) -> dict[str, np.ndarray]:
-    if role == "odometry":
-        return {F.POSE: np.array([sample.x, sample.y, sample.yaw]),
-                F.VELOCITY: np.array([sample.vx, sample.vy, sample.yaw_rate])}
-    if role == "command":
-        return {F.ACTION: np.array([sample.vx, sample.vy, sample.yaw_rate])}
-    if role == "goal":
-        return {F.GOAL: np.array([sample.x, sample.y])}
-    if role == "imu":
-        return {F.IMU_ORIENTATION: np.asarray(sample.orientation_xyzw, dtype=np.float64),
-                F.IMU_ANGULAR_VELOCITY: np.asarray(sample.angular_velocity, dtype=np.float64),
-                F.IMU_LINEAR_ACCELERATION: np.asarray(sample.linear_acceleration, dtype=np.float64)}
-    if role == "locomotion_state":
-        return {F.LOCO_JOINT_TARGETS: np.asarray(sample.joint_targets, dtype=np.float64),
-                F.LOCO_GAIT_PHASE: np.array([sample.gait_phase])}
-    if role == "ground_truth":
-        return {F.GT_FRICTION: np.array([sample.friction]), F.GT_ON_POOL: np.array([float(sample.on_pool)]),
-                F.GT_COLLISION: np.array([float(sample.collision)])}
-    raise TravdataError(f"no value extraction for role {role!r}")
-
-
-def _joint_values(sample: Any, names: tuple[str, ...], where: str) -> dict[str, np.ndarray]:
-    n = len(names)
-    if tuple(sample.names) != names:
-        index = {name: i for i, name in enumerate(sample.names)}
-        missing = [nm for nm in names if nm not in index]
-        if missing:
-            raise CorruptLogError(f"{where}: joint_states lacks joints {missing} that earlier messages had")
-        order = np.array([index[nm] for nm in names])
-    else:
-        order = np.arange(n)
-
-    def pick(values: np.ndarray) -> np.ndarray:
-        return np.asarray(values, dtype=np.float64)[order] if len(values) else np.full(n, np.nan)
-
-    return {F.JOINT_POSITION: pick(sample.position), F.JOINT_VELOCITY: pick(sample.velocity)}
-
-
-def _action_values(sample: Any, plan: RolePlan, size: int | None, where: str) -> dict[str, np.ndarray]:
-    """The last action in the order of the topic's first message; `size` is that message's length (None: this
-    is the first). A later message with another length, or lacking a named component, is a CorruptLogError."""
-    values = np.asarray(sample.values, dtype=np.float64)
-    if size is None:
-        plan.joint_names = tuple(sample.names)
-    names = plan.joint_names
-    if names and tuple(sample.names) != names:
-        index = {name: i for i, name in enumerate(sample.names)}
-        missing = [nm for nm in names if nm not in index]
-        if missing:
-            raise CorruptLogError(f"{where}: the last action lacks components {missing} that the first message "
-                                  "on this topic had")
-        values = values[[index[nm] for nm in names]]
-    elif size is not None and values.size != size:
-        raise CorruptLogError(f"{where}: the last action has {values.size} values but the first message on this "
-                              f"topic had {size}; a policy's output keeps its length")
-    return {F.LOCO_LAST_ACTION: values}
-
-
 def _check_camera_info(plan: RolePlan, info: CameraInfoSample, where: str) -> None:
     """Keep the first CameraInfo of a camera; a later one with other calibration is a CorruptLogError."""
     first = plan.camera_info
@@ -305,6 +244,7 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
     header_times: dict[str, list[int]] = {r: [] for r in resolved}
     has_header: dict[str, bool] = dict.fromkeys(resolved, True)
     values: dict[str, dict[str, list[np.ndarray]]] = {r: {} for r in resolved}
+    firsts: dict[str, Any] = {}  # role -> the first record on its topic (extraction keeps its component order)
     plans = {role: RolePlan(role, topic, msgtype, image=images.get(role),
                             info_topic=info_topics.get(role, (None,))[0])
              for role, (topic, msgtype) in resolved.items()}
@@ -341,15 +281,12 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
             header_times[role].append(stamp)
         if plans[role].image is not None:
             continue
-        if role == "joints":
-            if not plans[role].joint_names:
+        spec = ROLES[role]
+        if role not in firsts:
+            firsts[role] = sample
+            if spec.named:
                 plans[role].joint_names = tuple(sample.names)
-            row = _joint_values(sample, plans[role].joint_names, where)
-        elif role == "last_action":
-            first = values[role].get(F.LOCO_LAST_ACTION)
-            row = _action_values(sample, plans[role], first[0].size if first else None, where)
-        else:
-            row = _role_values(role, sample)
+        row = spec.extract(sample, firsts[role], where)
         for key, v in row.items():
             values[role].setdefault(key, []).append(v)
     if on_message is not None:
@@ -418,12 +355,12 @@ def _sample_role(plan: RolePlan, grid: np.ndarray, mode: str) -> np.ndarray:
         plan.frame_values = {k: v[np.clip(idx, 0, None)] for k, v in stream.values.items()}
         return stale
     stale = None
+    features = {f.key: f for f in ROLES[plan.role].features}
     for key, v in stream.values.items():
         out, s = sample_linear(stream.times_ns, v, grid, angular=False)
-        if key == F.POSE:
-            yaw, _ = sample_linear(stream.times_ns, v[:, 2], grid, angular=True)
-            out[:, 2] = yaw
-        if key == F.IMU_ORIENTATION:
+        for i in features[key].angular:
+            out[:, i], _ = sample_linear(stream.times_ns, v[:, i], grid, angular=True)
+        if features[key].unit_norm:
             out /= np.linalg.norm(out, axis=1, keepdims=True).clip(1e-12)
         plan.frame_values[key] = out
         stale = s
@@ -482,5 +419,5 @@ def plan_frames(samples: Samples, mapping: TopicMapping, fps: float) -> LogPlan:
                    samples.clocks)
 
 
-__all__ = ["IMAGE_ROLES", "LogPlan", "RolePlan", "Samples", "plan_frames", "read_samples", "resolve_info_topics",
+__all__ = ["LogPlan", "RolePlan", "Samples", "plan_frames", "read_samples", "resolve_info_topics",
            "resolve_topics", "skipped_topics"]

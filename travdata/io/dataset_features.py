@@ -1,4 +1,5 @@
-"""LeRobot feature declarations for a converted log, from the roles a log provides."""
+"""LeRobot feature declarations for a converted log, from the roles a log provides (their features are the role
+table's, travdata.io.decode.roles) and the observation.state built from them."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 from travdata.errors import ConfigError
 from travdata.io import features as F
 from travdata.io.convert_plan import RolePlan
+from travdata.io.decode import ROLES, camera_role
 
 DEPTH_FORMATS = ("video", "float32")
 """video: LeRobot's depth video (12-bit, lossless HEVC over a linear range [0, max_m], metres); float32: exact
@@ -76,7 +78,7 @@ LeRobot's dataset tools copy features' info when they rebuild meta/ (meta/travda
 def _image_feature(plan: RolePlan, depth: DepthStorage) -> dict:
     """One camera's feature: colour video, or depth as the depth storage says; with its intrinsics when known."""
     h, w = plan.image_shape[:2]
-    names = ["height", "width", "channels"]
+    names = list(ROLES[camera_role(plan.image.kind)].features[0].names)
     info: dict = {}
     if plan.image.kind == "rgb":
         feature = {"dtype": "video", "shape": (h, w, 3), "names": names}
@@ -118,35 +120,13 @@ def lerobot_features(plans: dict[str, RolePlan], depth: DepthStorage) -> dict[st
     """Feature dict for LeRobotDataset.create, covering every role present in `plans`."""
     feats: dict[str, dict] = {plan.image.feature: _image_feature(plan, depth)
                               for plan in image_plans(plans).values()}
-    if "odometry" in plans:
-        feats[F.VELOCITY] = _vec(["vx", "vy", "yaw_rate"])
-        feats[F.POSE] = _vec(["x", "y", "yaw"])
-    if "goal" in plans:
-        feats[F.GOAL] = _vec(["x", "y"])
-    if "command" in plans:
-        feats[F.ACTION] = _vec(["vx", "vy", "yaw_rate"])
-    if "imu" in plans:
-        feats[F.IMU_ORIENTATION] = _vec(["x", "y", "z", "w"])
-        feats[F.IMU_ANGULAR_VELOCITY] = _vec(["wx", "wy", "wz"])
-        feats[F.IMU_LINEAR_ACCELERATION] = _vec(["ax", "ay", "az"])
-    if "joints" in plans:
-        names = list(plans["joints"].joint_names)
-        feats[F.JOINT_POSITION] = _vec(names)
-        feats[F.JOINT_VELOCITY] = _vec(names)
-    if "locomotion_state" in plans:
-        n = plans["locomotion_state"].stream.values[F.LOCO_JOINT_TARGETS].shape[1]
-        names = list(plans["joints"].joint_names) if "joints" in plans and len(plans["joints"].joint_names) == n \
-            else [f"joint_{i}" for i in range(n)]
-        feats[F.LOCO_JOINT_TARGETS] = _vec(names)
-        feats[F.LOCO_GAIT_PHASE] = _vec(["phase"])
-    if "ground_truth" in plans:
-        feats[F.GT_FRICTION] = _vec(["mu"])
-        feats[F.GT_ON_POOL] = _vec(["on_pool"])
-        feats[F.GT_COLLISION] = _vec(["collision"])
-    if "last_action" in plans:
-        plan = plans["last_action"]
-        n = plan.stream.values[F.LOCO_LAST_ACTION].shape[1]
-        feats[F.LOCO_LAST_ACTION] = _vec(list(plan.joint_names) or [f"action_{i}" for i in range(n)])
+    named = {role: plan.joint_names for role, plan in plans.items()}
+    for role, spec in ROLES.items():
+        if role not in plans or spec.camera_kind is not None:
+            continue
+        values = plans[role].stream.values  # (N, width) per feature
+        for feature in spec.features:
+            feats[feature.key] = _vec(feature.component_names(values[feature.key].shape[1], named))
     layout = state_layout(feats)
     if layout:
         names = [f"{source}.{name}" for source in layout for name in feats[source]["names"]]

@@ -1,9 +1,10 @@
 """Topic mappings: which log topics feed which dataset features, and how each is resampled.
 
 A mapping is a preset (`go1`) optionally overridden by a YAML file validated against
-schemas/topic_mapping.schema.json. Resampling modes and staleness limits are part of the mapping so a user
-can loosen them for a robot that publishes slowly. Cameras are the color and depth roles plus any number in
-the `cameras` block (name -> kind, topics, CameraInfo topic), each written as its own image feature.
+schemas/topic_mapping.schema.json. The roles it may name, and how each is resampled, are the role table's
+(travdata.io.decode.roles.ROLES); staleness limits are part of the mapping so a user can loosen them for a robot
+that publishes slowly. Cameras are the color and depth roles plus any number in the `cameras` block (name ->
+kind, topics, CameraInfo topic), each written as its own image feature.
 """
 
 from __future__ import annotations
@@ -16,51 +17,13 @@ from pathlib import Path
 from typing import Any
 
 from travdata.errors import ConfigError
-from travdata.io import features as F
+from travdata.io.decode import CAMERA_KINDS, ROLES, camera_role
+from travdata.io.features import camera_feature
 from travdata.schemas import load_config
 
 TIME_SOURCES = ("header", "log")
 """header: each message's header stamp (log time for messages without one); log: the recorder's time."""
 
-ROLES = ("color", "depth", "odometry", "command", "goal", "imu", "joints", "locomotion_state", "ground_truth",
-         "last_action")
-"""Every role a mapping may name. `last_action` (the locomotion policy's previous output) is in no preset: a
-mapping file enables it by naming its topic, e.g. `last_action: {topics: [/locomotion/last_action]}`."""
-
-INTERPOLATION = {
-    "color": "nearest",
-    "depth": "nearest",
-    "odometry": "linear",
-    "command": "hold",
-    "goal": "hold",
-    "imu": "linear",
-    "joints": "linear",
-    "locomotion_state": "hold",
-    "ground_truth": "hold",
-    "last_action": "hold",
-}
-"""How each role is resampled: images take the nearest frame, odometry and velocities interpolate linearly,
-low-rate signals hold the last value. Fixed per role because it follows from what the signal is."""
-
-ROLE_FEATURES = {
-    "color": (F.RGB,),
-    "depth": (F.DEPTH,),
-    "odometry": (F.VELOCITY, F.POSE),
-    "command": (F.ACTION,),
-    "goal": (F.GOAL,),
-    "imu": (F.IMU_ORIENTATION, F.IMU_ANGULAR_VELOCITY, F.IMU_LINEAR_ACCELERATION),
-    "joints": (F.JOINT_POSITION, F.JOINT_VELOCITY),
-    "locomotion_state": (F.LOCO_JOINT_TARGETS, F.LOCO_GAIT_PHASE),
-    "ground_truth": (F.GT_FRICTION, F.GT_ON_POOL, F.GT_COLLISION),
-    "last_action": (F.LOCO_LAST_ACTION,),
-}
-"""Dataset features each role produces."""
-
-
-IMAGE_ROLE_KINDS = {"color": "rgb", "depth": "depth"}
-"""The two image roles, the cameras every preset has: role -> camera kind (their features are F.RGB, F.DEPTH)."""
-CAMERA_KINDS = ("rgb", "depth")
-"""rgb: a colour camera (uint8 video); depth: a depth camera (metres, stored as --depth-format says)."""
 CAMERA_NAME = re.compile(r"^[a-z0-9_]+$")
 """A camera's name: its feature is observation.images.<name>."""
 CAMERA_PREFIX = "cameras."
@@ -85,7 +48,7 @@ class CameraMapping:
     """One camera of the `cameras` block: an image source beside the color and depth roles."""
 
     kind: str
-    """One of CAMERA_KINDS."""
+    """One of CAMERA_KINDS (travdata.io.decode.roles)."""
     source: RoleMapping
     """Its topics, required, max_staleness_s, enabled and info, as for a role."""
 
@@ -99,19 +62,14 @@ class ImageSource:
     kind: str
     """rgb or depth."""
     feature: str
-    """Its dataset feature: F.RGB, F.DEPTH or observation.images.<name>."""
+    """Its dataset feature: features.RGB, features.DEPTH or features.camera_feature(name)."""
     info: str | None
     """Its CameraInfo topic, if mapped."""
 
     @property
     def decode_role(self) -> str:
-        """The decoder table this camera's images use (travdata.io.decode.registry)."""
-        return "color" if self.kind == "rgb" else "depth"
-
-
-def camera_feature(name: str) -> str:
-    """The feature a camera named `name` writes."""
-    return f"observation.images.{name}"
+        """The camera role whose decoders read this camera's images (travdata.io.decode.roles)."""
+        return camera_role(self.kind)
 
 
 @dataclass(frozen=True)
@@ -145,8 +103,8 @@ class TopicMapping:
 
     def image_sources(self) -> dict[str, ImageSource]:
         """Every enabled camera, the color and depth roles first: key -> ImageSource."""
-        out = {r: ImageSource(r, IMAGE_ROLE_KINDS[r], ROLE_FEATURES[r][0], m.info)
-               for r, m in self.active_roles().items() if r in IMAGE_ROLE_KINDS}
+        out = {r: ImageSource(r, ROLES[r].camera_kind, ROLES[r].features[0].key, m.info)
+               for r, m in self.active_roles().items() if ROLES[r].camera_kind is not None}
         for name, cam in self.cameras.items():
             if cam.source.enabled:
                 key = CAMERA_PREFIX + name
@@ -155,7 +113,7 @@ class TopicMapping:
 
     def interpolation(self, key: str) -> str:
         """How the role or camera `key` is resampled (cameras: nearest frame)."""
-        return "nearest" if key.startswith(CAMERA_PREFIX) else INTERPOLATION[key]
+        return "nearest" if key.startswith(CAMERA_PREFIX) else ROLES[key].interpolation
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/YAML-ready form, recorded in the dataset's metadata."""
@@ -166,8 +124,8 @@ class TopicMapping:
             "min_episode_frames": self.min_episode_frames,
             "roles": {
                 r: {"topics": list(m.topics), "required": m.required, "max_staleness_s": m.max_staleness_s,
-                    "enabled": m.enabled, "interpolation": INTERPOLATION[r],
-                    **({"info": m.info} if r in IMAGE_ROLE_KINDS else {})}
+                    "enabled": m.enabled, "interpolation": ROLES[r].interpolation,
+                    **({"info": m.info} if ROLES[r].camera_kind is not None else {})}
                 for r, m in self.roles.items()
             },
             "cameras": {
@@ -211,7 +169,7 @@ def mapping_problems(roles: Mapping[str, RoleMapping], time_source: str, gap_s: 
                             f"(no limit), not {limit!r}")
         if m.enabled and not m.topics:
             problems.append(f"{label} is enabled but names no topics")
-        if m.info is not None and owner in ROLES and owner not in IMAGE_ROLE_KINDS:
+        if m.info is not None and owner in ROLES and ROLES[owner].camera_kind is None:
             problems.append(f"{label}: info (a CameraInfo topic) belongs to cameras and the color and depth "
                             "roles only")
         if m.enabled:
@@ -228,7 +186,8 @@ def mapping_problems(roles: Mapping[str, RoleMapping], time_source: str, gap_s: 
 def _camera_problems(roles: Mapping[str, RoleMapping], cameras: Mapping[str, CameraMapping]) -> list[str]:
     """Names, kinds and feature collisions of the `cameras` block."""
     problems = []
-    taken = {ROLE_FEATURES[r][0]: f"the {r} role" for r, m in roles.items() if r in IMAGE_ROLE_KINDS and m.enabled}
+    taken = {ROLES[r].features[0].key: f"the {r} role" for r, m in roles.items()
+             if r in ROLES and ROLES[r].camera_kind is not None and m.enabled}
     for name, cam in cameras.items():
         if not isinstance(name, str) or not CAMERA_NAME.match(name):
             problems.append(f"camera name {name!r} must be lower-case letters, digits and _ (it names the "
@@ -315,21 +274,15 @@ def load_mapping(preset: str | None = None, path: Path | None = None) -> TopicMa
 
 
 __all__ = [
-    "CAMERA_KINDS",
     "CAMERA_NAME",
     "CAMERA_PREFIX",
     "GO1",
-    "IMAGE_ROLE_KINDS",
-    "INTERPOLATION",
     "PRESETS",
-    "ROLES",
-    "ROLE_FEATURES",
     "TIME_SOURCES",
     "CameraMapping",
     "ImageSource",
     "RoleMapping",
     "TopicMapping",
-    "camera_feature",
     "load_mapping",
     "mapping_problems",
 ]

@@ -2,7 +2,8 @@
 
 Pure functions: they take a message object from rosbags (ROS1 or ROS2 typestore), mcap-ros2-support or
 mcap-ros1-support and return arrays in SI units or records; they know nothing of files or topics. Pick
-a decoder with `decoder_for(role, msgtype)`. Decoders raise `DecodeError` (a `CorruptLogError`) for
+a decoder with `decoder_for(role, msgtype)`, a lookup in the role table (`ROLES`, roles.py: each role's message
+types and decoders, interpolation, features and extraction). Decoders raise `DecodeError` (a `CorruptLogError`) for
 content that is inconsistent or corrupt, and for NaN or infinite values except where a documented
 "not provided" policy applies (sensors.py: IMU parts, JointState velocity and effort; actions.py: none); the reader adds
 file, topic and time to the message.
@@ -40,13 +41,20 @@ from travdata.io.decode.records import (
 )
 from travdata.io.decode.registry import (
     CAMERA_INFO_TYPE,
-    DECODERS,
-    ROLES,
     Decoder,
     camera_info_decoder,
-    decoder_for,
     msgtype_of,
     normalize_msgtype,
+)
+from travdata.io.decode.roles import (
+    CAMERA_KINDS,
+    INTERPOLATIONS,
+    ROLES,
+    RoleFeature,
+    RoleSpec,
+    camera_role,
+    decoder_for,
+    role_spec,
     supported_types,
 )
 from travdata.io.decode.rvl import decode_rvl, encode_rvl
@@ -60,9 +68,10 @@ from travdata.io.decode.stamps import stamp_ns
 
 __all__ = [
     "CAMERA_INFO_TYPE",
+    "CAMERA_KINDS",
     "COLOR_ENCODINGS",
-    "DECODERS",
     "DEPTH_ENCODINGS",
+    "INTERPOLATIONS",
     "RAW_ENCODINGS",
     "ROLES",
     "ActionSample",
@@ -75,8 +84,11 @@ __all__ = [
     "JointStateSample",
     "LocomotionStateSample",
     "OdometrySample",
+    "RoleFeature",
+    "RoleSpec",
     "TwistSample",
     "camera_info_decoder",
+    "camera_role",
     "decode_camera_info",
     "decode_color",
     "decode_compressed_depth_m",
@@ -101,6 +113,7 @@ __all__ = [
     "normalize_msgtype",
     "parse_format",
     "quantization_params",
+    "role_spec",
     "stamp_ns",
     "supported_types",
     "yaw_from_quaternion",
