@@ -1,8 +1,9 @@
 """Resampling irregular message streams onto one frame grid, with staleness limits and episode splits.
 
 Pure numpy on integer-nanosecond times, so it is tested without any log. Each role is sampled its own way
-(travdata.io.mapping.INTERPOLATION): `nearest` (images), `hold` (last value at or before the frame), `linear`
-(between the bracketing samples). A frame is kept only if every role is within its maximum staleness.
+(RoleSpec.interpolation in the role table, travdata.io.decode.roles): `nearest` (images), `hold` (last value at
+or before the frame), `linear` (between the bracketing samples). A frame is kept only if every role is within
+its maximum staleness.
 """
 
 from __future__ import annotations

@@ -124,12 +124,12 @@ def planner_rewards(
     # the last frame repeats the flags of the step into it; a one-frame episode (first and last) is truncated
     done_last = last & ~first & done[prev]
     return {
-        "reward.goal": terms["goal"],
-        "reward.fov": terms["fov"],
-        "reward.terrain": terms["terrain"],
-        "next.reward": combine(terms, weights),
-        "next.done": done | done_last,
-        "next.truncated": truncated | (last & ~done_last),
+        F.REWARD_GOAL: terms["goal"],
+        F.REWARD_FOV: terms["fov"],
+        F.REWARD_TERRAIN: terms["terrain"],
+        F.NEXT_REWARD: combine(terms, weights),
+        F.NEXT_DONE: done | done_last,
+        F.NEXT_TRUNCATED: truncated | (last & ~done_last),
     }
 
 
