@@ -1,4 +1,6 @@
-"""Frozen encoders: self-supervised colour training, depth input, artifacts, per-frame cache, video frames."""
+"""Frozen encoders: self-supervised colour training, depth input, artifacts, per-frame cache.
+
+Reading a dataset's frames (colour, depth in metres) is the dataset facade's: tests/io/test_dataset_reader.py."""
 
 from __future__ import annotations
 
@@ -16,7 +18,6 @@ from travdata.eval.encoders import (
     EncoderSpec,
     FrozenEncoder,
     load_encoder,
-    read_frames,
     save_encoder,
     to_input,
     train_colour_encoder,
@@ -104,41 +105,6 @@ def test_cache_encodes_each_source_once_per_encoder(tmp_path: Path) -> None:
     assert len(reads) == 2  # once for enc_a, once for enc_b
     np.testing.assert_array_equal(first, again)
     assert not np.allclose(first, other)
-
-
-def test_frames_read_back_from_a_lerobot_video_dataset(tmp_path: Path) -> None:
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    key = "observation.images.rgb"
-    features = {key: {"dtype": "video", "shape": (32, 32, 3), "names": ["height", "width", "channels"]}}
-    ds = LeRobotDataset.create("travdata/frames", fps=5, features=features, root=tmp_path / "ds")
-    frames = squares(6)
-    for f in frames:
-        ds.add_frame({key: f, "task": "t"})
-    ds.save_episode()
-    ds.finalize()
-    back = read_frames("travdata/frames", tmp_path / "ds", key)
-    assert back.shape == frames.shape and back.dtype == np.uint8
-    assert np.abs(back.astype(int) - frames.astype(int)).mean() < 12  # lossy video codec
-
-
-def test_depth_frames_read_back_in_metres(tmp_path: Path) -> None:
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    from travdata.io.convert_log import depth_encoder_config
-
-    key = "observation.images.depth"
-    features = {key: {"dtype": "video", "shape": (48, 64, 1), "names": ["height", "width", "channels"],
-                      "info": {"is_depth_map": True}}}
-    ds = LeRobotDataset.create("travdata/depth", fps=5, features=features, root=tmp_path / "ds",
-                               depth_encoder=depth_encoder_config(8.19))
-    depths = [np.full((48, 64, 1), 1.0 + 0.5 * i, np.float32) for i in range(4)]
-    for d in depths:
-        ds.add_frame({key: d, "task": "t"})
-    ds.save_episode()
-    ds.finalize()
-    back = read_frames("travdata/depth", tmp_path / "ds", key)
-    np.testing.assert_allclose(back, np.stack(depths)[..., 0], atol=0.002)
 
 
 def test_frozen_encoder_plugs_into_the_planner_environment() -> None:

@@ -1,4 +1,5 @@
-"""`open_local_dataset`: a damaged local dataset is one error naming it and the file, and nothing goes online."""
+"""Opening a local dataset (`LocalDataset`, `open_local_dataset`): a damaged one is one error naming it and the
+file, and nothing goes online."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from travdata.label.dataset_open import DatasetFileError, hub_offline, open_local_dataset
+from travdata.io.dataset import DatasetFileError, LocalDataset, hub_offline, open_local_dataset
 
 DATA = Path("data/chunk-000/file-000.parquet")
 EPISODES = Path("meta/episodes/chunk-000/file-000.parquet")
@@ -69,7 +70,7 @@ def test_damaged_dataset_is_one_line_naming_it_and_what_is_wrong(dataset_root, t
     damage(root)
     before = sorted(p.relative_to(root) for p in root.rglob("*"))
     with pytest.raises(DatasetFileError) as info:
-        open_local_dataset(root)
+        LocalDataset(root)
     message = str(info.value)
     assert str(root) in message and fragment in message, message
     assert "\n" not in message
@@ -89,12 +90,13 @@ def test_a_path_that_is_no_folder_is_named(tmp_path, no_network, given):
 
 def test_what_the_checks_miss_still_fails_offline(dataset_root, tmp_path, monkeypatch, no_network):
     """With travdata's checks skipped, LeRobot would ask the Hub for the missing data: offline it cannot."""
-    import travdata.label.dataset_open as dataset_open
+    import travdata.io.dataset.check as check
+    import travdata.io.dataset.reader as reader
 
     root = tmp_path / "damaged"
     shutil.copytree(dataset_root, root)
     (root / DATA).unlink()
-    monkeypatch.setattr(dataset_open, "check_local_dataset", lambda r, v=True: dataset_open.read_info(r))
+    monkeypatch.setattr(reader, "check_local_dataset", lambda r, v=True: check.read_info(r))
     with pytest.raises(DatasetFileError, match="cannot be opened"):
         open_local_dataset(root)
     assert no_network == []
@@ -131,8 +133,8 @@ def test_numeric_readers_do_not_read_videos_but_need_them_present(dataset_root, 
     root = tmp_path / "ds"
     shutil.copytree(dataset_root, root)
     _truncate(root / VIDEO)
-    assert open_local_dataset(root, check_videos=False).meta.total_episodes == 2
+    assert len(LocalDataset(root, check_videos=False).episodes) == 2
     (root / VIDEO).unlink()
     with pytest.raises(DatasetFileError, match="is missing"):
-        open_local_dataset(root, check_videos=False)
+        LocalDataset(root, check_videos=False)
     assert no_network == []

@@ -22,12 +22,13 @@ from torch import nn
 from travdata.io import features as F
 from travdata.io.convert_log import ConvertOptions
 from travdata.io.convert_many import convert_logs
+from travdata.io.dataset import LocalDataset
+from travdata.io.dataset.edit import copy_with_features
 from travdata.io.mapping import load_mapping
 from travdata.io.open_log import group_logs
 from travdata.io.sample_log import SampleLogSpec, write_sample_log
 from travdata.label.critic_import import import_critic
 from travdata.label.critic_spec import load_critic_spec
-from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
 from travdata.label.estimator_file import load_estimator
 from travdata.label.mc_dropout import plain_forward
 from travdata.label.relabel import RelabelSettings, relabel_dataset
@@ -102,18 +103,14 @@ def hand_built_obs(cols: dict[str, np.ndarray], joint_names: list[str]) -> np.nd
 @pytest.fixture(scope="module")
 def converted(tmp_path_factory) -> Path:
     """A converted 2 s sample log with a `locomotion.last_action` column (placeholder names) added."""
-    from lerobot.datasets.dataset_tools import modify_features
-
     tmp = tmp_path_factory.mktemp("lg")
     log = write_sample_log(tmp / "go1.mcap", "mcap", SampleLogSpec(duration_s=2.0))
     convert_logs(group_logs([log]), tmp / "plain", load_mapping("go1"), ConvertOptions(fps=5.0), executor="inline")
-    dataset = open_local_dataset(tmp / "plain")
-    n = dataset.meta.total_frames
+    dataset = LocalDataset(tmp / "plain")
+    n = len(dataset)
     last_action = (0.05 * np.arange(n)[:, None] - 0.02 * np.arange(12)[None, :]).astype(np.float32)
     feature = {"dtype": "float32", "shape": [12], "names": [f"action_{i}" for i in range(12)]}
-    with hub_offline():
-        modify_features(dataset, add_features={F.LOCO_LAST_ACTION: (last_action, feature)}, output_dir=tmp / "ds",
-                        repo_id=REPO_ID)
+    copy_with_features(dataset, tmp / "ds", {F.LOCO_LAST_ACTION: (last_action, feature)})
     return tmp / "ds"
 
 

@@ -28,7 +28,6 @@ from torch.nn import functional as F
 
 from travdata.errors import ConfigError, FeatureSpecError
 from travdata.eval.agents.errors import CheckpointError
-from travdata.label.dataset_open import open_local_dataset
 
 ARTIFACT_KIND = "travdata.encoder/1"
 """Tag stored in an encoder artifact's safetensors metadata."""
@@ -275,30 +274,6 @@ class EmbeddingCache:
         return emb
 
 
-def read_frames(repo_id: str, root: Path, key: str) -> np.ndarray:
-    """Decode every frame of image/video feature `key` of a LeRobot dataset, in dataset order.
-
-    Returns (N, H, W, 3) uint8 for colour, (N, H, W) float32 metres for depth (LeRobot itself returns
-    millimetres unless asked for metres). Decoding is slow; go through `EmbeddingCache` so it happens once.
-    """
-    # Checked first and opened offline: a damaged local dataset is one line, never a Hugging Face Hub request.
-    dataset = open_local_dataset(root, depth_unit="m")
-    if key not in dataset.features:
-        raise FeatureSpecError(f"{root}: dataset has no feature {key!r}; it has {sorted(dataset.features)}")
-    frames = []
-    for i in range(len(dataset)):
-        img = dataset[i][key]
-        arr = img.numpy() if isinstance(img, torch.Tensor) else np.asarray(img)
-        if arr.ndim == 3 and arr.shape[0] in (1, 3):  # LeRobot returns channel-first
-            arr = np.moveaxis(arr, 0, -1)
-        if arr.shape[-1] == 3:
-            arr = np.clip(np.rint(arr * 255.0), 0, 255).astype(np.uint8) if arr.dtype != np.uint8 else arr
-        else:
-            arr = arr[..., 0].astype(np.float32)
-        frames.append(arr)
-    return np.stack(frames)
-
-
 class ImageStateEncoder(nn.Module):
     """Trainable observation trunk for a planner that sees images: flat obs -> [k conv embeddings, state].
 
@@ -355,7 +330,6 @@ __all__ = [
     "FrozenEncoder",
     "ImageStateEncoder",
     "load_encoder",
-    "read_frames",
     "save_encoder",
     "to_input",
 ]

@@ -1,12 +1,14 @@
 """Relabel a LeRobot v3.0 dataset with traversability and planner rewards into a NEW dataset.
 
-The input is never touched: it is opened offline through `open_local_dataset` (checked first, so a damaged
-dataset is one error line), LeRobot's own `modify_features` writes the copy into a temporary sibling folder
-(data rewritten with the added columns, videos copied file by file without re-encoding, episode metadata
-copied), `write_dataset_stats` recomputes every statistic from the copy's files in their stored units,
-travdata records the estimator's checksum and settings in ``meta/travdata_relabel.json``, and only then is the
-folder renamed to `out` (an existing dataset at `out`, with --overwrite, is replaced only at that point). Any
-failure removes the temporary folders, and any parent folder the write created, so no partial output is left.
+The input is never touched: it is opened through the dataset facade `travdata.io.dataset.LocalDataset`
+(checked first, so a damaged dataset is one error line; offline; rows by episode, then frame);
+`travdata.io.dataset.edit.copy_with_features` writes the copy into a temporary sibling folder with LeRobot's
+own `modify_features` (data rewritten with the added columns, videos copied file by file without re-encoding,
+episode metadata copied), `write_dataset_stats` recomputes every statistic from the copy's files in their
+stored units, travdata records the estimator's checksum and settings in ``meta/travdata_relabel.json``, and
+only then is the folder renamed to `out` (an existing dataset at `out`, with --overwrite, is replaced only at
+that point). Any failure removes the temporary folders, and any parent folder the write created, so no partial
+output is left.
 
 Added per-frame features: traversability.{cost, value, sigma, track, weight}, reward.{goal, fov, terrain},
 next.reward, next.done, next.truncated (the reward and end flags of each 5 Hz step as `travdata.label.rewards`
@@ -21,17 +23,18 @@ import os
 import shutil
 import time
 import uuid
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from travdata.errors import ConfigError, FeatureSpecError, TravdataError
+from travdata.io.dataset import TRAVDATA_META_FILE, LocalDataset
+from travdata.io.dataset.edit import copy_with_features, write_dataset_stats
 from travdata.io.output_dir import check_output_dir, make_parents, remove_empty, remove_stale_staging, replace_folder
 from travdata.io.provenance import PROVENANCE_KEY, current_provenance
 from travdata.label.compose import Traversability
-from travdata.label.dataset_open import REPO_ID, hub_offline, open_local_dataset
 from travdata.label.estimator_file import INFERENCE_MODES, MAX_SEED, LoadedEstimator, check_passes
 from travdata.label.estimators import check_features, make_estimator
 from travdata.label.rewards import REWARD_WIDTHS, RewardWeights, check_offline_weights, planner_rewards
@@ -53,7 +56,7 @@ ADDED_FEATURES = (*TRAV_FEATURES, *REWARD_TERM_FEATURES, *FLAG_FEATURES)
 """Every feature a relabel adds (and replaces when relabelling again)."""
 RECORD_FILE = "meta/travdata_relabel.json"
 """Where the estimator checksum, settings and reward weights are recorded inside the output dataset."""
-CONVERSION_RECORD = "meta/travdata.json"
+CONVERSION_RECORD = TRAVDATA_META_FILE
 """The converter's provenance record; copied from the input when it has one."""
 
 
@@ -106,17 +109,15 @@ def relabel_dataset(
     DatasetFileError for a damaged input, FeatureSpecError when the dataset lacks what the estimator or the
     reward needs (all problems at once) or holds non-finite values, all before anything is written.
     """
-    from lerobot.datasets.dataset_tools import modify_features
-
     t0 = time.perf_counter()
     # The estimator file counts as an input too: --overwrite must not replace a dataset folder that holds it.
     check_output_dir(Path(out), inputs=[Path(src), estimator.path], overwrite=overwrite, what="--out")
     src, out = Path(src).resolve(), Path(out).absolute()
-    dataset = open_local_dataset(src)
+    dataset = LocalDataset(src)
     # the dataset's feature table binds by-name critic inputs (joint order, components) to this dataset's columns
     est = make_estimator(estimator.estimator, settings.inference, settings.passes, settings.seed,
-                         features=dataset.meta.features)
-    shapes = {k: tuple(v["shape"]) for k, v in dataset.meta.features.items()}
+                         features=dataset.features)
+    shapes = {k: tuple(v["shape"]) for k, v in dataset.features.items()}
     requirements = dict(est.requirements())
     for name, width in REWARD_WIDTHS.items():
         requirements.setdefault(name, width)
@@ -124,16 +125,15 @@ def relabel_dataset(
 
     columns, episode = read_columns(dataset, list(requirements))
     _check_finite(columns, episode, src)
-    trav = est.estimate(columns, episode, float(dataset.meta.fps))
-    rewards = planner_rewards(columns, episode, trav.cost, settings.weights, float(dataset.meta.fps))
+    trav = est.estimate(columns, episode, dataset.fps)
+    rewards = planner_rewards(columns, episode, trav.cost, settings.weights, dataset.fps)
     values = _feature_values(trav, rewards)
-    values = {k: v[_file_order(dataset)] for k, v in values.items()}
 
     add = {
         name: (arr, {"dtype": "bool" if name in FLAG_FEATURES else "float32", "shape": [1], "names": None})
         for name, arr in values.items()
     }
-    remove = [name for name in ADDED_FEATURES if name in dataset.meta.features]
+    remove = [name for name in ADDED_FEATURES if name in dataset.features]
     # Staging names as the converter's (`.<name>.partial-<pid>-<random>`), so a killed run's are found and removed
     # by the next write to `out`; the moved-aside old dataset (`.old-`) is the user's data and never removed so.
     remove_stale_staging(out)
@@ -143,11 +143,8 @@ def relabel_dataset(
     created = make_parents(out.parent)
     done = False
     try:
-        try:
-            with hub_offline():  # modify_features reopens each copy it writes as a LeRobotDataset
-                if remove:  # LeRobot refuses to add a feature that exists: drop the old labels in a first copy
-                    dataset = modify_features(dataset, remove_features=remove, output_dir=stage, repo_id=REPO_ID)
-                modify_features(dataset, add_features=add, output_dir=tmp, repo_id=REPO_ID)
+        try:  # labels from an earlier relabel are replaced (dropped in the `stage` copy first)
+            copy_with_features(dataset, tmp, add, replace=remove, stage=stage)
         except ValueError as exc:
             raise TravdataError(f"LeRobot refused to write the relabelled copy of {src} into {tmp}: {exc}") from exc
         write_dataset_stats(tmp, source=src)
@@ -166,93 +163,15 @@ def relabel_dataset(
     return RelabelReport(out, len(episode), int(np.unique(episode).size), time.perf_counter() - t0, record)
 
 
-def open_dataset(root: str | Path):
-    """A local dataset for reading its numeric columns (videos must exist but are not read), via open_local_dataset."""
-    return open_local_dataset(root, check_videos=False)
+def open_dataset(root: str | Path) -> LocalDataset:
+    """A local dataset for reading its numeric columns (videos must exist but are not read)."""
+    return LocalDataset(root, check_videos=False)
 
 
-def write_dataset_stats(root: Path, source: Path | None = None) -> None:
-    """Recompute the statistics of the dataset at `root` from its files, in the units they are stored in.
-
-    Every numeric feature's per-episode statistics are computed from the data parquet files and written into
-    meta/episodes (where LeRobot's own dataset tools look for them: `delete_episodes` or `split_dataset` keep
-    a feature's statistics only if every episode has them); statistics of features the dataset no longer has
-    are dropped. meta/stats.json is then the aggregate of the per-episode statistics, videos included (their
-    per-episode statistics come with the copied episode table, unchanged, as the frames are). Nothing goes
-    through LeRobot's loader, which rescales depth statistics to the unit it returns frames in. A feature that
-    some episode has no statistics for keeps the aggregate in `source`'s (default: `root`'s) meta/stats.json.
-    """
-    import pandas as pd
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-    from lerobot.datasets.compute_stats import aggregate_stats, compute_episode_stats
-    from lerobot.datasets.io_utils import load_stats, write_stats
-
-    features = json.loads((root / "meta" / "info.json").read_text())["features"]
-    numeric = [k for k, f in features.items() if f["dtype"] not in ("image", "video", "string", "language")]
-    parts: dict[int, dict[str, list[np.ndarray]]] = {}
-    for path in sorted((root / "data").glob("*/*.parquet")):
-        frame = pd.read_parquet(path, columns=[k for k in numeric if k in pq.read_schema(path).names])
-        for ep, rows in frame.groupby("episode_index", sort=True):
-            cols = parts.setdefault(int(ep), {})
-            for key in rows.columns:
-                cols.setdefault(key, []).append(np.stack(rows[key].to_numpy()))
-    computed = {
-        ep: compute_episode_stats({k: np.concatenate(v) for k, v in cols.items()}, features)
-        for ep, cols in parts.items()
-    }
-    per_episode: dict[int, dict[str, dict[str, np.ndarray]]] = {}
-    for path in sorted((root / "meta" / "episodes").glob("*/*.parquet")):
-        table = pq.read_table(path)
-        eps = [int(e) for e in table.column("episode_index").to_pylist()]
-        keep = [
-            n for n in table.column_names
-            if not n.startswith("stats/") or (_stat_feature(n) in features and _stat_feature(n) not in numeric)
-        ]
-        table = table.select(keep)
-        for ep, row in zip(eps, table.select([n for n in keep if n.startswith("stats/")]).to_pylist(), strict=True):
-            stats = per_episode.setdefault(ep, {})
-            for name, value in row.items():
-                if value is not None:
-                    stats.setdefault(_stat_feature(name), {})[name.rsplit("/", 1)[1]] = np.asarray(value)
-        for key in numeric:
-            for stat in computed[eps[0]][key] if eps and eps[0] in computed else ():
-                values = [computed[ep][key][stat].tolist() for ep in eps]
-                table = table.append_column(f"stats/{key}/{stat}", pa.array(values))
-        pq.write_table(table, path)
-    for ep, stats in computed.items():
-        per_episode.setdefault(ep, {}).update(stats)
-    complete = {k for k in features if all(k in s for s in per_episode.values())}
-    totals = aggregate_stats([{k: v for k, v in s.items() if k in complete} for s in per_episode.values()])
-    carried = load_stats(source or root) or {}  # read from the file as stored: no unit applied
-    totals.update({k: v for k, v in carried.items() if k in features and k not in totals})
-    write_stats(totals, root)
-
-
-def _stat_feature(column: str) -> str:
-    """`stats/<feature>/<stat>` -> feature (feature names may hold dots, never slashes)."""
-    return column[len("stats/") :].rsplit("/", 1)[0]
-
-
-def read_columns(dataset, names: list[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Numeric columns (N, ...) of `names` in the dataset's row order, and the episode index per row (N,)."""
-    hf = dataset.hf_dataset
-    wanted = [n for n in names if n in hf.column_names]
-    table = hf.select_columns([*wanted, "episode_index", "index"]).with_format("numpy")[:]
-    index = np.asarray(table["index"])
-    order = np.argsort(index, kind="stable")
-    cols = {n: np.asarray(table[n])[order] for n in wanted}
-    return cols, np.asarray(table["episode_index"])[order]
-
-
-def _file_order(dataset) -> np.ndarray:
-    """Positions (in global-index order) of the rows as LeRobot's writer walks the sorted parquet files."""
-    import pyarrow.parquet as pq
-
-    files = sorted((Path(dataset.root) / "data").glob("*/*.parquet"))
-    index = np.concatenate([pq.read_table(f, columns=["index"]).column("index").to_numpy() for f in files])
-    ranks = np.argsort(np.argsort(index, kind="stable"), kind="stable")
-    return ranks
+def read_columns(dataset: LocalDataset, names: Sequence[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Numeric columns (N, ...) of those `names` the dataset has, rows by episode then frame, and the episode
+    index per row (N,). Names it lacks are left out: callers check the feature table first."""
+    return dataset.columns([n for n in names if n in dataset.column_names]), dataset.episode_index
 
 
 def _feature_values(trav: Traversability, rewards: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -328,5 +247,4 @@ __all__ = [
     "open_dataset",
     "read_columns",
     "relabel_dataset",
-    "write_dataset_stats",
 ]

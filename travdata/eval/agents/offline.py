@@ -5,7 +5,7 @@ is the dataset's commanded (vx, vy, yaw rate) and b the per-step bound, so plann
 Its observation at frame t is [image embeddings, measured velocity (3), previous planner action a_{t-1} (3),
 goal vector in the body frame (2)]. Transitions join consecutive frames of one episode; nothing crosses an
 episode boundary. The builder takes plain numpy columns so it is testable without video;
-`read_planner_columns` fills them from a dataset on disk.
+`read_planner_columns` fills them from a dataset on disk through the dataset facade (rows by episode, then frame).
 """
 
 from __future__ import annotations
@@ -19,16 +19,13 @@ import numpy as np
 from travdata.errors import FeatureSpecError
 from travdata.eval.agents.buffers import FIELDS, ReplayBuffer
 from travdata.io import features as F
-from travdata.label.dataset_open import open_local_dataset
+from travdata.io.dataset import LocalDataset
+from travdata.io.features import EPISODE_INDEX, FRAME_INDEX
 
-REWARD = "next.reward"
+REWARD = F.NEXT_REWARD
 """Per-frame reward written by `travdata relabel rewards` (float)."""
-DONE = "next.done"
+DONE = F.NEXT_DONE
 """Per-frame terminal flag written by `travdata relabel rewards` (bool)."""
-EPISODE_INDEX = "episode_index"
-"""LeRobot's episode index column."""
-FRAME_INDEX = "frame_index"
-"""LeRobot's frame index within an episode."""
 PLANNER_STATE_DIM = 8
 """Non-image part of the planner observation: velocity (3) + previous action (3) + body-frame goal (2)."""
 
@@ -215,18 +212,18 @@ PLANNER_FEATURES = (F.VELOCITY, F.POSE, F.GOAL, F.ACTION, REWARD, DONE, EPISODE_
 def read_planner_columns(repo_id: str, root: Path) -> PlannerColumns:
     """Read the planner's numeric columns from the LeRobot v3.0 dataset at `root` (no video is decoded).
 
-    Opened through `open_local_dataset`: checked first (a damaged dataset is one line) and offline (never a
-    Hugging Face Hub request). `repo_id` is kept for callers; the local folder is what is read."""
+    Opened through the dataset facade `LocalDataset`: checked first (a damaged dataset is one line), offline
+    (never a Hugging Face Hub request), rows by episode then frame. `repo_id` is kept for callers; the local
+    folder is what is read."""
     del repo_id
-    dataset = open_local_dataset(root, check_videos=False)
+    dataset = LocalDataset(root, check_videos=False)
     missing = [name for name in PLANNER_FEATURES if name not in dataset.features]
     if missing:
         raise FeatureSpecError(
             f"{root}: dataset lacks {missing} needed for the planner buffer; run `travdata relabel rewards` "
             f"to add {REWARD!r}/{DONE!r}, and convert with the navigation mapping for the others"
         )
-    table = dataset.hf_dataset.select_columns(list(PLANNER_FEATURES)).with_format("numpy")[:]
-    col = {name: np.asarray(table[name]) for name in PLANNER_FEATURES}
+    col = dataset.columns(PLANNER_FEATURES)
     return PlannerColumns(
         velocity=col[F.VELOCITY],
         pose=col[F.POSE],

@@ -20,6 +20,7 @@ from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, camera, cycle
 from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.benchmark.store import StageStore
 from travdata.io import features as F
+from travdata.io.dataset import LocalDataset
 
 SOURCES = {"mixed": ("human", "depth"), "human": ("human",), "depth": ("depth",)}
 """Offline data sources of the data study -> demonstrators whose logs they hold."""
@@ -139,31 +140,11 @@ def relabel(out: Path, dataset_dir: Path, estimator_file: Path) -> dict[str, Any
     return {"frames": report.frames, "episodes": report.episodes, "summary": report.record["summary"]}
 
 
-def read_frames(root: Path) -> tuple[np.ndarray, np.ndarray]:
-    """All (depth metres (N, H, W) float32, colour (N, H, W, 3) uint8) frames of a dataset, dataset order."""
-    import torch
-
-    from travdata.label.dataset_open import open_local_dataset
-
-    ds = open_local_dataset(root, depth_unit="m")
-    depth, rgb = [], []
-    for i in range(len(ds)):
-        item = ds[i]
-        d = item[F.DEPTH]
-        c = item[F.RGB]
-        d = d.numpy() if isinstance(d, torch.Tensor) else np.asarray(d)
-        c = c.numpy() if isinstance(c, torch.Tensor) else np.asarray(c)
-        depth.append(d.reshape(d.shape[-2], d.shape[-1]).astype(np.float32))
-        c = np.moveaxis(c, 0, -1) if c.shape[0] == 3 else c
-        rgb.append(np.clip(np.rint(c * 255.0), 0, 255).astype(np.uint8) if c.dtype != np.uint8 else c)
-    return np.stack(depth), np.stack(rgb)
-
-
 def train_colour(out: Path, dataset_dir: Path, profile: BenchmarkProfile, seed: int = 0) -> dict[str, Any]:
     """Self-supervised colour encoder (autoencoder) on the dataset's colour frames -> out/rgb_encoder."""
     from travdata.eval.encoders import AutoencoderConfig, EncoderSpec, save_encoder, train_colour_encoder
 
-    _, rgb = read_frames(dataset_dir / DATASET)
+    rgb = LocalDataset(dataset_dir / DATASET).frames([F.RGB])[F.RGB]  # (N, H, W, 3) uint8, episode then frame
     spec = EncoderSpec("rgb", profile.image_size, profile.embed_dim, profile.channels)
     module, losses = train_colour_encoder(
         rgb, spec, AutoencoderConfig(steps=profile.colour_steps, batch_size=32, seed=seed)
@@ -177,9 +158,10 @@ def embed(out: Path, relabelled_dir: Path, depth_encoder: Path, rgb_encoder: Pat
     from travdata.eval.benchmark.adapters import FarAsMax
     from travdata.eval.encoders import load_encoder
 
-    depth, rgb = read_frames(relabelled_dir / DATASET)
-    d = FarAsMax(load_encoder(depth_encoder)).embed(depth)
-    c = load_encoder(rgb_encoder).embed(rgb)
+    # rows by episode then frame: the order read_planner_columns gives the Stage-4 runs that use these
+    frames = LocalDataset(relabelled_dir / DATASET).frames([F.DEPTH, F.RGB])
+    d = FarAsMax(load_encoder(depth_encoder)).embed(frames[F.DEPTH])
+    c = load_encoder(rgb_encoder).embed(frames[F.RGB])
     np.savez(out / "embeddings.npz", depth=d, rgb=c)
     return {"frames": len(d)}
 
@@ -307,4 +289,4 @@ def stacked(per_frame: np.ndarray, episode: np.ndarray, frame: np.ndarray, k: in
     return np.concatenate(out, axis=1).astype(np.float32)
 
 
-__all__ = ["DATASET", "ESTIMATORS", "SOURCES", "OfflineData", "log_plan", "read_frames", "stacked"]
+__all__ = ["DATASET", "ESTIMATORS", "SOURCES", "OfflineData", "log_plan", "stacked"]

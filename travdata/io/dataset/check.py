@@ -1,19 +1,16 @@
-"""Open a local LeRobot dataset: its files checked first, the Hugging Face Hub never contacted.
+"""Check a local LeRobot dataset folder before LeRobot opens it, and keep LeRobot off the network.
 
 LeRobot treats a local folder as a cache of a Hub repository: when a metadata file, a data file or a video is
 missing it asks the Hub for the dataset's versions and downloads the missing files into the folder. For a user's
 own dataset that is wrong twice (a network call, and writes into the user's folder), and what comes back is a
-traceback. So every open of a local dataset in travdata goes through `open_local_dataset`, which
+traceback. So every open of a local dataset in travdata goes through `travdata.io.dataset.reader`, which
 
 * checks the folder first (`check_local_dataset`): meta/info.json readable and v3.0, the episode, task and data
   parquet files present and readable (footers read, so a truncated file is caught), the frame count in agreement,
   and every data and video file an episode names present (videos read to their last packet); each problem is
-  one TravdataError naming the dataset and the file;
+  one DatasetFileError naming the dataset and the file;
 * opens it with the Hub switched off (`hub_offline`), so a check this module lacks still ends in an error and
-  never in a download; and
-* opens depth in the unit the dataset stores it in unless asked otherwise, so the statistics LeRobot holds in
-  memory are the ones in meta/stats.json (LeRobot rescales depth statistics to the unit it returns frames in,
-  millimetres by default; a writer that copies those in-memory statistics would store them scaled).
+  never in a download.
 """
 
 from __future__ import annotations
@@ -26,7 +23,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from travdata.errors import TravdataError
+from travdata.io.dataset.errors import DatasetFileError
 
 REPO_ID = "local/dataset"
 """The repo id LeRobot is given for a local folder (it names a Hub repository; offline it names nothing)."""
@@ -37,10 +34,6 @@ DEPTH_UNITS = ("m", "mm")
 """Depth units LeRobot knows (features[key]['info']['depth_unit'])."""
 _OFFLINE_ENV = ("HF_HUB_OFFLINE", "HF_DATASETS_OFFLINE")
 _INFO_KEYS = ("codebase_version", "features", "fps", "total_episodes", "total_frames", "data_path")
-
-
-class DatasetFileError(TravdataError):
-    """A local dataset folder is missing a file or holds one that cannot be read."""
 
 
 @contextmanager
@@ -190,34 +183,6 @@ def check_local_dataset(root: str | Path, check_videos: bool = True) -> dict[str
     return info
 
 
-def open_local_dataset(root: str | Path, depth_unit: str | None = None, check_videos: bool = True):
-    """The LeRobotDataset at the local folder `root`, checked first and opened without any network access.
-
-    Args:
-        root: the dataset's root folder (holding meta/info.json).
-        depth_unit: unit depth frames are returned in ('m' or 'mm'); None, the unit the dataset stores, keeps
-            `dataset.meta.stats` equal to meta/stats.json (use None when writing a dataset from this one).
-        check_videos: also read every video file to its last packet (False for readers of numeric columns
-            only, which never decode a frame; the files must exist and be non-empty either way).
-
-    Raises DatasetFileError naming the dataset and what is wrong; never downloads or writes into `root`.
-    """
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    root = Path(root)
-    info = check_local_dataset(root, check_videos)
-    unit = stored_depth_unit(info, root) if depth_unit is None else depth_unit
-    if unit not in DEPTH_UNITS:
-        raise ValueError(f"depth_unit must be one of {DEPTH_UNITS}, got {unit!r}")
-    with hub_offline():
-        try:
-            return LeRobotDataset(REPO_ID, root=root, download_videos=False, depth_output_unit=unit)
-        except (OSError, ValueError, KeyError, TypeError, RuntimeError) as exc:
-            # What the checks above cannot see (a corrupt page inside a parquet file, a schema that does not
-            # match info.json) surfaces here, from pyarrow / datasets / LeRobot; offline, never from the Hub.
-            raise DatasetFileError(f"dataset {root} cannot be opened: {type(exc).__name__}: {exc}") from exc
-
-
 def _parquet_rows(root: Path, path: Path) -> int:
     """Rows of the parquet file `path` (its footer only); DatasetFileError when it is missing or unreadable."""
     import pyarrow.parquet as pq
@@ -287,11 +252,13 @@ def _check_video(root: Path, path: Path, what: str, end_s: float, fps: float) ->
 
 
 __all__ = [
-    "DatasetFileError",
+    "CODEBASE_MAJOR",
+    "DEPTH_UNITS",
+    "INFO_FILE",
+    "REPO_ID",
     "check_local_dataset",
     "depth_keys",
     "hub_offline",
-    "open_local_dataset",
     "read_info",
     "stored_depth_unit",
 ]
