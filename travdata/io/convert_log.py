@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import itertools
-import logging
 import math
 import numbers
-import shutil
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +20,7 @@ from travdata.io.convert_plan import (
     resolve_topics,
     skipped_topics,
 )
+from travdata.io.dataset.writer import create_lossless_writer, create_writer, depth_encoder_config, dropped_frames
 from travdata.io.dataset_features import (
     DepthStorage,
     buffered_bytes_per_frame,
@@ -50,11 +48,6 @@ bench/convert_memory.py), so a long run of float32 depth at 640x480 (1.2 MB a fr
 bound. Runs longer than this budget are written as consecutive episodes of equal length
 (LogSummary.episode_continues marks them); with the depth video only small vectors are buffered, so the
 budget is about 160000 frames."""
-
-
-ENCODER_QUEUE_FRAMES = 4
-"""Frames queued per video stream for LeRobot's streaming encoder (its default, 30, is a second of live
-recording; converting waits for the encoder instead, so a few frames keep it busy at less memory)."""
 
 
 @dataclass(frozen=True)
@@ -249,65 +242,12 @@ class DepthRange:
         return round(suggestion + 0.1, 1) if suggestion < self.max_seen_m else suggestion
 
 
-def create_lossless_writer(dataset_cls, repo_id: str, **kwargs):
-    """LeRobotDataset.create with streaming video encoding that waits for the encoder instead of dropping frames.
-
-    LeRobot's streaming encoder is built for live recording: when its queue is full it drops the frame and
-    logs a warning. Converting a log is offline, so waiting is right; travdata replaces the encoder's feed with
-    a blocking one. If a future LeRobot changes those internals, it falls back to non-streaming encoding
-    (images first, then video at save_episode), which is slower but equally lossless.
-    """
-    dataset = dataset_cls.create(repo_id, use_videos=True, streaming_encoding=True, **kwargs)
-    encoder = getattr(getattr(dataset, "writer", None), "_streaming_encoder", None)
-    queues = getattr(encoder, "_frame_queues", None)
-    threads = getattr(encoder, "_threads", None)
-    if encoder is None and not dataset.meta.video_keys:
-        return dataset
-    if encoder is None or not isinstance(queues, dict) or not isinstance(threads, dict):
-        shutil.rmtree(kwargs["root"], ignore_errors=True)
-        return dataset_cls.create(repo_id, use_videos=True, streaming_encoding=False, **kwargs)
-    original_feed = encoder.feed_frame
-
-    def blocking_feed(video_key: str, image: np.ndarray) -> None:
-        frame_queue = queues.get(video_key)
-        while frame_queue is not None and frame_queue.full():
-            thread = threads.get(video_key)
-            if thread is not None and not thread.is_alive():
-                break  # let the original raise the encoder thread's error
-            time.sleep(0.002)
-        original_feed(video_key, image)
-
-    encoder.feed_frame = blocking_feed
-    return dataset
-
-
-def depth_encoder_config(max_m: float):
-    """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265.
-
-    x265 looks 5 frames ahead instead of 20: lossless coding has no rate control to plan, and at 640x480 that
-    saves about 55 MB of encoder memory (bench/convert_memory.py). No B-frames: with them a video starts at a
-    negative decode time, and LeRobot's video concatenation (aggregate_datasets, used to merge logs and by
-    merge_datasets) then writes decode times that run backwards whenever the file before ends on a short
-    episode, which the MP4 muxer refuses ("non monotonically increasing dts"); tests/io/test_lerobot_tools.py.
-    """
-    from lerobot.configs.video import DepthEncoderConfig
-
-    return DepthEncoderConfig(use_log=False, depth_min=0.0, depth_max=max_m,
-                              extra_options={"x265-params": "lossless=1:log-level=error:rc-lookahead=5:bframes=0"})
-
-
 def _write_dataset(reader, plan: LogPlan, episodes: list[tuple[int, int, bool]], features: dict,
                    options: ConvertOptions, out_dir: Path, repo_id: str, on_message: ProgressFn | None) -> DepthRange:
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    logging.getLogger("lerobot").setLevel(logging.WARNING)
     depth_video = options.depth.fmt == "video" and any(
         p.image.kind == "depth" for p in image_plans(plan.roles).values())
-    dataset = create_lossless_writer(
-        LeRobotDataset, repo_id, fps=int(options.fps), features=features, root=out_dir,
-        robot_type=options.robot_type, encoder_queue_maxsize=ENCODER_QUEUE_FRAMES,
-        depth_encoder=depth_encoder_config(options.depth.max_m) if depth_video else None,
-    )
+    dataset = create_writer(out_dir, repo_id, int(options.fps), features, options.robot_type,
+                            depth_max_m=options.depth.max_m if depth_video else None)
     depth_range = DepthRange(options.depth.max_m, clips=depth_video)
     frames = _ImageFrames(reader, plan, on_message)
     numeric = [(role, key) for role, p in plan.roles.items() for key in p.frame_values if key in features]
@@ -347,8 +287,8 @@ def _write_episodes(dataset, frames: _ImageFrames, plan: LogPlan, episodes: list
                 frame[source.feature] = depth[..., None]
             dataset.add_frame(frame)
         dataset.save_episode()
-        dropped = getattr(getattr(dataset.writer, "_streaming_encoder", None), "_dropped_frames", None) or {}
-        if any(dropped.values()):
+        dropped = dropped_frames(dataset)
+        if dropped:
             raise CorruptLogError(f"the video encoder dropped frames {dropped}; conversion aborted")
 
 
@@ -414,4 +354,6 @@ class _ImageFrames:
 
 
 __all__ = ["EPISODE_BUFFER_BYTES", "MAX_FPS", "TASK", "ConvertOptions", "DepthRange", "LogSummary", "convert_log",
-           "depth_encoder_config", "split_for_writer"]
+           "create_lossless_writer", "depth_encoder_config", "split_for_writer"]
+# create_lossless_writer and depth_encoder_config live in travdata.io.dataset.writer; named here for the callers
+# that import them from this module (bench/convert.py).
