@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from convert_helpers import convert, load
+from travdata.schemas import load_schema
 
 from travdata.errors import ConfigError, CorruptLogError, FeatureSpecError
 from travdata.io import features as F
@@ -140,6 +141,15 @@ def test_every_role_resamples_by_a_known_mode_and_writes_named_features(role) ->
     assert set(spec.feature_keys) <= FEATURE_CONSTANTS
     if spec.camera_kind is not None:
         assert spec.interpolation == "nearest" and camera_role(spec.camera_kind) == role
+
+
+def test_the_mapping_schema_offers_exactly_the_tables_roles_and_camera_kinds() -> None:
+    schema = load_schema("topic_mapping")
+    roles = schema["properties"]["roles"]["properties"]
+    assert set(roles) == set(ROLES)
+    image = {name for name, entry in roles.items() if entry["$ref"] == "#/$defs/image_role"}
+    assert image == {name for name, spec in ROLES.items() if spec.camera_kind is not None}
+    assert tuple(schema["$defs"]["camera"]["properties"]["kind"]["enum"]) == CAMERA_KINDS
 
 
 def test_no_feature_is_written_by_two_roles() -> None:
