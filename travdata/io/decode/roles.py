@@ -5,11 +5,13 @@ message types can fill it and which decoder reads each, the record the decoders 
 resampled onto the frame grid, the features it writes (names, dtype, component names) and how one decoded
 record becomes those features' values. The mapping (role names, interpolation), the frame planner (decoders,
 extraction) and the dataset's feature declarations (travdata.io.dataset_features) all read this table, so
-adding a role is one entry here plus its decoder.
+adding a role is one entry here, its decoder and record, and its entry in schemas/topic_mapping.schema.json
+(tests/io/test_roles.py checks the schema offers exactly these roles).
 
-The table sits in `decode` because `decoder_for(role, msgtype)`, which readers call once per topic so that an
-unsupported pairing fails before any message is read, is a lookup in it; it holds no LeRobot code, only the
-feature declarations as data.
+The table sits in `decode` because `decoder_for(role, msgtype)`, which the planner calls once per topic so that
+an unsupported pairing fails before any message is read, is a lookup in it: a table above `decode` would have
+to import the decoders while `decode` re-exports `decoder_for` from it, a cycle. It holds no LeRobot code, only
+the feature declarations as data.
 """
 
 from __future__ import annotations
@@ -298,7 +300,8 @@ ROLES: Mapping[str, RoleSpec] = _table(
              (RoleFeature(F.LOCO_LAST_ACTION, names_from="last_action", unnamed="action_"),),
              ActionSample, _last_action, named=True),
 )
-"""Every role a topic mapping may assign, in the order plans, summaries and the dataset's features list them.
+"""Every role a topic mapping may assign, in the order plans, summaries and the dataset's features list them
+(goal before command keeps the feature order datasets had before the table: observation.goal, then action).
 `last_action` (the locomotion policy's previous output) is in no preset: a mapping file enables it by naming
 its topic, e.g. `last_action: {topics: [/locomotion/last_action]}`."""
 
