@@ -4,7 +4,13 @@ Run: ``.venv/bin/python bench/pool_contrast.py DATASET [DATASET ...]`` on datase
 ``travdata relabel rewards`` from simulated logs (they carry the simulator's ``ground_truth.on_pool``). Prints,
 per dataset and column (T and its parts), the mean on pool frames, the mean on grass, their difference and the
 AUROC of the column as a pool detector (the chance that a random pool frame scores above a random grass frame;
-ties count half). Nothing is asserted.
+ties count half; scipy's Mann-Whitney U / (n_pool n_grass)). Nothing is asserted.
+
+Two labels of "pool frame": `trunk` (``ground_truth.on_pool``: the trunk's ground projection is over a pool, the
+paper's traversability-cost definition and issue 13's target) and `feet` (``ground_truth.friction``, the mean
+friction under the four feet, below halfway between grass and the lowest pool friction: at least about half the
+feet stand on a pool, which is what a proprioceptive estimator can feel). They differ only near pool edges,
+where the trunk is over a pool while the feet are not, or the other way round.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import mannwhitneyu
 
 COLUMNS = ("traversability.cost", "traversability.value", "traversability.track", "traversability.sigma")
 
@@ -24,38 +31,39 @@ def auroc(scores: np.ndarray, positive: np.ndarray) -> float:
     n_pos, n_neg = int(positive.sum()), int((~positive).sum())
     if n_pos == 0 or n_neg == 0:
         return float("nan")
-    order = np.argsort(scores, kind="mergesort")
-    ranks = np.empty(len(scores))
-    sorted_scores = scores[order]
-    i = 0
-    while i < len(scores):  # average ranks over ties
-        j = i
-        while j + 1 < len(scores) and sorted_scores[j + 1] == sorted_scores[i]:
-            j += 1
-        ranks[order[i : j + 1]] = 0.5 * (i + j) + 1.0
-        i = j + 1
-    return float((ranks[positive].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+    return float(mannwhitneyu(scores[positive], scores[~positive]).statistic / (n_pos * n_neg))
 
 
-def contrast(dataset: Path) -> dict[str, dict[str, float]]:
-    """Column -> {pool, grass, difference, auroc, pool_frames, grass_frames} for one relabelled dataset."""
+def labels(frames) -> dict[str, np.ndarray]:
+    """Label name -> boolean pool-frame mask (see the module docstring)."""
+    on_pool = np.asarray([bool(np.ravel(v)[0]) for v in frames["ground_truth.on_pool"]])
+    out = {"trunk": on_pool}
+    if "ground_truth.friction" in frames:
+        friction = np.asarray([float(np.ravel(v)[0]) for v in frames["ground_truth.friction"]])
+        grass, pool = float(np.max(friction)), float(np.min(friction))
+        out["feet"] = friction < 0.5 * (grass + pool)
+    return out
+
+
+def contrast(dataset: Path) -> dict[tuple[str, str], dict[str, float]]:
+    """(label, column) -> {pool, grass, difference, auroc, pool_frames, grass_frames} for one dataset."""
     import pandas as pd
 
     frames = pd.concat([pd.read_parquet(p) for p in sorted(Path(dataset).glob("data/*/*.parquet"))])
-    on_pool = np.asarray([bool(np.ravel(v)[0]) for v in frames["ground_truth.on_pool"]])
     out = {}
-    for column in COLUMNS:
-        if column not in frames:
-            continue
-        values = np.asarray([float(np.ravel(v)[0]) for v in frames[column]])
-        out[column] = {
-            "pool": float(values[on_pool].mean()),
-            "grass": float(values[~on_pool].mean()),
-            "difference": float(values[on_pool].mean() - values[~on_pool].mean()),
-            "auroc": auroc(values, on_pool),
-            "pool_frames": int(on_pool.sum()),
-            "grass_frames": int((~on_pool).sum()),
-        }
+    for label, on_pool in labels(frames).items():
+        for column in COLUMNS:
+            if column not in frames:
+                continue
+            values = np.asarray([float(np.ravel(v)[0]) for v in frames[column]])
+            out[(label, column)] = {
+                "pool": float(values[on_pool].mean()),
+                "grass": float(values[~on_pool].mean()),
+                "difference": float(values[on_pool].mean() - values[~on_pool].mean()),
+                "auroc": auroc(values, on_pool),
+                "pool_frames": int(on_pool.sum()),
+                "grass_frames": int((~on_pool).sum()),
+            }
     return out
 
 
@@ -64,12 +72,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("datasets", nargs="+", type=Path)
     args = parser.parse_args()
-    print("dataset  column  pool  grass  difference  AUROC  (pool / grass frames)")
+    print("dataset  label  column  pool  grass  difference  AUROC  (pool / grass frames)")
     for ds in args.datasets:
-        for column, r in contrast(ds).items():
+        for (label, column), r in contrast(ds).items():
             print(
-                f"{ds}  {column}  {r['pool']:.3f}  {r['grass']:.3f}  {r['difference']:+.3f}  {r['auroc']:.3f}  "
-                f"({r['pool_frames']} / {r['grass_frames']})"
+                f"{ds}  {label}  {column}  {r['pool']:.3f}  {r['grass']:.3f}  {r['difference']:+.3f}  "
+                f"{r['auroc']:.3f}  ({r['pool_frames']} / {r['grass_frames']})"
             )
 
 
