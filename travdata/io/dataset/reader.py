@@ -56,6 +56,10 @@ class Episode:
     stop: int
     """One past the last row (facade order)."""
 
+    def __post_init__(self) -> None:
+        if not 0 <= self.start < self.stop:
+            raise ValueError(f"episode {self.index}: rows [{self.start}, {self.stop}) are not a non-empty range")
+
     @property
     def length(self) -> int:
         """Frames in the episode."""
@@ -186,8 +190,9 @@ class LocalDataset:
         """
         names = list(dict.fromkeys(names))
         hf = self.lerobot().hf_dataset
-        missing = [n for n in names if n not in self.column_names and n not in self.image_keys]
-        images = [n for n in names if n in self.image_keys]
+        available, image_keys = set(hf.column_names), set(self.image_keys)
+        missing = [n for n in names if n not in available and n not in image_keys]
+        images = [n for n in names if n in image_keys]
         if missing or images:
             problems = [f"lacks {missing}"] if missing else []
             problems += [f"{images} are images: read them with frames()"] if images else []
@@ -207,6 +212,8 @@ class LocalDataset:
         import torch  # heavy: only when frames are decoded
 
         keys = list(dict.fromkeys(keys))
+        if not keys:
+            return {}
         bad = [k for k in keys if k not in self.image_keys]
         if bad:
             raise FeatureSpecError(
