@@ -197,7 +197,7 @@ def _joints(r: JointStateSample, first: JointStateSample, where: str) -> dict[st
         missing = [nm for nm in names if nm not in index]
         if missing:
             raise CorruptLogError(f"{where}: joint_states lacks joints {missing} that earlier messages had")
-        order = np.array([index[nm] for nm in names])
+        order = np.array([index[nm] for nm in names], dtype=np.int64)
     else:
         order = np.arange(n)
 
