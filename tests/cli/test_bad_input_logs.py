@@ -16,8 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 from bad_input_helpers import assert_one_line_error, run_cli, tree_state
-from mcap.reader import make_reader
-from mcap.writer import Writer as McapWriter
+from helpers.mcap_copy import ExtraChannel, copy_mcap
 
 from travdata.io.output_dir import is_dataset_dir
 from travdata.io.sample_log import T0_NS, SampleLogSpec, write_sample_log
@@ -80,26 +79,9 @@ def test_nonfinite_value_is_one_line_and_writes_nothing(tmp_path: Path, capsys: 
 
 
 def _with_protobuf_channel(src: Path, dst: Path) -> Path:
-    """`src` (an MCAP) rewritten with mcap's Writer plus a protobuf channel on /extra."""
-    with src.open("rb") as stream, dst.open("wb") as out:
-        reader = make_reader(stream)
-        writer = McapWriter(out)
-        writer.start(profile=reader.get_header().profile, library="travdata tests")
-        extra = writer.register_channel(EXTRA, "protobuf",
-                                        writer.register_schema("robot.Status", "protobuf", b"\n\x0cstatus.proto"))
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            if schema.id not in schemas:
-                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
-            if channel.id not in channels:
-                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                               schemas[schema.id])
-            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
-            if channel.topic == "/odom":
-                writer.add_message(extra, message.log_time, b"\x08\x01", message.log_time)
-        writer.finish()
-    return dst
+    """`src` (an MCAP) copied with mcap's Writer plus a protobuf channel on /extra (a message after each /odom)."""
+    schema = ("robot.Status", "protobuf", b"\n\x0cstatus.proto")
+    return copy_mcap(src, dst, extra=ExtraChannel(EXTRA, "protobuf", b"\x08\x01", schema, after_topic="/odom"))
 
 
 def _with_empty_definition(src: Path, dst: Path) -> Path:

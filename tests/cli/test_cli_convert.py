@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers.mcap_copy import ExtraChannel, copy_mcap
 from travdata.cli import convert as cli_convert
 from travdata.cli.app import app
 from typer.testing import CliRunner
@@ -183,29 +184,10 @@ def test_summary_says_which_clock_each_role_used(tmp_path: Path) -> None:
 
 
 def _with_protobuf_channel(src: Path, dst: Path, topic: str) -> Path:
-    """`src` copied with mcap's Writer plus one protobuf channel, which travdata cannot decode."""
-    from mcap.reader import make_reader
-    from mcap.writer import Writer
-
-    with src.open("rb") as stream, dst.open("wb") as sink:
-        reader = make_reader(stream)
-        writer = Writer(sink)
-        writer.start(profile=reader.get_header().profile, library="travdata tests")
-        schema = writer.register_schema("robot.Battery", "protobuf", b"\n\x0dbattery.proto")
-        extra = writer.register_channel(topic, "protobuf", schema)
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        for sch, channel, message in reader.iter_messages(log_time_order=True):
-            if sch.id not in schemas:
-                schemas[sch.id] = writer.register_schema(sch.name, sch.encoding, sch.data)
-            if channel.id not in channels:
-                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                               schemas[sch.id], channel.metadata)
-            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
-            if channel.topic == "/odom":
-                writer.add_message(extra, message.log_time, b"\x08\x01", message.log_time)
-        writer.finish()
-    return dst
+    """`src` copied with mcap's Writer plus one protobuf channel (a message after each /odom), which travdata
+    cannot decode."""
+    schema = ("robot.Battery", "protobuf", b"\n\x0dbattery.proto")
+    return copy_mcap(src, dst, extra=ExtraChannel(topic, "protobuf", b"\x08\x01", schema, after_topic="/odom"))
 
 
 def test_summary_lists_unmapped_topics_it_could_not_decode(tmp_path: Path) -> None:

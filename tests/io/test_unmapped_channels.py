@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from convert_helpers import column, convert, load, sample_log
-from mcap.reader import make_reader
+from helpers.mcap_copy import ExtraChannel, copy_mcap
 from mcap.writer import Writer as McapWriter
 
 from travdata.errors import UnknownMessageTypeError
@@ -26,46 +26,23 @@ EXTRA_TYPE = "my_robot_msgs/msg/Custom"
 EXTRA_TIMES_NS = [T0_NS + k * 100_000_000 for k in range(10)]
 
 
-def _copy_mcap(src: Path, dst: Path, add_extra: Callable[[McapWriter], int]) -> Path:
-    """`src` rewritten with mcap's Writer, plus the channel `add_extra` registers (it returns its channel id)."""
-    with src.open("rb") as stream, dst.open("wb") as out:
-        reader = make_reader(stream)
-        writer = McapWriter(out)
-        header = reader.get_header()
-        writer.start(profile=header.profile, library="travdata tests")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        extra = add_extra(writer)
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            if schema.id not in schemas:
-                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
-            if channel.id not in channels:
-                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                               schemas[schema.id], channel.metadata)
-            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
-        for t_ns in EXTRA_TIMES_NS:
-            writer.add_message(extra, t_ns, b"\x08\x96\x01\x12\x03abc", t_ns)
-        writer.finish()
-    return dst
-
-
 def _protobuf_channel(writer: McapWriter) -> int:
     schema = writer.register_schema("my_robot.Custom", "protobuf", b"\n\x0ccustom.proto\x12\x08my_robot")
     return writer.register_channel(EXTRA, "protobuf", schema)
 
 
-def _json_schemaless_channel(writer: McapWriter) -> int:
-    return writer.register_channel(EXTRA, "json", 0)
+PAYLOAD = b"\x08\x96\x01\x12\x03abc"
+"""The bytes of every message on the extra channel (8 bytes, a valid protobuf message)."""
 
 
-def _empty_ros2msg_channel(writer: McapWriter) -> int:
-    schema = writer.register_schema(EXTRA_TYPE, "ros2msg", b"")
-    return writer.register_channel(EXTRA, "cdr", schema)
+def _extra(encoding: str, schema: tuple[str, str, bytes] | None = None) -> ExtraChannel:
+    return ExtraChannel(EXTRA, encoding, PAYLOAD, schema, times_ns=tuple(EXTRA_TIMES_NS))
 
 
-def _broken_ros1msg_channel(writer: McapWriter) -> int:
-    schema = writer.register_schema(EXTRA_TYPE.replace("/msg/", "/"), "ros1msg", b"uint32 count\nLaser scan\n")
-    return writer.register_channel(EXTRA, "ros1", schema)
+PROTOBUF = _extra("protobuf", ("my_robot.Custom", "protobuf", b"\n\x0ccustom.proto\x12\x08my_robot"))
+JSON_SCHEMALESS = _extra("json")
+EMPTY_ROS2MSG = _extra("cdr", (EXTRA_TYPE, "ros2msg", b""))
+BROKEN_ROS1MSG = _extra("ros1", (EXTRA_TYPE.replace("/msg/", "/"), "ros1msg", b"uint32 count\nLaser scan\n"))
 
 
 def _copy_rosbag2(src: Path, dst: Path, storage: str, empty_type: str | None = None, extra_msgdef: str = "") -> Path:
@@ -112,13 +89,13 @@ def _copy_ros1(src: Path, dst: Path, msgdef: str) -> Path:
 
 
 CASES: dict[str, tuple[str, Callable[[Path, Path], Path], str]] = {
-    "mcap-protobuf": ("mcap", lambda s, d: _copy_mcap(s, d / "log.mcap", _protobuf_channel), "'protobuf'"),
-    "mcap-ros1-protobuf": ("mcap-ros1", lambda s, d: _copy_mcap(s, d / "log.mcap", _protobuf_channel),
+    "mcap-protobuf": ("mcap", lambda s, d: copy_mcap(s, d / "log.mcap", extra=PROTOBUF), "'protobuf'"),
+    "mcap-ros1-protobuf": ("mcap-ros1", lambda s, d: copy_mcap(s, d / "log.mcap", extra=PROTOBUF),
                            "'protobuf'"),
-    "mcap-json-schemaless": ("mcap", lambda s, d: _copy_mcap(s, d / "log.mcap", _json_schemaless_channel),
+    "mcap-json-schemaless": ("mcap", lambda s, d: copy_mcap(s, d / "log.mcap", extra=JSON_SCHEMALESS),
                              "no schema"),
-    "mcap-empty-ros2msg": ("mcap", lambda s, d: _copy_mcap(s, d / "log.mcap", _empty_ros2msg_channel), "empty"),
-    "mcap-ros1-broken-ros1msg": ("mcap-ros1", lambda s, d: _copy_mcap(s, d / "log.mcap", _broken_ros1msg_channel),
+    "mcap-empty-ros2msg": ("mcap", lambda s, d: copy_mcap(s, d / "log.mcap", extra=EMPTY_ROS2MSG), "empty"),
+    "mcap-ros1-broken-ros1msg": ("mcap-ros1", lambda s, d: copy_mcap(s, d / "log.mcap", extra=BROKEN_ROS1MSG),
                                  "does not define"),
     "rosbag2-sqlite3-empty-definition": ("rosbag2", lambda s, d: _copy_rosbag2(s, d / "bag", "sqlite3"),
                                          "no message definition"),
@@ -174,7 +151,7 @@ def test_log_with_an_undecodable_channel_converts(log_with_extra: tuple[Path, st
 def test_times_and_sizes_cover_the_undecodable_channel(tmp_path: Path) -> None:
     src = sample_log(tmp_path / "src", "mcap", SPEC)
     (tmp_path / "dst").mkdir()
-    log = _copy_mcap(src, tmp_path / "dst" / "log.mcap", _protobuf_channel)
+    log = copy_mcap(src, tmp_path / "dst" / "log.mcap", extra=PROTOBUF)
     with open_log(discover_log(log)) as reader:
         info = reader.topics(with_times=True)[EXTRA]
     assert (info.first_ns, info.last_ns, info.encoding) == (EXTRA_TIMES_NS[0], EXTRA_TIMES_NS[-1], "protobuf")

@@ -16,8 +16,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from helpers.mcap_copy import copy_mcap
 from mcap.reader import make_reader
-from mcap.writer import Writer as McapWriter
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 from rosbags.typesys import Stores, get_typestore
@@ -303,27 +303,6 @@ def test_scene_info_is_read_from_inside_the_log_without_the_sidecar(
 FRAME_TOPICS = ("/tf", "/tf_static", *INFO_TOPICS)
 
 
-def _copy_without(src: Path, dst: Path, drop: tuple[str, ...]) -> None:
-    """Copy an MCAP file message by message (same times and bytes), leaving out the channels on `drop`."""
-    with src.open("rb") as stream, dst.open("wb") as out:
-        reader = make_reader(stream)
-        writer = McapWriter(out)
-        writer.start(profile=reader.get_header().profile, library="test")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        for schema, channel, message in reader.iter_messages(log_time_order=False):
-            if channel.topic in drop:
-                continue
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id], channel.metadata
-                )
-            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
-        writer.finish()
-
-
 def _frames(dataset: Path) -> pd.DataFrame:
     files = sorted((dataset / "data").rglob("*.parquet"))
     return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
@@ -336,7 +315,7 @@ def test_conversion_skips_the_frame_topics_and_is_unchanged(tmp_path: Path) -> N
     log = tmp_path / "run.mcap"
     record(log, scene="sparse", demonstrator="human", seconds=2.0, seed=2)
     bare = tmp_path / "bare.mcap"
-    _copy_without(log, bare, FRAME_TOPICS)
+    copy_mcap(log, bare, drop=FRAME_TOPICS, log_time_order=False)
     with open_log(discover_log(bare)) as reader:
         assert not set(reader.topics()) & set(FRAME_TOPICS)
     options = ConvertOptions(fps=5.0)

@@ -1,0 +1,1 @@
+"""Helpers shared by the test folders (on the path through pyproject's pytest `pythonpath`)."""
