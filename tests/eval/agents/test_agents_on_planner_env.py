@@ -5,25 +5,18 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from travdata.eval.agents import (
-    FlatPlannerObservation,
-    LoopConfig,
-    MixedSampler,
-    ReplayBuffer,
-    SACLearner,
-    run_online,
-    sac,
-)
+from travdata.eval.agents import LoopConfig, MixedSampler, ReplayBuffer, SACLearner, run_online, sac
+from travdata.eval.benchmark.adapters import FlatPlannerEnv
 from travdata.eval.encoders import ConvEncoder, EncoderSpec, FrozenEncoder
 from travdata.sim.planner_env import PlannerEnv, PlannerEnvConfig
 
 
-def make_env() -> FlatPlannerObservation:
+def make_env() -> FlatPlannerEnv:
     torch.manual_seed(0)
     depth = FrozenEncoder(ConvEncoder(EncoderSpec("depth", image_size=16, embed_dim=4, channels=(4, 8))))
     rgb = FrozenEncoder(ConvEncoder(EncoderSpec("rgb", image_size=16, embed_dim=4, channels=(4, 8))))
     config = PlannerEnvConfig(n_depth=2, n_rgb=1, episode_s=1.0)
-    return FlatPlannerObservation(PlannerEnv(config, depth_encoder=depth, rgb_encoder=rgb))
+    return FlatPlannerEnv(PlannerEnv(config, depth_encoder=depth, rgb_encoder=rgb), use_depth=True, use_rgb=True)
 
 
 def test_sac_runs_on_the_planner_env_and_stores_offline_layout() -> None:

@@ -4,7 +4,7 @@ from travdata.eval.agents.bc_learner import BCLearner
 from travdata.eval.agents.buffers import Batch, MixedSampler, ReplayBuffer
 from travdata.eval.agents.config import BCConfig, SACConfig, rlpd, rlpd_droq, sac, sac_bc
 from travdata.eval.agents.errors import CheckpointError
-from travdata.eval.agents.loop import FlatPlannerObservation, LoopConfig, evaluate, run_online
+from travdata.eval.agents.loop import LoopConfig, evaluate, run_online
 from travdata.eval.agents.offline import (
     PlannerActionBounds,
     PlannerColumns,
@@ -22,7 +22,6 @@ __all__ = [
     "BCLearner",
     "Batch",
     "CheckpointError",
-    "FlatPlannerObservation",
     "Learner",
     "LoopConfig",
     "MixedSampler",

@@ -1,8 +1,9 @@
 """The online training loop for any learner on a Gymnasium environment with a Box action space.
 
 Actions leave the learner in [-1, 1] and are mapped affinely onto the environment's bounds. The loop is
-what the Pendulum tests and the benchmark share: collect a step, store it, update once the warm-up is over,
-and evaluate the deterministic policy every `eval_every` steps (metrics under `eval/`).
+what the Pendulum tests and the planners' chunked training (travdata.eval.planner.training) share: collect
+a step, store it, update once the warm-up is over, and evaluate the deterministic policy every `eval_every`
+steps (metrics under `eval/`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import gymnasium as gym
 import numpy as np
 
 from travdata.eval.agents.buffers import MixedSampler, ReplayBuffer
-from travdata.eval.agents.offline import PLANNER_STATE_DIM, PlannerActionBounds, flatten_planner_obs
 from travdata.eval.agents.protocol import Learner
 
 
@@ -34,23 +34,8 @@ class LoopConfig:
     """Seed of the environment resets and of the warm-up actions."""
 
 
-class FlatPlannerObservation(gym.ObservationWrapper):
-    """travdata.sim's PlannerEnv with its Dict observation flattened to the offline buffer's layout.
-
-    Use it with frame encoders plugged into the env (embeddings, not raw frames). The planner bounds come
-    from the env's action space, so the previous action is scaled exactly as `build_transitions` scales it.
-    """
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.bounds = PlannerActionBounds(tuple(float(h) for h in env.action_space.high))
-        spaces = env.observation_space.spaces
-        size = sum(int(np.prod(spaces[k].shape)) for k in ("depth", "rgb") if k in spaces) + PLANNER_STATE_DIM
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
-
-    def observation(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        """The flat vector [depth emb, rgb emb, velocity, previous action in [-1, 1], goal]."""
-        return flatten_planner_obs(observation, self.bounds)
+EVAL_SEED_BASE = 10_000
+"""Evaluation episodes of a run with seed s reset with seeds EVAL_SEED_BASE + s, + s + 1, ..."""
 
 
 def to_env_action(action: np.ndarray, space: gym.spaces.Box) -> np.ndarray:
@@ -106,9 +91,9 @@ def run_online(
             )
         if step % every == 0 or step == config.total_steps:
             policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
-            result = evaluate(eval_env, policy, config.eval_episodes, seed=10_000 + config.seed)
+            result = evaluate(eval_env, policy, config.eval_episodes, seed=EVAL_SEED_BASE + config.seed)
             curve.append({"charts/env_steps": float(step), **result, **metrics})
     return curve
 
 
-__all__ = ["FlatPlannerObservation", "LoopConfig", "evaluate", "run_online", "to_env_action"]
+__all__ = ["EVAL_SEED_BASE", "LoopConfig", "evaluate", "run_online", "to_env_action"]
