@@ -11,8 +11,11 @@ from travdata.cli.app import app
 from travdata.schemas import validate
 from typer.testing import CliRunner
 
+from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark, runs
+from travdata.eval.benchmark.run_spec import RunSpec
 from travdata.eval.benchmark.runner import RESULTS_FILE, RESULTS_SCHEMA
 from travdata.eval.benchmark.runs import TENSORBOARD_RUN_DIR
+from travdata.eval.planner import training
 
 runner = CliRunner()
 pytestmark = pytest.mark.slow
@@ -182,8 +185,6 @@ def test_inputs_study_on_a_local_ray_instance(methods_run: Path) -> None:
 
 
 def test_control_arms_join_the_methods_study_and_reuse_its_runs(methods_run: Path) -> None:
-    from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark
-
     before = {p: p.stat().st_mtime_ns for p in (methods_run / "runs").glob("*/result.json")}
     config = BenchmarkConfig(out=methods_run, profile=get_profile("tiny"), executor="inline", controls=True)
     doc = run_benchmark(config)
@@ -201,8 +202,6 @@ def test_control_arms_join_the_methods_study_and_reuse_its_runs(methods_run: Pat
 
 
 def test_reseeded_stages_give_seed_one_its_own_depth_planner(methods_run: Path) -> None:
-    from travdata.eval.benchmark import BenchmarkConfig, get_profile, run_benchmark
-
     before = {p: p.stat().st_mtime_ns for p in (methods_run / "runs").glob("*/result.json")}
     config = BenchmarkConfig(
         out=methods_run, profile=get_profile("tiny"), study="data", seeds=2, executor="inline", reseed_stages=True
@@ -222,25 +221,25 @@ def test_reseeded_stages_give_seed_one_its_own_depth_planner(methods_run: Path) 
 def test_interrupted_run_resumes_to_the_uninterrupted_result(
     methods_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, method: str
 ) -> None:
-    from travdata.eval.benchmark import resume, runs
-
     doc = json.loads((methods_run / RESULTS_FILE).read_text())  # the last study's; every run folder has its spec
     done = [json.loads(p.read_text()) for p in sorted((methods_run / "runs").glob("*/result.json"))]
     run = next(r for r in done if r["spec"]["method"] == method and r["spec"]["inputs"] == "rgbd")
-    spec = {**run["spec"], "profile": {**doc["profile"], "curve_points": 2, "online_steps": 24, "bc_steps": 24}}
+    profile = {**doc["profile"], "curve_points": 2, "online_steps": 24, "bc_steps": 24}
+    spec = RunSpec.from_dict({**run["spec"], "profile": profile})
     whole = runs.run_job(spec, str(tmp_path / "whole"))
+    assert whole["spec"] == run["spec"]  # result.json's spec: the RunSpec's fields without the profile
 
-    real = resume.save_state
+    real = training.save_state
 
     def crash_after_first(*args, **kwargs) -> None:
         real(*args, **kwargs)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(resume, "save_state", crash_after_first)
+    monkeypatch.setattr(training, "save_state", crash_after_first)
     with pytest.raises(KeyboardInterrupt):
         runs.run_job(spec, str(tmp_path / "resumed"))
     assert json.loads((tmp_path / "resumed" / "checkpoint" / "state.json").read_text())["chunk"] == 1
-    monkeypatch.setattr(resume, "save_state", real)
+    monkeypatch.setattr(training, "save_state", real)
     resumed = runs.run_job(spec, str(tmp_path / "resumed"))
     assert len(resumed["curve"]) == 2
     assert resumed["curve"] == whole["curve"]

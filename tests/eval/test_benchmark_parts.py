@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,9 +16,13 @@ from travdata.eval.benchmark.adapters import OnlineTerrainCost, far_as_max, flat
 from travdata.eval.benchmark.offline_data import stacked
 from travdata.eval.benchmark.paper import PAPER_CLAIMS, Claim
 from travdata.eval.benchmark.profile import get_profile
+from travdata.eval.benchmark.progress import REPORT_EVERY, ProgressEvent, RunProgress
 from travdata.eval.benchmark.report import fmt_interval
+from travdata.eval.benchmark.run_spec import ARTIFACTS, RunSpec
 from travdata.eval.benchmark.runs import write_tensorboard
 from travdata.eval.benchmark.store import MARKER, StageStore
+from travdata.eval.benchmark.studies import Cell
+from travdata.io.worker_pool import run_jobs
 
 
 def test_stage_is_built_once_and_reused(tmp_path: Path) -> None:
@@ -223,3 +229,71 @@ def test_benchmark_config_refuses_an_unknown_seed_test(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="not one of"):
         BenchmarkConfig(out=tmp_path, profile=get_profile("tiny"), executor="inline", test="bayes")
     assert not any(tmp_path.iterdir())
+
+
+def _spec(cell: Cell = Cell("methods", "sac", method="sac"), seed: int = 1, **changes: Any) -> RunSpec:
+    profile = changes.pop("profile", get_profile("tiny"))
+    upstream = changes.pop("upstream", {"stage": "embeddings", "version": 1})
+    artifacts = {name: f"/data/stages/{name}.bin" for name in ARTIFACTS}
+    return RunSpec.build(cell, seed, profile, artifacts, upstream, **changes)
+
+
+def test_run_spec_travels_as_json_and_pickle_and_result_json_keeps_it_without_the_profile() -> None:
+    spec = _spec(device="cuda:0")
+    data = json.loads(json.dumps(spec.to_dict()))
+    assert RunSpec.from_dict(data) == spec == pickle.loads(pickle.dumps(spec))
+    stored = spec.to_dict(with_profile=False)
+    assert list(stored) == [k for k in data if k != "profile"]
+    assert stored["method"] == "sac" and stored["seed"] == 1 and stored["device"] == "cuda:0"
+    assert stored["relabelled"] == "/data/stages/relabelled.bin"
+
+
+@pytest.mark.parametrize(
+    ("changes", "same_id"),
+    [
+        ({"device": "cuda"}, True),  # where a run trains does not change its numbers
+        ({"profile": get_profile("tiny").with_overrides(name="renamed")}, True),
+        ({"profile": get_profile("tiny").with_overrides(online_steps=41)}, False),
+        ({"upstream": {"stage": "embeddings", "version": 2}}, False),
+        ({"seed": 2}, False),
+        ({"cell": Cell("estimator", "sac", method="sac", estimator="tracking")}, False),
+    ],
+)
+def test_run_id_names_the_run_and_changes_with_what_its_result_depends_on(changes: dict, same_id: bool) -> None:
+    base, other = _spec(), _spec(**changes)
+    assert base.run_id.startswith(base.label + "-") and other.run_id.startswith(other.label + "-")
+    assert (other.run_id == base.run_id) is same_id
+
+
+@pytest.mark.parametrize(
+    ("change", "fragment"),
+    [({"method": "ppo"}, "unknown method"), ({"inputs": "lidar"}, "unknown inputs"), ({"seed": -1}, "seed")],
+)
+def test_run_spec_refuses_what_a_run_cannot_train(change: dict, fragment: str) -> None:
+    with pytest.raises(ConfigError, match=fragment):
+        RunSpec.from_dict({**_spec().to_dict(), **change})
+
+
+def test_run_spec_from_dict_names_unknown_and_missing_fields() -> None:
+    data = {**_spec().to_dict(), "colour": "rgb"}
+    del data["embeddings"]
+    with pytest.raises(ConfigError, match=r"unknown fields \['colour'\], missing \['embeddings'\]"):
+        RunSpec.from_dict(data)
+
+
+def _count_to(run_id: str, total: int, queue: Any) -> int:
+    progress = RunProgress(run_id, total, queue)
+    for _ in range(total):
+        progress.step()
+    progress.finish()
+    return total
+
+
+def test_a_runs_progress_reaches_the_driver_as_progress_events() -> None:
+    events: list[ProgressEvent] = []
+    failures = run_jobs(_count_to, [("a", 23), ("b", 5)], "inline", 1, events.append, lambda index, result: None)
+    assert not failures
+    a = [e.completed for e in events if e.run_id == "a"]
+    assert a == [*range(REPORT_EVERY, 23, REPORT_EVERY), 23, 23]  # every REPORT_EVERY units, the end, the finish
+    assert all(isinstance(e, ProgressEvent) and e.total == (23 if e.run_id == "a" else 5) for e in events)
+    assert pickle.loads(pickle.dumps(events[0])) == events[0]

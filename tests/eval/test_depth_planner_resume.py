@@ -6,8 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from travdata.eval.benchmark import depth_planner, resume
+from travdata.eval.agents import load_learner
+from travdata.eval.benchmark import depth_planner
 from travdata.eval.benchmark.profile import get_profile
+from travdata.eval.planner import load_state, training
 
 pytestmark = pytest.mark.slow
 
@@ -19,20 +21,20 @@ def test_interrupted_depth_planner_resumes_to_the_uninterrupted_result(
     (tmp_path / "whole").mkdir()
     whole = depth_planner.train_depth_planner(tmp_path / "whole", profile, seed=3, resume_dir=tmp_path / "whole.r")
 
-    real = resume.save_state
+    real = training.save_state
 
     def crash_after_first(*args, **kwargs) -> None:
         real(*args, **kwargs)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(resume, "save_state", crash_after_first)
+    monkeypatch.setattr(training, "save_state", crash_after_first)
     out, state_dir = tmp_path / "resumed", tmp_path / "resumed.r"
     out.mkdir()
     with pytest.raises(KeyboardInterrupt):
         depth_planner.train_depth_planner(out, profile, seed=3, resume_dir=state_dir)
-    saved = resume.load_state(state_dir, "cpu")
-    assert saved is not None and saved["chunk"] == 1 and len(saved["online"]) == 12
-    monkeypatch.setattr(resume, "save_state", real)
+    saved = load_state(state_dir, "cpu")
+    assert saved is not None and saved.chunk == 1 and saved.online is not None and len(saved.online) == 12
+    monkeypatch.setattr(training, "save_state", real)
     steps = []
     resumed = depth_planner.train_depth_planner(
         out, profile, seed=3, on_step=lambda: steps.append(1), resume_dir=state_dir
@@ -45,9 +47,7 @@ def test_interrupted_depth_planner_resumes_to_the_uninterrupted_result(
 
 def _script_eval_returns(monkeypatch: pytest.MonkeyPatch, returns: list[float]) -> None:
     """Make the chunks' evaluations score `returns` in turn (the training itself is real)."""
-    import travdata.eval.agents as agents
-
-    real = agents.run_online
+    real = training.run_online
     scripted = iter(returns)
 
     def run_online(*args, **kwargs):
@@ -55,26 +55,24 @@ def _script_eval_returns(monkeypatch: pytest.MonkeyPatch, returns: list[float]) 
         points[-1]["eval/return"] = next(scripted)
         return points
 
-    monkeypatch.setattr(agents, "run_online", run_online)
+    monkeypatch.setattr(training, "run_online", run_online)
 
 
 def _record_learner_steps(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     """Gradient-update counts of the learner after each chunk, in chunk order."""
-    real, steps = resume.save_state, []
+    real, steps = training.save_state, []
 
-    def save_state(ckpt, learner, *args, **kwargs) -> None:
-        steps.append(learner.steps)
-        real(ckpt, learner, *args, **kwargs)
+    def save_state(ckpt, state, *args, **kwargs) -> None:
+        steps.append(state.learner.steps)
+        real(ckpt, state, *args, **kwargs)
 
-    monkeypatch.setattr(resume, "save_state", save_state)
+    monkeypatch.setattr(training, "save_state", save_state)
     return steps
 
 
 def test_depth_planner_keeps_its_best_evaluated_chunk_not_its_last(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from travdata.eval.agents import load_learner
-
     profile = get_profile("tiny").with_overrides(
         depth_steps=24, depth_start_steps=4, curve_points=3, budget_fractions=()
     )
@@ -90,25 +88,23 @@ def test_depth_planner_keeps_its_best_evaluated_chunk_not_its_last(
 def test_a_resumed_depth_planner_keeps_the_best_chunk_from_before_the_interruption(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from travdata.eval.agents import load_learner
-
     profile = get_profile("tiny").with_overrides(
         depth_steps=24, depth_start_steps=4, curve_points=3, budget_fractions=()
     )
     _script_eval_returns(monkeypatch, [5.0, 1.0, 2.0])
     steps = _record_learner_steps(monkeypatch)
-    recording = resume.save_state
+    recording = training.save_state
 
     def crash_after_first(*args, **kwargs) -> None:
         recording(*args, **kwargs)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(resume, "save_state", crash_after_first)
+    monkeypatch.setattr(training, "save_state", crash_after_first)
     out, state_dir = tmp_path / "out", tmp_path / "out.r"
     out.mkdir()
     with pytest.raises(KeyboardInterrupt):
         depth_planner.train_depth_planner(out, profile, seed=3, resume_dir=state_dir)
-    monkeypatch.setattr(resume, "save_state", recording)
+    monkeypatch.setattr(training, "save_state", recording)
     result = depth_planner.train_depth_planner(out, profile, seed=3, resume_dir=state_dir)
     assert result["kept_chunk"] == 0 and len(steps) == 3
     assert load_learner(out / depth_planner.PLANNER_DIR).steps == steps[0] != steps[-1]
@@ -117,16 +113,14 @@ def test_a_resumed_depth_planner_keeps_the_best_chunk_from_before_the_interrupti
 def test_stage_key_follows_the_training_scene(monkeypatch: pytest.MonkeyPatch) -> None:
     import dataclasses
 
-    from travdata.sim import scene
-
     profile = get_profile("tiny")
     before = depth_planner.stage_key(profile, 0)
-    real = scene.generate_scene
+    real = depth_planner.generate_scene
 
     def with_other_friction(*args, **kwargs):
         spec = real(*args, **kwargs)
         return dataclasses.replace(spec, pools=tuple(dataclasses.replace(p, friction=0.5) for p in spec.pools))
 
-    monkeypatch.setattr(scene, "generate_scene", with_other_friction)
+    monkeypatch.setattr(depth_planner, "generate_scene", with_other_friction)
     assert depth_planner.stage_key(profile, 0) != before
     assert before["version"] == 3

@@ -9,15 +9,24 @@ depth planner's logs are demonstrations for Stage 3.
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
+from travdata.eval.agents import MixedSampler, ReplayBuffer, SACLearner, load_learner, sac
+from travdata.eval.agents.offline import PLANNER_STATE_DIM
 from travdata.eval.benchmark.adapters import FlatPlannerEnv, flatten_observation
 from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, env_config
 from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.eval.benchmark.store import digest
+from travdata.eval.encoders import EncoderSpec, ImageStateEncoder, save_encoder
+from travdata.eval.planner import SCORE, OnlineSteps, best_chunk, load_best, load_state, train_in_chunks
+from travdata.sim.planner_env import PlannerEnv
+from travdata.sim.scene import generate_scene
 
 PLANNER_DIR = "planner"
 """Learner checkpoint folder inside the stage folder."""
@@ -27,10 +36,8 @@ MAX_DEPTH_M = 6.0
 """Depth beyond this reads as this far to the encoder."""
 
 
-def depth_spec(profile: BenchmarkProfile):
+def depth_spec(profile: BenchmarkProfile) -> EncoderSpec:
     """The depth encoder's EncoderSpec for `profile`."""
-    from travdata.eval.encoders import EncoderSpec
-
     return EncoderSpec("depth", profile.image_size, profile.embed_dim, profile.channels, MAX_DEPTH_M)
 
 
@@ -69,9 +76,6 @@ def scene_digest() -> str:
 
     In the key, so a change of the generated scene (layout, pool friction, goals) changes the stage.
     """
-    from travdata.eval.benchmark.store import digest
-    from travdata.sim.scene import generate_scene
-
     specs = {str(k): generate_scene(TRAIN_SCENE, None, k).to_dict() for k in sorted({*TRAIN_GOALS, 0})}
     return digest(specs)
 
@@ -91,55 +95,33 @@ def train_depth_planner(
     Without `resume_dir` the state goes to a temporary folder (it also holds the best learner so far).
     Returns the learning curve (one dict per evaluation) and which chunk was kept, for the stage marker.
     """
-    import tempfile
-
-    import torch
-
-    from travdata.eval.agents import MixedSampler, ReplayBuffer, sac
-    from travdata.eval.agents.offline import PLANNER_STATE_DIM
-    from travdata.eval.agents.sac_learner import SACLearner
-    from travdata.eval.benchmark.resume import best_chunk, load_best, load_state, train_in_chunks
-    from travdata.eval.encoders import ImageStateEncoder, save_encoder
-    from travdata.sim.planner_env import PlannerEnv
-
     torch.manual_seed(seed)
     trunk = ImageStateEncoder(depth_spec(profile), profile.frames, PLANNER_STATE_DIM)
     config = sac(hidden_dims=profile.hidden, batch_size=profile.depth_batch, seed=seed)
     learner: Any = SACLearner(trunk.obs_dim, 3, config, device, encoder=trunk)
     online = ReplayBuffer(trunk.obs_dim, 3, profile.depth_steps)
-    curve: list[dict[str, float]] = []
     scratch = tempfile.TemporaryDirectory(prefix="travdata-depth-") if resume_dir is None else None
     ckpt = Path(resume_dir) if resume_dir is not None else Path(scratch.name) / "state"
     state = load_state(ckpt, device)
     if state is not None:
-        learner, online, curve = state["learner"], state["online"], state["curve"]
+        learner, online = state.learner, state.online
         trunk = learner.encoder
     cfg = env_config(profile, TRAIN_SCENE, terrain=False)
     env = FlatPlannerEnv(PlannerEnv(cfg), depth_trunk=trunk, goal_indices=TRAIN_GOALS, on_step=on_step)
     eval_cfg = env_config(profile, TRAIN_SCENE, terrain=False, episode_s=profile.curve_episode_s)
     eval_env = FlatPlannerEnv(PlannerEnv(eval_cfg), depth_trunk=trunk, goal_indices=(0,))
     sampler = MixedSampler(None, online, 0.0, seed, device=device)
-    start_chunk = 0
-    if state is not None:
-        start_chunk = state["chunk"]
-        env.set_reset_count(state["resets"])
-        sampler.set_rng_state(state["sampler_rng"])
-        if on_step is not None:
-            for _ in range(len(online)):
-                on_step()
-    train_in_chunks(
-        env,
-        eval_env,
+    if state is not None and on_step is not None:
+        for _ in range(len(online)):
+            on_step()
+    curve = train_in_chunks(
+        OnlineSteps(env, eval_env, online, profile.depth_start_steps, seed),
         learner,
-        online,
         sampler,
-        total_steps=profile.depth_steps,
-        start_steps=profile.depth_start_steps,
+        total=profile.depth_steps,
         points=profile.curve_points,
-        seed=seed,
-        curve=curve,
-        start_chunk=start_chunk,
         checkpoint=ckpt,
+        resume=state,
         keep_best=True,
     )
     env.close()
@@ -150,13 +132,13 @@ def train_depth_planner(
         scratch.cleanup()
     best.save(out / PLANNER_DIR)
     assert best.encoder is not None
-    digest = save_encoder(out / DEPTH_ENCODER_FILE, best.encoder.conv)
+    encoder_digest = save_encoder(out / DEPTH_ENCODER_FILE, best.encoder.conv)
     kept = best_chunk(curve)
     return {
         "curve": curve,
         "kept_chunk": kept,
-        "kept_eval_return": curve[kept]["eval/return"],
-        "depth_encoder_digest": digest,
+        "kept_eval_return": curve[kept][SCORE],
+        "depth_encoder_digest": encoder_digest,
     }
 
 
@@ -164,8 +146,6 @@ class DepthPlannerPolicy:
     """The trained depth planner as a `PlannerPolicy` for recording: observation dict -> command change."""
 
     def __init__(self, stage_dir: Path, profile: BenchmarkProfile) -> None:
-        from travdata.eval.agents import load_learner
-
         self.learner = load_learner(Path(stage_dir) / PLANNER_DIR)  # on the CPU: recording runs there
         self.trunk = self.learner.encoder  # type: ignore[attr-defined]
         self.max_delta = np.asarray(profile.max_delta, np.float32)

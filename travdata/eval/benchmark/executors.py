@@ -1,6 +1,6 @@
 """Where runs execute: inline (tests), a local process pool (default) or Ray; progress comes back on a queue.
 
-`execute` takes (spec, run_dir) jobs and an `on_progress(run_id, completed, total)` callback and calls
+`execute` takes (RunSpec, run_dir) jobs and an `on_progress(ProgressEvent)` callback and calls
 `on_done(result)` as runs finish, through `travdata.io.worker_pool.run_jobs` (the executor conversion uses too).
 A run that raises stops the benchmark after the other running jobs end; finished runs keep their result files,
 so the next invocation resumes with the rest. Local pool workers die with the benchmark process
@@ -14,11 +14,14 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from travdata.errors import TravdataError
+from travdata.eval.benchmark.progress import ProgressEvent
+from travdata.eval.benchmark.run_spec import RunSpec
 from travdata.eval.benchmark.runs import run_job
 from travdata.io.worker_pool import EXECUTORS, check_executor, run_jobs
 
-Job = tuple[dict[str, Any], str]
-ProgressFn = Callable[[str, int, int], None]
+Job = tuple[RunSpec, str]
+"""A run and the folder it writes."""
+ProgressFn = Callable[[ProgressEvent], None]
 DoneFn = Callable[[dict[str, Any]], None]
 
 
@@ -35,13 +38,15 @@ def execute(
     Refuses an unknown executor or `workers` < 1 (ConfigError) before running anything; callers with work of
     their own before this (the benchmark's stages 2-3) should call `check_executor` first, too.
     """
-    failures = run_jobs(run_job, jobs, executor, workers, on_progress, lambda _index, result: on_done(result),
-                        ray_address)
+    # Each queued item is the argument tuple (ProgressEvent,) (progress.RunProgress.send).
+    failures = run_jobs(
+        run_job, jobs, executor, workers, on_progress, lambda _index, result: on_done(result), ray_address
+    )
     if failures:
         where = " on Ray" if executor == "ray" else ""
         raise TravdataError(
             f"{len(failures)} benchmark run(s) failed{where} (finished runs are kept; rerun to resume): "
-            + "; ".join(f"{jobs[i][0]['run_id']}: {type(exc).__name__}: {exc}" for i, exc in failures.items())
+            + "; ".join(f"{jobs[i][0].run_id}: {type(exc).__name__}: {exc}" for i, exc in failures.items())
         )
 
 

@@ -21,13 +21,24 @@ from pathlib import Path
 from typing import Any
 
 from travdata.errors import ConfigError
+from travdata.eval.benchmark.depth_planner import stage_key as depth_stage_key
+from travdata.eval.benchmark.depth_planner import train_depth_planner
+from travdata.eval.benchmark.evaluation import evaluation_design, missing_metrics
+from travdata.eval.benchmark.executors import execute
+from travdata.eval.benchmark.offline_data import OfflineData
 from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.eval.benchmark.progress import ProgressEvent
+from travdata.eval.benchmark.report import write_report
+from travdata.eval.benchmark.run_spec import RunSpec
 from travdata.eval.benchmark.runs import RESULT_FILE, TENSORBOARD_RUN_DIR, run_budget, write_tensorboard
-from travdata.eval.benchmark.store import StageStore, digest
-from travdata.eval.benchmark.studies import Cell, expand, study_cells
+from travdata.eval.benchmark.stats import StatsSettings, summarise
+from travdata.eval.benchmark.store import StageStore
+from travdata.eval.benchmark.studies import expand, study_cells
 from travdata.io.provenance import PROVENANCE_KEY, current_provenance
 from travdata.io.provenance import package_versions as installed_versions
 from travdata.io.worker_pool import check_executor
+from travdata.schemas import validate
+from travdata.sim.planner_env import PLANNER_HZ
 
 RESULTS_FILE = "results.json"
 REPORT_FILE = "report.md"
@@ -137,13 +148,9 @@ def finite_json(value: Any) -> Any:
 def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, Any]:
     """Run (or resume) the benchmark; returns the results document (also written to OUT/results.json).
 
-    `progress` is an optional rich.progress.Progress to draw bars on.
+    `progress` is an optional rich.progress.Progress to draw bars on (each Stage-4 run's bar follows the
+    ProgressEvents the run sends).
     """
-    from travdata.eval.benchmark.evaluation import evaluation_design, missing_metrics
-    from travdata.eval.benchmark.executors import execute
-    from travdata.eval.benchmark.report import write_report
-    from travdata.eval.benchmark.stats import StatsSettings, summarise
-
     t0 = time.perf_counter()
     profile = config.profile
     out = Path(config.out)
@@ -165,22 +172,22 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     }
 
     # Stage 4: the runs.
-    runs: dict[str, dict[str, Any]] = {}
+    runs: dict[str, RunSpec] = {}
     membership: dict[str, list[dict[str, str]]] = {}
     for cell, seed in cells:
         stages = built[stage_seed_of(config, seed)]
-        spec = _run_spec(
+        spec = RunSpec.build(
             cell,
             seed,
             profile,
             stages.prepared[(cell.source, cell.estimator)],
             stages.data.embeddings_key(cell.source, cell.estimator),
+            device=config.device,
         )
-        spec["device"] = config.device
-        runs.setdefault(spec["run_id"], spec)
-        membership.setdefault(spec["run_id"], []).append({"study": cell.study, "arm": cell.arm})
+        runs.setdefault(spec.run_id, spec)
+        membership.setdefault(spec.run_id, []).append({"study": cell.study, "arm": cell.arm})
     results: dict[str, dict[str, Any]] = {}
-    jobs = []
+    jobs: list[tuple[RunSpec, str]] = []
     for run_id, spec in runs.items():
         path = out / "runs" / run_id / RESULT_FILE
         if path.exists():
@@ -188,12 +195,12 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
         else:
             jobs.append((spec, str(path.parent)))
     # Longest first, so the last runs to start are short ones and the pool's workers finish close together.
-    jobs.sort(key=lambda job: HEAVIEST_FIRST.index(job[0]["method"]))
+    jobs.sort(key=lambda job: HEAVIEST_FIRST.index(job[0].method))
     overall = bars.add(f"stage 4: runs ({len(results)} reused)", len(runs), completed=len(results))
-    run_tasks = {spec["run_id"]: bars.add(f"  {spec['run_id'][:-11]}", run_budget(spec, profile)) for spec, _ in jobs}
+    run_tasks = {spec.run_id: bars.add(f"  {spec.label}", run_budget(spec)) for spec, _ in jobs}
 
-    def on_progress(run_id: str, completed: int, total: int) -> None:
-        run_tasks[run_id].update(completed, total)
+    def on_progress(event: ProgressEvent) -> None:
+        run_tasks[event.run_id].update(event.completed, event.total)
 
     def on_done(result: dict[str, Any]) -> None:
         results[result["run_id"]] = result
@@ -235,8 +242,6 @@ def run_benchmark(config: BenchmarkConfig, progress: Any = None) -> dict[str, An
     }
     doc["statistics"] = {**summarise(doc, StatsSettings(test=config.test)), "notes": missing_metrics(doc)}
     doc = finite_json(doc)
-    from travdata.schemas import validate
-
     validate(doc, "benchmark_results", f"{out / RESULTS_FILE}")
     tmp = out / (RESULTS_FILE + ".tmp")
     tmp.write_text(json.dumps(doc, allow_nan=False))
@@ -258,8 +263,8 @@ class _Stages:
     depth_key: dict[str, Any]
     depth_dir: Path
     depth_marker: dict[str, Any]
-    data: Any
-    """The OfflineData of this stage seed."""
+    data: OfflineData
+    """Stage 3 of this stage seed."""
     prepared: dict[tuple[str, str], dict[str, str]]
     """(source, estimator) -> the paths a run of that data cell needs."""
 
@@ -268,22 +273,19 @@ def _build_stages(
     config: BenchmarkConfig, store: StageStore, bars: _Bars, stage_seed: int, needed: list[tuple[str, str]]
 ) -> _Stages:
     """Stage 2 (the depth planner) and Stage 3 (record, convert, relabel, embed each data cell) of one seed."""
-    from travdata.eval.benchmark import depth_planner as D
-    from travdata.eval.benchmark.offline_data import OfflineData
-
     profile = config.profile
     tag = "" if stage_seed == config.stage_seed else f" (stage seed {stage_seed})"
-    depth_key = D.stage_key(profile, stage_seed)
+    depth_key = depth_stage_key(profile, stage_seed)
     task = bars.add(
         f"stage 2: depth planner{tag}",
-        profile.depth_steps + profile.curve_points * round(profile.curve_episode_s * 5),
+        profile.depth_steps + profile.curve_points * round(profile.curve_episode_s * PLANNER_HZ),
         done=store.done("depth_planner", depth_key),
     )
     depth_resume = store.resume_path("depth_planner", depth_key)
     depth_dir, depth_marker = store.run(
         "depth_planner",
         depth_key,
-        lambda o: D.train_depth_planner(o, profile, stage_seed, task.step, config.device, depth_resume),
+        lambda o: train_depth_planner(o, profile, stage_seed, task.step, config.device, depth_resume),
     )
     shutil.rmtree(depth_resume, ignore_errors=True)
     task.finish()
@@ -316,20 +318,6 @@ def _stage_info(store: StageStore, stages: _Stages, needed: list[tuple[str, str]
             for src, est in needed
         },
     }
-
-
-def _run_spec(
-    cell: Cell, seed: int, profile: BenchmarkProfile, paths: dict[str, str], upstream: dict[str, Any]
-) -> dict[str, Any]:
-    factors = cell.factors()
-    p = profile.to_dict()
-    # version 3: the runs are also scored on the test scenes at profile.budget_fractions (result.json's
-    # budget_scenes), and every result carries them.
-    key = {"version": 3, **factors, "seed": seed, "upstream": upstream, "profile": {k: p[k] for k in p if k != "name"}}
-    run_id = (
-        f"{factors['method']}-{factors['inputs']}-{factors['source']}-{factors['estimator']}-s{seed}-{digest(key)[:10]}"
-    )
-    return {"run_id": run_id, **factors, "seed": seed, "profile": p, **paths}
 
 
 class _Task:

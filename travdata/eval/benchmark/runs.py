@@ -1,10 +1,12 @@
 """Stage 4: train one compared method on one study cell and seed, then score it on the test scenes.
 
-A run is a JSON-ready spec (method, inputs, data source, estimator, seed, profile, and the Stage-2/3
-artifact paths) and `run_job(spec, run_dir, queue)` is a top-level function, so runs go to a process pool
-or to Ray unchanged. Online methods (RLPD, SAC, SAC + BC) share `run_online` and the same online budget
-in the training scene with r_terrain from the same estimator that relabelled the offline data; BC trains
-on the offline (observation, action) pairs only.
+A run is a `RunSpec` (method, inputs, data source, estimator, seed, profile, and the Stage-2/3 artifact
+paths) and `run_job(spec, run_dir, queue)` is a top-level function, so runs go to a process pool or to Ray
+unchanged. Every method trains with travdata.eval.planner's chunked loop, checkpointed after each
+learning-curve chunk: the online methods (RLPD, SAC, SAC + BC) collect the same online budget in the
+training scene with r_terrain from the same estimator that relabelled the offline data; BC takes gradient
+steps on the offline (observation, action) pairs only. At the budget fractions and at the end the learner
+is scored on the test scenes.
 """
 
 from __future__ import annotations
@@ -17,17 +19,38 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
+from torch.utils.tensorboard import SummaryWriter
 
 from travdata.errors import ConfigError
-from travdata.eval.benchmark import resume
+from travdata.eval.agents import (
+    BCConfig,
+    Learner,
+    MixedSampler,
+    PlannerActionBounds,
+    ReplayBuffer,
+    SACConfig,
+    make_learner,
+    offline_buffer,
+    read_planner_columns,
+    rlpd,
+    sac,
+    sac_bc,
+)
+from travdata.eval.agents.config import config_to_dict
+from travdata.eval.benchmark.adapters import FlatPlannerEnv, OnlineTerrainCost, embed_env_encoders
+from travdata.eval.benchmark.envs import TEST_SCENES, TRAIN_GOALS, TRAIN_SCENE, env_config
+from travdata.eval.benchmark.evaluation import evaluate_planner
+from travdata.eval.benchmark.offline_data import REPO_ID, stacked
 from travdata.eval.benchmark.profile import BenchmarkProfile, budget_chunks
+from travdata.eval.benchmark.progress import RunProgress
+from travdata.eval.benchmark.run_spec import INPUTS, METHODS, RunSpec
 from travdata.eval.benchmark.stats.budgets import BUDGET_KEY
+from travdata.eval.encoders import load_encoder
+from travdata.eval.planner import GradientSteps, OnlineSteps, chunk_ends, chunks, load_state, train_in_chunks
+from travdata.label.estimator_file import load_estimator
+from travdata.sim.planner_env import PLANNER_HZ, PlannerEnv
 
-METHODS = ("rlpd", "sac", "sac_bc", "bc", "rlpd_no_offline", "sac_rlpd_critic")
-"""The compared learners (the paper's Ours = RLPD, vanilla SAC, SAC with BC loss, BC) and the two controls
-(studies.CONTROL_METHODS)."""
-INPUTS = {"rgbd": (True, True), "depth": (True, False), "rgb": (False, True)}
-"""Inputs arm -> (uses depth embeddings, uses colour embeddings)."""
 RESULT_FILE = "result.json"
 CHECKPOINT_DIR = "checkpoint"
 """Inside a run folder: the state after the last finished learning-curve chunk (removed when the run ends)."""
@@ -35,15 +58,13 @@ TENSORBOARD_RUN_DIR = "tensorboard"
 """Inside a run folder: the learning curve and the test-scene metrics as TensorBoard event files."""
 
 
-def learner_config(method: str, profile: BenchmarkProfile, seed: int):
+def learner_config(method: str, profile: BenchmarkProfile, seed: int) -> SACConfig | BCConfig:
     """The learner config of `method` at the profile's sizes (RLPD with DroQ critics as in the paper).
 
     RLPD's critic ensemble is `profile.rlpd_critics` wide (2 of them in every TD target). The controls are
     config deltas: `rlpd_no_offline` is RLPD's config with no offline samples; `sac_rlpd_critic` is vanilla
     SAC's (target entropy -|A|, no offline data) with RLPD's critic (LayerNorm, dropout 0.01, same ensemble).
     """
-    from travdata.eval.agents import BCConfig, rlpd, sac, sac_bc
-
     common = {"hidden_dims": profile.hidden, "batch_size": profile.batch, "seed": seed}
     rlpd_critic = {"critic_layer_norm": True, "critic_dropout": 0.01, "num_qs": profile.rlpd_critics}
     if method == "rlpd":
@@ -61,79 +82,56 @@ def learner_config(method: str, profile: BenchmarkProfile, seed: int):
     raise ConfigError(f"unknown method {method!r}; choose one of {METHODS}")
 
 
-def offline_arrays(spec: dict[str, Any], profile: BenchmarkProfile):
+def offline_arrays(spec: RunSpec) -> ReplayBuffer:
     """The offline replay buffer of the run's cell (embeddings stacked like the env's frame history)."""
-    from travdata.eval.agents import PlannerActionBounds, offline_buffer, read_planner_columns
-    from travdata.eval.benchmark.offline_data import REPO_ID, stacked
-
-    columns = read_planner_columns(REPO_ID, Path(spec["relabelled"]))
-    emb = np.load(spec["embeddings"])
-    use_depth, use_rgb = INPUTS[spec["inputs"]]
+    profile = spec.profile
+    columns = read_planner_columns(REPO_ID, spec.relabelled)
+    emb = np.load(spec.embeddings)
     parts = []
-    if use_depth:
+    if spec.uses_depth:
         parts.append(stacked(emb["depth"], columns.episode_index, columns.frame_index, profile.frames))
-    if use_rgb:
+    if spec.uses_rgb:
         parts.append(stacked(emb["rgb"], columns.episode_index, columns.frame_index, profile.frames))
     return offline_buffer(columns, PlannerActionBounds(tuple(profile.max_delta)), np.concatenate(parts, axis=1))
 
 
-def _encoders(spec: dict[str, Any]) -> dict[str, Any]:
-    from travdata.eval.benchmark.adapters import embed_env_encoders
-    from travdata.eval.encoders import load_encoder
-
-    use_rgb = INPUTS[spec["inputs"]][1]
-    rgb = load_encoder(Path(spec["rgb_encoder"])) if use_rgb else None
-    return embed_env_encoders(load_encoder(Path(spec["depth_encoder"])), rgb)
+def _encoders(spec: RunSpec) -> dict[str, Any]:
+    rgb = load_encoder(spec.rgb_encoder) if spec.uses_rgb else None
+    return embed_env_encoders(load_encoder(spec.depth_encoder), rgb)
 
 
-class _Progress:
-    """Sends (run id, completed, total) to the driver's queue at most every few steps."""
-
-    def __init__(self, run_id: str, total: int, queue: Any) -> None:
-        self.run_id, self.total, self.queue, self.done = run_id, total, queue, 0
-
-    def step(self, n: int = 1) -> None:
-        self.done += n
-        if self.queue is not None and (self.done % 10 == 0 or self.done >= self.total):
-            self.queue.put((self.run_id, self.done, self.total))
+def train_units(spec: RunSpec) -> int:
+    """Training budget of a run: gradient steps for BC, environment steps for the online methods."""
+    return spec.profile.bc_steps if spec.method == "bc" else spec.profile.online_steps
 
 
-def run_budget(spec: dict[str, Any], profile: BenchmarkProfile) -> int:
-    """Progress units of a run: environment steps (training + curve + evaluation) or BC gradient steps."""
-    from travdata.eval.benchmark.envs import TEST_SCENES
-
-    eval_steps = len(TEST_SCENES) * profile.eval_goals * round(profile.goal_timeout_s * 5)
-    curve = profile.curve_points * round(profile.curve_episode_s * 5)
-    train = profile.bc_steps if spec["method"] == "bc" else profile.online_steps
-    return train + curve + eval_steps * (1 + len(profile.budget_fractions))
+def run_budget(spec: RunSpec) -> int:
+    """Progress units of a run: training units (train_units) + learning-curve and test-scene episode steps."""
+    profile = spec.profile
+    eval_steps = len(TEST_SCENES) * profile.eval_goals * round(profile.goal_timeout_s * PLANNER_HZ)
+    curve = profile.curve_points * round(profile.curve_episode_s * PLANNER_HZ)
+    return train_units(spec) + curve + eval_steps * (1 + len(profile.budget_fractions))
 
 
-def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, Any]:
-    """Train and evaluate one run; writes run_dir/result.json (and the learner checkpoint) and returns it."""
-    import torch
+def run_job(spec: RunSpec, run_dir: str, queue: Any = None) -> dict[str, Any]:
+    """Train and evaluate one run; writes run_dir/result.json (and the learner checkpoint) and returns it.
 
-    from travdata.eval.agents import MixedSampler, ReplayBuffer, evaluate, make_learner
-    from travdata.eval.benchmark.adapters import FlatPlannerEnv, OnlineTerrainCost
-    from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, env_config
-    from travdata.eval.benchmark.evaluation import evaluate_planner
-    from travdata.label.estimator_file import load_estimator
-    from travdata.sim.planner_env import PlannerEnv
-
+    An interrupted run resumes from run_dir's checkpoint (its last finished learning-curve chunk) and ends
+    with the result an uninterrupted run gives. `queue` gets the run's ProgressEvents (progress.RunProgress).
+    """
     torch.set_num_threads(1)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     t0 = time.perf_counter()
     run_dir_p = Path(run_dir)
     run_dir_p.mkdir(parents=True, exist_ok=True)
-    profile = BenchmarkProfile(**_profile_fields(spec["profile"]))
-    method, seed = spec["method"], int(spec["seed"])
-    use_depth, use_rgb = INPUTS[spec["inputs"]]
-    progress = _Progress(spec["run_id"], run_budget(spec, profile), queue)
-    offline = offline_arrays(spec, profile)
+    profile, method, seed = spec.profile, spec.method, spec.seed
+    use_depth, use_rgb = spec.uses_depth, spec.uses_rgb
+    progress = RunProgress(spec.run_id, run_budget(spec), queue)
+    offline = offline_arrays(spec)
     encoders = _encoders(spec)
     config = learner_config(method, profile, seed)
-    device = spec.get("device", "cpu")
-    learner = make_learner(config, offline.obs_dim, 3, device=device)
-    cost = OnlineTerrainCost(load_estimator(Path(spec["estimator_file"])).estimator)
+    learner: Learner = make_learner(config, offline.obs_dim, 3, device=spec.device)
+    cost = OnlineTerrainCost(load_estimator(spec.estimator_file).estimator)
     curve_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb, episode_s=profile.curve_episode_s)
     eval_env = FlatPlannerEnv(
         PlannerEnv(curve_cfg, terrain_cost=cost, **encoders),
@@ -142,11 +140,12 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         on_step=progress.step,
     )
     ckpt = run_dir_p / CHECKPOINT_DIR
-    policy = lambda o: learner.act(o.astype(np.float32), deterministic=True)  # noqa: E731
-    train_steps = profile.bc_steps if method == "bc" else profile.online_steps
-    chunk_ends = [first + n for first, n in resume.chunks(train_steps, profile.curve_points)]
+    ends = chunk_ends(train_units(spec), profile.curve_points)
     at_budget = budget_chunks(profile)
     budget_scenes: list[dict[str, Any]] = []
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        return learner.act(obs.astype(np.float32), deterministic=True)
 
     def score_at_budget(finished: int) -> dict[str, Any]:
         """After `finished` chunks: at a budget fraction, score the learner on the test scenes as at the end."""
@@ -154,28 +153,20 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             scenes = evaluate_planner(
                 policy, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
             )
-            budget_scenes.append({"fraction": at_budget[finished], "steps": chunk_ends[finished - 1], "scenes": scenes})
+            budget_scenes.append({"fraction": at_budget[finished], "steps": ends[finished - 1], "scenes": scenes})
         return {BUDGET_KEY: budget_scenes}
 
+    state = load_state(ckpt, spec.device)
+    if state is not None:
+        learner = state.learner
+        budget_scenes[:] = state.extra.get(BUDGET_KEY, [])
+    env: FlatPlannerEnv | None = None
+    steps: GradientSteps | OnlineSteps
     if method == "bc":
-        sampler = MixedSampler(offline, None, 1.0, seed, device=device)
-        state = resume.load_state(ckpt, device)
-        curve, start_chunk = [], 0
+        steps = GradientSteps(eval_env, profile.batch, seed, on_update=progress.step)
+        sampler = MixedSampler(offline, None, 1.0, seed, device=spec.device)
         if state is not None:
-            learner, curve, start_chunk = state["learner"], state["curve"], state["chunk"]
-            budget_scenes[:] = state["extra"].get(BUDGET_KEY, [])
-            sampler.set_rng_state(state["sampler_rng"])
-            progress.step(sum(n for _, n in resume.chunks(profile.bc_steps, profile.curve_points)[:start_chunk]))
-        for i, (first, n) in enumerate(resume.chunks(profile.bc_steps, profile.curve_points)):
-            if i < start_chunk:
-                continue
-            metrics: dict[str, float] = {}
-            for _ in range(n):
-                metrics = learner.update(sampler.sample(profile.batch))
-                progress.step()
-            result = evaluate(eval_env, policy, 1, seed=10_000 + seed)
-            curve.append({"charts/env_steps": 0.0, "charts/updates": float(first + n), **result, **metrics})
-            resume.save_state(ckpt, learner, None, sampler, curve, i + 1, 0, extra=score_at_budget(i + 1))
+            progress.step(sum(n for _, n in chunks(profile.bc_steps, profile.curve_points)[: state.chunk]))
     else:
         train_cfg = env_config(profile, TRAIN_SCENE, depth=use_depth, rgb=use_rgb)
         env = FlatPlannerEnv(
@@ -186,35 +177,26 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
             on_step=progress.step,
         )
         online = ReplayBuffer(offline.obs_dim, 3, profile.online_steps)
-        curve, start_chunk = [], 0
-        state = resume.load_state(ckpt, device)
-        if state is not None:
-            learner, online, curve, start_chunk = state["learner"], state["online"], state["curve"], state["chunk"]
-            budget_scenes[:] = state["extra"].get(BUDGET_KEY, [])
-            env.set_reset_count(state["resets"])
+        if state is not None and state.online is not None:
+            online = state.online
+        steps = OnlineSteps(env, eval_env, online, profile.start_steps, seed)
+        assert isinstance(config, SACConfig)
         sampler = MixedSampler(
-            offline if config.offline_ratio > 0 else None, online, config.offline_ratio, seed, device=device
+            offline if config.offline_ratio > 0 else None, online, config.offline_ratio, seed, device=spec.device
         )
         if state is not None:
-            sampler.set_rng_state(state["sampler_rng"])
-            progress.step(len(online) + start_chunk * round(profile.curve_episode_s * 5))
-        # Training goes in chunks that end at the learning-curve points; after each, the learner, the online
-        # buffer and the sampler are checkpointed, so an interrupted run resumes at its last point.
-        resume.train_in_chunks(
-            env,
-            eval_env,
-            learner,
-            online,
-            sampler,
-            total_steps=profile.online_steps,
-            start_steps=profile.start_steps,
-            points=profile.curve_points,
-            seed=seed,
-            curve=curve,
-            start_chunk=start_chunk,
-            checkpoint=ckpt,
-            after_chunk=score_at_budget,
-        )
+            progress.step(len(online) + state.chunk * round(profile.curve_episode_s * PLANNER_HZ))
+    curve = train_in_chunks(
+        steps,
+        learner,
+        sampler,
+        total=train_units(spec),
+        points=profile.curve_points,
+        checkpoint=ckpt,
+        resume=state,
+        after_chunk=score_at_budget,
+    )
+    if env is not None:
         env.close()
     eval_env.close()
     learner.save(run_dir_p / "learner")
@@ -222,9 +204,9 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
         policy, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
     )
     result = {
-        "run_id": spec["run_id"],
-        "spec": {k: v for k, v in spec.items() if k != "profile"},
-        "learner_config": _config_dict(config),
+        "run_id": spec.run_id,
+        "spec": spec.to_dict(with_profile=False),
+        "learner_config": config_to_dict(config),
         "offline_transitions": len(offline),
         "obs_dim": offline.obs_dim,
         "curve": [{k: float(v) for k, v in point.items()} for point in curve],
@@ -237,8 +219,7 @@ def run_job(spec: dict[str, Any], run_dir: str, queue: Any = None) -> dict[str, 
     tmp.replace(run_dir_p / RESULT_FILE)
     shutil.rmtree(ckpt, ignore_errors=True)
     write_tensorboard(result, run_dir_p / TENSORBOARD_RUN_DIR)
-    if queue is not None:
-        queue.put((spec["run_id"], progress.total, progress.total))
+    progress.finish()
     return result
 
 
@@ -247,8 +228,6 @@ def write_tensorboard(result: dict[str, Any], log_dir: Path) -> Path:
     at its point's x (environment steps; gradient steps for BC), and each test scene's metric means as
     test/<scene>/<metric> at every budget evaluation's x and at the last point. Written to a sibling folder
     first, then renamed into place."""
-    from torch.utils.tensorboard import SummaryWriter
-
     log_dir = Path(log_dir)
     curve = result.get("curve") or []
     x_key = "charts/updates" if result.get("spec", {}).get("method") == "bc" else "charts/env_steps"
@@ -272,18 +251,9 @@ def write_tensorboard(result: dict[str, Any], log_dir: Path) -> Path:
     return log_dir
 
 
-def _profile_fields(data: dict[str, Any]) -> dict[str, Any]:
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-
-
-def _config_dict(config: Any) -> dict[str, Any]:
-    from travdata.eval.agents.config import config_to_dict
-
-    return config_to_dict(config)
-
-
 __all__ = [
     "BUDGET_KEY",
+    "CHECKPOINT_DIR",
     "INPUTS",
     "METHODS",
     "RESULT_FILE",
@@ -292,5 +262,6 @@ __all__ = [
     "offline_arrays",
     "run_budget",
     "run_job",
+    "train_units",
     "write_tensorboard",
 ]
