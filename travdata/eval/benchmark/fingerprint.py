@@ -117,7 +117,7 @@ def weight_stats(path: Path) -> dict[str, Any]:
 def _leaf_numbers(obj: Any, out: list[np.ndarray], text: list[int]) -> None:
     """Every number inside a deserialised ROS message (arrays, byte buffers, nested messages), into `out`;
     the lengths of its strings into `text`."""
-    if isinstance(obj, bool | int | float):
+    if isinstance(obj, bool | int | float | np.bool_ | np.number):
         out.append(np.asarray([obj], dtype=np.float64))
     elif isinstance(obj, str):
         text.append(len(obj))
@@ -135,7 +135,7 @@ def _leaf_numbers(obj: Any, out: list[np.ndarray], text: list[int]) -> None:
     elif is_dataclass(obj):  # rosbags' message classes
         for f in fields(obj):
             _leaf_numbers(getattr(obj, f.name), out, text)
-    elif isinstance(obj, SimpleNamespace) or hasattr(obj, "__dict__"):  # mcap-ros2-support's messages
+    elif isinstance(obj, SimpleNamespace):  # mcap-ros2-support's messages
         for name in sorted(vars(obj)):
             _leaf_numbers(vars(obj)[name], out, text)
     elif hasattr(obj, "__slots__"):
@@ -185,6 +185,10 @@ def dataset_fingerprint(root: Path, with_frames: bool) -> dict[str, Any]:
     return fp
 
 
+_DROP = object()
+"""What `_numbers_only` leaves out."""
+
+
 def _numbers_only(value: Any) -> Any:
     """`value` (a JSON-ready result) with its numbers, bools and None kept and everything else dropped."""
     if isinstance(value, Mapping):
@@ -196,9 +200,6 @@ def _numbers_only(value: Any) -> Any:
     if value is None or isinstance(value, bool | int | float):
         return value
     return _DROP
-
-
-_DROP = object()
 
 
 def run_fingerprint(result: Mapping[str, Any]) -> dict[str, Any]:
