@@ -56,7 +56,7 @@ class ConversionResult:
 def quiet_encoders() -> None:
     """Keep the video encoders' banners off the terminal (errors still show)."""
     os.environ.setdefault("SVT_LOG", "1")
-    try:
+    try:  # lazy: PyAV and datasets (~2.5 s with pyarrow, pandas) come with lerobot; loaded once a conversion starts
         import av.logging
 
         av.logging.set_level(av.logging.ERROR)
@@ -168,6 +168,7 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
         if len(parts) == 1:
             parts[0].rename(final)
         else:
+            # lazy: lerobot loads torch (seconds); with a process pool the parent needs it only to merge several logs
             from lerobot.datasets.aggregate import aggregate_datasets
 
             os.environ.setdefault("TQDM_DISABLE", "1")

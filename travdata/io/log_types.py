@@ -87,12 +87,18 @@ class LogReader(Protocol):
     def __exit__(self, *exc: object) -> None: ...
 
 
-def ros2_type_name(msgtype: str) -> str:
-    """Normalise 'pkg/Type' and 'pkg/msg/Type' to the ROS2 spelling 'pkg/msg/Type'."""
-    parts = msgtype.strip("/").split("/")
+def normalize_msgtype(msgtype: str) -> str:
+    """Return a message type in ROS2 spelling: "sensor_msgs/Image" -> "sensor_msgs/msg/Image".
+
+    ROS1 bags and ros1msg MCAP schemas name types "pkg/Type"; ROS2 and rosbags use "pkg/msg/Type". Surrounding
+    whitespace and slashes are dropped. The one normaliser of type names: the readers name topics' types with it
+    and the role table (travdata.io.decode) looks decoders up with it; it lives here, not in decode, so a reader
+    does not load the decoders.
+    """
+    parts = msgtype.strip().strip("/").split("/")
     if len(parts) == 2:
         return f"{parts[0]}/msg/{parts[1]}"
     return "/".join(parts)
 
 
-__all__ = ["LogMessage", "LogReader", "TopicInfo", "ros2_type_name"]
+__all__ = ["LogMessage", "LogReader", "TopicInfo", "normalize_msgtype"]

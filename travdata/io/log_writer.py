@@ -15,7 +15,12 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag1 import Writer as Ros1Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.rosbag2.metadata import dump_qos_v8  # the YAML ros2 bag stores in an MCAP channel's metadata
 from rosbags.typesys.store import Typestore
 
@@ -64,23 +69,15 @@ class LogWriter:
         self._connections: dict[str, Any] = {}
         self._seq = 0
         if fmt == "ros1":
-            from rosbags.rosbag1 import Writer as Ros1Writer
-
             self._writer = Ros1Writer(self._tmp)
             if compression:
                 self._writer.set_compression(Ros1Writer.CompressionFormat[compression.upper()])
             self._writer.open()
         elif fmt in ("rosbag2", "rosbag2-mcap"):
-            from rosbags.rosbag2 import StoragePlugin
-            from rosbags.rosbag2 import Writer as Ros2Writer
-
             plugin = StoragePlugin.MCAP if fmt == "rosbag2-mcap" else StoragePlugin.SQLITE3
             self._writer = Ros2Writer(self._tmp, version=9, storage_plugin=plugin)
             self._writer.open()
         else:
-            from mcap.writer import CompressionType
-            from mcap.writer import Writer as McapWriter
-
             self._stream = self._tmp.open("wb")
             self._writer = McapWriter(self._stream, compression=CompressionType.ZSTD)
             self._writer.start(profile="ros1" if self.ros1 else "ros2", library="travdata")

@@ -22,7 +22,7 @@ from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from travdata.errors import CorruptLogError, TravdataError, UnknownMessageTypeError
-from travdata.io.log_types import LogMessage, TopicInfo, ros2_type_name
+from travdata.io.log_types import LogMessage, TopicInfo, normalize_msgtype
 from travdata.io.timefmt import format_time_ns
 from travdata.io.typestores import Definition, RegisteredTypes, register_definitions
 
@@ -105,7 +105,7 @@ class McapLogReader:
                     per_channel_last[channel_id] = max(per_channel_last.get(channel_id, 0), index.message_end_time)
             for channel_id, channel in summary.channels.items():
                 schema = summary.schemas.get(channel.schema_id)
-                types[channel.topic] = ros2_type_name(schema.name) if schema else "unknown"
+                types[channel.topic] = normalize_msgtype(schema.name) if schema else "unknown"
                 encodings.setdefault(channel.topic, channel.message_encoding)
                 counts[channel.topic] = counts.get(channel.topic, 0) + stats_counts.get(channel_id, 0)
                 if channel_id in per_channel_first:
@@ -193,7 +193,7 @@ class McapLogReader:
                 decoders[channel.id] = decoder
             yield LogMessage(
                 topic=channel.topic,
-                msgtype=ros2_type_name(schema.name) if schema else "unknown",
+                msgtype=normalize_msgtype(schema.name) if schema else "unknown",
                 log_time_ns=message.log_time,
                 source=path,
                 size_bytes=len(message.data),
@@ -269,7 +269,7 @@ def _mcap_decoder(ros2: Ros2DecoderFactory, ros1: Ros1DecoderFactory, channel: A
 
 def _rosbags_decoder(typestore, encoding: str, schema) -> Any:
     """A rosbags deserialiser for one channel, or None when its type did not register."""
-    msgtype = ros2_type_name(schema.name)
+    msgtype = normalize_msgtype(schema.name)
     if msgtype not in typestore.types:
         return None
     if encoding == "cdr":

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from travdata.errors import TravdataError
 from travdata.io.log_types import LogReader
+from travdata.io.rosbags_reader import RosbagsLogReader
 
 LOG_SUFFIXES = (".bag", ".mcap", ".db3")
 
@@ -80,12 +81,11 @@ def open_log(log: LogFiles) -> LogReader:
     ROS2 MCAP that beats either library alone (bench/readers.py). An MCAP with channels of other encodings
     (protobuf, json, ...) opens too; those channels are in `unreadable_topics()`.
     """
-    from travdata.io.rosbags_reader import RosbagsLogReader
-
     if log.kind == "ros1":
         return RosbagsLogReader(log.files, "ROS1 bag")
     if log.kind == "rosbag2":
         return RosbagsLogReader(log.files, "rosbag2")
+    # lazy: mcap and its ROS1/ROS2 decoders (~100 ms) load only for a plain MCAP file, so inspecting a bag is quicker
     from travdata.io.mcap_reader import McapLogReader, mcap_schema_encodings
 
     encodings: set[str] = set()

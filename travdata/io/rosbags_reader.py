@@ -29,7 +29,7 @@ from rosbags.rosbag2.reader import DirectoryReader
 from rosbags.rosbag2.storage_mcap import McapReader as Rosbag2McapStorage
 
 from travdata.errors import CorruptLogError, TravdataError, UnknownMessageTypeError
-from travdata.io.log_types import LogMessage, TopicInfo, ros2_type_name
+from travdata.io.log_types import LogMessage, TopicInfo, normalize_msgtype
 from travdata.io.timefmt import format_time_ns
 from travdata.io.typestores import Definition, register_definitions
 
@@ -94,7 +94,7 @@ class RosbagsLogReader:
         encodings: dict[str, str] = {}
         for _index, conn in self._connections:
             counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
-            types[conn.topic] = ros2_type_name(conn.msgtype)
+            types[conn.topic] = normalize_msgtype(conn.msgtype)
             encodings.setdefault(conn.topic, self._encoding(conn))
         first, last, sizes = self._first_last_times() if with_times else ({}, {}, {})
         return {
@@ -170,7 +170,7 @@ class RosbagsLogReader:
             source = self.paths[index]
             yield LogMessage(
                 topic=conn.topic,
-                msgtype=ros2_type_name(conn.msgtype),
+                msgtype=normalize_msgtype(conn.msgtype),
                 log_time_ns=t_ns,
                 source=source,
                 size_bytes=len(raw),

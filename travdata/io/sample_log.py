@@ -7,6 +7,7 @@ and piecewise constant where it holds the last value.
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -14,8 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 
 from travdata.errors import ConfigError
+from travdata.io.decode import encode_compressed_depth
 from travdata.io.log_writer import LogWriter
 from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
 
@@ -255,12 +258,6 @@ def _write_camera(w: LogWriter, spec: SampleLogSpec, k: int, stamp_ns: int, log_
     rgb = color_image(k, spec.height, spec.width)
     depth_mm = depth_image_mm(k, spec.height, spec.width)
     if spec.compressed_images:
-        import io
-
-        from PIL import Image
-
-        from travdata.io.decode import encode_compressed_depth
-
         jpeg = io.BytesIO()
         Image.fromarray(rgb).save(jpeg, format="JPEG", quality=95)
         cimg = ts["sensor_msgs/msg/CompressedImage"](header=w.header(stamp_ns, "camera"), format="jpeg",

@@ -16,7 +16,7 @@ from typing import Any, Literal
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from travdata.io.log_types import ros2_type_name
+from travdata.io.log_types import normalize_msgtype
 from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS, ROS1_STANDARD_GAPS
 
 _IDL_SEPARATOR = "=" * 80 + "\n"
@@ -69,7 +69,7 @@ def register_definitions(definitions: Mapping[Hashable, Definition], ros1: bool)
     result = RegisteredTypes(get_typestore(Stores.EMPTY))
     parsed: dict[Hashable, tuple[str, dict[str, Any], bool]] = {}
     for key, definition in definitions.items():
-        msgtype = ros2_type_name(definition.msgtype)
+        msgtype = normalize_msgtype(definition.msgtype)
         try:
             typs, builtin = _parse(definition, msgtype, ros1)
         except _Unreadable as exc:

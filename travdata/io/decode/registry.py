@@ -1,7 +1,8 @@
-"""Message-type names: their two spellings, the type a message carries, and the CameraInfo decoder.
+"""Message-type names: the type a message carries, and the CameraInfo decoder.
 
 Which decoder reads which message type for which role is the role table's (travdata.io.decode.roles,
-`decoder_for`); this module holds what that table and the readers share about type names.
+`decoder_for`). Both spellings of a type name become one by `normalize_msgtype`, re-exported here from
+travdata.io.log_types, where the readers (which do not load the decoders) use it too.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from typing import Any
 
 from travdata.errors import UnknownMessageTypeError
 from travdata.io.decode.camera_info import decode_camera_info
+from travdata.io.log_types import normalize_msgtype
 
 Decoder = Callable[[Any], Any]
 """A decoder: deserialised message -> record (or image array)."""
@@ -28,17 +30,6 @@ def camera_info_decoder(msgtype: str) -> Decoder:
             "sensor_msgs/CameraInfo topic as its info, or leave info out"
         )
     return decode_camera_info
-
-
-def normalize_msgtype(msgtype: str) -> str:
-    """Return a message type in ROS2 spelling: "sensor_msgs/Image" -> "sensor_msgs/msg/Image".
-
-    ROS1 bags and ros1msg MCAP schemas name types "pkg/Type"; ROS2 and rosbags use "pkg/msg/Type".
-    """
-    parts = msgtype.strip().split("/")
-    if len(parts) == 2:
-        return f"{parts[0]}/msg/{parts[1]}"
-    return "/".join(parts)
 
 
 def msgtype_of(msg: Any) -> str | None:
