@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from safetensors import SafetensorError, safe_open
 
 from travdata.errors import ConfigError, EstimatorError
 from travdata.io import features as F
@@ -42,6 +43,7 @@ from travdata.io.critic_obs import CriticInputSpec
 from travdata.label.compose import Gains
 from travdata.label.critic_spec import CriticSpecFile
 from travdata.label.estimator_file import BUILTIN_NAMES, EstimatorFile, file_sha256, load_estimator, net_problem
+from travdata.label.mc_dropout import plain_forward
 from travdata.label.network import ACTIVATIONS, Normalizer, ValueNet, layers_from_state_dict
 
 RSL_RL_NORMALIZER_EPS = 1e-2
@@ -129,8 +131,6 @@ def _from_checkpoint(path: Path, activation: str, eps: float) -> ValueNet:
 
 
 def _from_safetensors(path: Path, activation: str | None, eps: float) -> ValueNet:
-    from safetensors import SafetensorError, safe_open
-
     try:
         with safe_open(str(path), framework="pt") as handle:
             meta = handle.metadata() or {}
@@ -346,8 +346,6 @@ def v_flat_from_critic(critic: ValueNet, spec: CriticInputSpec) -> ValueNet:
 
 def value_scale(v_flat: ValueNet) -> float:
     """Standard deviation of V_flat over a 5 x 5 x 5 grid of COMMAND_BOX: a critic's value scale."""
-    from travdata.label.mc_dropout import plain_forward
-
     axes = [np.linspace(lo, hi, 5) for lo, hi in COMMAND_BOX]
     grid = np.array(list(itertools.product(*axes)), np.float32)
     return float(np.std(plain_forward(v_flat, grid)))

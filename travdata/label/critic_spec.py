@@ -16,6 +16,7 @@ from pathlib import Path
 from travdata.errors import ConfigError, FeatureSpecError
 from travdata.io.critic_obs import CriticInputSpec
 from travdata.label.estimators import check_features, feature_names, spec_requirements
+from travdata.schemas import load_config, validate
 
 SCHEMA = "critic_input_spec"
 """Schema name (schemas/critic_input_spec.schema.json)."""
@@ -59,8 +60,6 @@ def load_critic_spec(name_or_path: str | Path) -> CriticSpecFile:
     Raises ConfigError naming the file (and the block) for unreadable files, schema violations and blocks that
     contradict themselves (e.g. a select of 2 components with size 3).
     """
-    from travdata.schemas import load_config
-
     path = Path(name_or_path)
     if path.is_file():
         source = str(path)
@@ -100,8 +99,6 @@ def bind_to_features(spec: CriticInputSpec, features: Mapping[str, Mapping], whe
 
 def spec_document(spec: CriticInputSpec, name: str, description: str = "") -> dict:
     """A spec file's content (validated against the schema) for `spec`, e.g. to save the builtin layout."""
-    from travdata.schemas import validate
-
     doc = {"format": "travdata.critic_input_spec", "format_version": 1, "name": name, "blocks": spec.to_list()}
     if description:
         doc["description"] = description

@@ -21,12 +21,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from safetensors import SafetensorError, safe_open
+from safetensors.numpy import save_file
 
 from travdata.errors import ConfigError, EstimatorError
 from travdata.io import features as F
 from travdata.io.critic_obs import CriticInputSpec
 from travdata.label.compose import Gains, TrackSpec
 from travdata.label.sysid import SysIdModel
+from travdata.schemas import validate
 
 if TYPE_CHECKING:  # torch stays out of this module until a network is actually loaded
     from travdata.label.network import ValueNet
@@ -135,10 +138,6 @@ class EstimatorFile:
 
     def save(self, path: str | Path) -> str:
         """Write the file (temporary name, then rename) and return its sha256."""
-        from safetensors.numpy import save_file
-
-        from travdata.schemas import validate
-
         head = self.header()
         validate(head, "estimator", f"estimator header for {path}")
         tensors: dict[str, np.ndarray] = {}
@@ -200,8 +199,6 @@ def resolve_estimator_path(name: str | Path) -> Path:
 
 def load_estimator(name: str | Path) -> LoadedEstimator:
     """Load and validate an estimator file (or `builtin`), without unpickling anything."""
-    from safetensors import SafetensorError, safe_open
-
     path = resolve_estimator_path(name)
     try:
         with safe_open(str(path), framework="numpy") as handle:
@@ -259,8 +256,6 @@ def estimator_from_parts(head: Mapping, tensors: Mapping[str, np.ndarray], where
 
     Every tensor must be finite; the header's numbers are checked by the schema and by EstimatorFile.
     """
-    from travdata.schemas import validate
-
     for key, arr in tensors.items():
         problem = _nonfinite(key, arr)
         if problem:
@@ -332,6 +327,7 @@ def _net_header(net, with_dropout: bool) -> dict:
 def _net_from_parts(name: str, head: Mapping | None, tensors: Mapping[str, np.ndarray], where: str):
     if head is None:
         return None
+    # lazy: torch (~2 s) loads only when an estimator has a network; SysID and tracking estimators never need it
     import torch
 
     from travdata.label.network import Normalizer, ValueNet

@@ -152,6 +152,7 @@ class ValueEstimator:
 
     def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
         """MC-dropout V_terrain, V_flat and T_track composed into T."""
+        # lazy: torch (~2 s) is for value estimators only; relabelling with SysID or tracking runs without it
         from travdata.label.mc_dropout import mc_dropout, plain_forward
 
         obs = self.file.critic_input.build(columns, episode, self.names)

@@ -12,8 +12,9 @@ import numpy as np
 
 from travdata.errors import FeatureSpecError
 from travdata.io import features as F
+from travdata.label.relabel import open_dataset, read_columns
 
-NEEDED = ("traversability.cost", "traversability.sigma", "traversability.weight", F.POSE, "timestamp")
+NEEDED = (F.TRAV_COST, F.TRAV_SIGMA, F.TRAV_WEIGHT, F.POSE, F.TIMESTAMP)
 
 
 def plot_relabelled(dataset_root: str | Path, out_dir: str | Path, episode: int | None = None) -> list[Path]:
@@ -23,12 +24,11 @@ def plot_relabelled(dataset_root: str | Path, out_dir: str | Path, episode: int 
         dataset_root: a dataset written by `travdata relabel rewards`.
         episode: plot one episode only (None: all, the time axis then runs episode after episode).
     """
+    # lazy: matplotlib (~0.9 s) loads, and picks its headless Agg backend, only when a picture is drawn
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from travdata.label.relabel import open_dataset, read_columns
 
     dataset = open_dataset(dataset_root)
     missing = [n for n in NEEDED if n not in dataset.meta.features]
@@ -41,10 +41,10 @@ def plot_relabelled(dataset_root: str | Path, out_dir: str | Path, episode: int 
             raise FeatureSpecError(f"{dataset_root} has no episode {episode} (episodes: {sorted(set(ep.tolist()))})")
         cols = {k: v[keep] for k, v in cols.items()}
         ep = ep[keep]
-    cost = cols["traversability.cost"].reshape(-1)
-    sigma = cols["traversability.sigma"].reshape(-1)
+    cost = cols[F.TRAV_COST].reshape(-1)
+    sigma = cols[F.TRAV_SIGMA].reshape(-1)
     pose = cols[F.POSE].reshape(len(cost), -1)
-    t = _continuous_time(cols["timestamp"].reshape(-1), ep)
+    t = _continuous_time(cols[F.TIMESTAMP].reshape(-1), ep)
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
