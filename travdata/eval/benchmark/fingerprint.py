@@ -114,55 +114,60 @@ def weight_stats(path: Path) -> dict[str, Any]:
     }
 
 
-def _leaf_numbers(obj: Any, out: list[np.ndarray], text: list[int]) -> None:
-    """Every number inside a deserialised ROS message (arrays, byte buffers, nested messages), into `out`;
-    the lengths of its strings into `text`."""
+def _leaf_numbers(obj: Any, field: str, out: dict[str, list[np.ndarray]], text: dict[str, int]) -> None:
+    """Every number inside a deserialised ROS message (arrays, byte buffers, nested messages), into
+    out[field path] (the items of a sequence share one path, 'transforms[].transform.translation.x'); the
+    lengths of its strings into text[field path]."""
     if isinstance(obj, bool | int | float | np.bool_ | np.number):
-        out.append(np.asarray([obj], dtype=np.float64))
+        out.setdefault(field, []).append(np.asarray([obj], dtype=np.float64))
     elif isinstance(obj, str):
-        text.append(len(obj))
+        text[field] = text.get(field, 0) + len(obj)
     elif isinstance(obj, bytes | bytearray | memoryview):
-        out.append(np.frombuffer(bytes(obj), dtype=np.uint8).astype(np.float64))
-    elif isinstance(obj, np.ndarray):
-        if obj.dtype.kind in "biuf":
-            out.append(obj.astype(np.float64).ravel())
-        else:
-            for item in obj.ravel():
-                _leaf_numbers(item, out, text)
-    elif isinstance(obj, list | tuple):
+        out.setdefault(field, []).append(np.frombuffer(bytes(obj), dtype=np.uint8).astype(np.float64))
+    elif isinstance(obj, np.ndarray) and obj.dtype.kind in "biuf":
+        out.setdefault(field, []).append(obj.astype(np.float64).ravel())
+    elif isinstance(obj, list | tuple | np.ndarray):
         for item in obj:
-            _leaf_numbers(item, out, text)
-    elif is_dataclass(obj):  # rosbags' message classes
-        for f in fields(obj):
-            _leaf_numbers(getattr(obj, f.name), out, text)
-    elif isinstance(obj, SimpleNamespace):  # mcap-ros2-support's messages
-        for name in sorted(vars(obj)):
-            _leaf_numbers(vars(obj)[name], out, text)
-    elif hasattr(obj, "__slots__"):
-        for name in obj.__slots__:
-            _leaf_numbers(getattr(obj, name), out, text)
-    elif obj is not None:
-        raise TypeError(f"cannot fingerprint a {type(obj).__name__} inside a message")
+            _leaf_numbers(item, f"{field}[]", out, text)
+    else:
+        for name, value in _message_fields(obj):
+            _leaf_numbers(value, f"{field}.{name}" if field else name, out, text)
+
+
+def _message_fields(obj: Any) -> list[tuple[str, Any]]:
+    """(name, value) of each field of a deserialised message object."""
+    if is_dataclass(obj):  # rosbags' message classes
+        return [(f.name, getattr(obj, f.name)) for f in fields(obj)]
+    if isinstance(obj, SimpleNamespace):  # mcap-ros2-support's messages
+        return sorted(vars(obj).items())
+    if hasattr(obj, "__slots__"):
+        return [(name, getattr(obj, name)) for name in obj.__slots__]
+    if obj is None:
+        return []
+    raise TypeError(f"cannot fingerprint a {type(obj).__name__} inside a message")
 
 
 def log_fingerprint(path: Path) -> dict[str, Any]:
-    """Per topic of a recorded log: its message count and the statistics of every decoded value in it."""
+    """Per topic of a recorded log: its message type and count, and per field (header.stamp.sec,
+    pose.pose.position.x, data, ...) the sum and the sum of absolute values of its decoded values over
+    every message (field by field, so a large field such as a time stamp does not hide a small one)."""
     per_topic: dict[str, dict[str, Any]] = {}
     with open_log(discover_log(path)) as log:
         topics = log.topics()
-        values: dict[str, list[np.ndarray]] = {t: [] for t in topics}
-        text: dict[str, list[int]] = {t: [] for t in topics}
+        values: dict[str, dict[str, list[np.ndarray]]] = {t: {} for t in topics}
+        text: dict[str, dict[str, int]] = {t: {} for t in topics}
         for message in log.messages(sorted(topics)):
-            _leaf_numbers(message.decode(), values[message.topic], text[message.topic])
+            _leaf_numbers(message.decode(), "", values[message.topic], text[message.topic])
         for name in sorted(topics):
-            flat = np.concatenate(values[name]) if values[name] else np.zeros(0)
+            per_field = {}
+            for field, parts in sorted(values[name].items()):
+                flat = np.concatenate(parts)
+                per_field[field] = {"values": len(flat), "sum": float(flat.sum()), "abs_sum": float(np.abs(flat).sum())}
             per_topic[name] = {
                 "msgtype": topics[name].msgtype,
                 "count": topics[name].count,
-                "values": len(flat),
-                "sum": float(flat.sum()),
-                "abs_sum": float(np.abs(flat).sum()),
-                "text_chars": sum(text[name]),
+                "fields": per_field,
+                "text_chars": dict(sorted(text[name].items())),
             }
     return per_topic
 
