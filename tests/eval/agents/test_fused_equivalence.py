@@ -1,4 +1,4 @@
-"""The fused update path equals a plain per-critic implementation of the same update (one call, UTD 3).
+"""The fused update path equals a plain per-critic implementation of the same update (two calls, UTD 3).
 
 The reference below keeps every critic as its own list of tensors, applies LayerNorm through
 `torch.nn.functional.layer_norm` with that critic's gain and offset, scales dropout the textbook way,
@@ -7,9 +7,10 @@ separate tensors. It takes the learner's initial weights, its pre-drawn noise an
 its generator (masks are drawn in the learner's order: target critics, online critics per critic step,
 then the critics in the actor step).
 
-Tolerance: float32 arithmetic in a different order; after one call (3 critic steps, one actor and one
-temperature step, Adam at lr 3e-4) losses agree to rtol 1e-5 and parameters to atol 2e-6 (measured
+Tolerance: float32 arithmetic in a different order; after two calls (3 critic steps, one actor and one
+temperature step each, Adam at lr 3e-4) losses agree to rtol 1e-5 and parameters to atol 2e-6 (measured
 differences are ~1e-7); a wrong sign, a missed member or a skipped scale gives errors of 1e-4 and more.
+Two calls; see CALLS for what parameter checks after Adam cannot see.
 """
 
 from __future__ import annotations
@@ -22,7 +23,14 @@ import torch
 from torch.nn import functional as F
 
 from travdata.eval.agents import MixedSampler, ReplayBuffer, SACConfig, SACLearner, rlpd, sac, sac_bc
-from travdata.eval.agents.networks import LOG_STD_MAX, LOG_STD_MIN, dropout_mask, dropout_scale
+from travdata.eval.agents.networks import (
+    LOG_STD_MAX,
+    LOG_STD_MIN,
+    EnsembleCritic,
+    TanhGaussianActor,
+    dropout_mask,
+    dropout_scale,
+)
 
 OBS, ACT = 5, 2
 SMALL = {"hidden_dims": (32, 32), "batch_size": 16, "utd_ratio": 3}
@@ -164,14 +172,24 @@ CASES = {
 }
 
 
+CALLS = 2
+"""Learner calls compared: the second call's losses and targets come from parameters the first one moved.
+Adam's steps are blind to a gradient scaled by a constant per tensor, so the written-out backwards are
+checked at the gradient level too, in float64 (the tests at the end of this file)."""
+
+
 def one_update(config: SACConfig) -> tuple[SACLearner, PerCriticSAC, dict, dict]:
+    """CALLS learner calls of the fused path and of the reference on the same batches and noise."""
     learner = SACLearner(OBS, ACT, config)
     sampler = MixedSampler(filled(200, 0), filled(200, 1), config.offline_ratio, seed=3)
-    batch = sampler.sample_updates(config.batch_size, config.utd_ratio)
-    noise = learner.draw_noise()
     reference = PerCriticSAC(learner, torch.Generator().set_state(learner.generator.get_state()))
-    fused = {k: v.item() for k, v in learner.apply_update(batch, noise).items()}
-    return learner, reference, fused, reference.update(batch, noise)
+    for _ in range(CALLS):
+        batch = sampler.sample_updates(config.batch_size, config.utd_ratio)
+        noise = learner.draw_noise()
+        reference.gen.set_state(learner.generator.get_state())  # the draw above came from the learner's
+        fused = {k: v.item() for k, v in learner.apply_update(batch, noise).items()}
+        plain = reference.update(batch, noise)
+    return learner, reference, fused, plain
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -198,3 +216,56 @@ def test_the_update_moves_every_critic_tensor() -> None:
     learner, _, _, _ = one_update(config)
     after = PerCriticSAC._split(learner.critic, 0)
     assert all((before[k] - after[k]).abs().max() > 10 * PARAM_ATOL for k in before)
+
+
+@pytest.mark.parametrize("needs", ["params", "action", "obs_and_action"])
+def test_plain_critic_backward_matches_autograd(needs: str) -> None:
+    """The written-out backward of the plain critic (SAC, SAC + BC) against autograd on the same layers.
+
+    Asking for every member by index takes the module's general path, whose backward autograd derives;
+    in float64 both agree to 1e-12, so a wrong transpose, mask or missed input gradient shows at once.
+    """
+    torch.manual_seed(0)
+    critic = EnsembleCritic(OBS, ACT, (16, 16), n=3).double()
+    obs, action = torch.randn(9, OBS, dtype=torch.float64), torch.randn(9, ACT, dtype=torch.float64)
+    weight = torch.randn(3, 9, dtype=torch.float64)  # a loss that weighs every Q-value differently
+    critic.requires_grad_(needs == "params")
+    obs.requires_grad_(needs == "obs_and_action")
+    action.requires_grad_(needs != "params")
+    inputs = [t for t in (obs, action, *critic.parameters()) if t.requires_grad]
+    fast = torch.autograd.grad((critic(obs, action) * weight).sum(), inputs)
+    general = torch.autograd.grad((critic(obs, action, members=torch.arange(3)) * weight).sum(), inputs)
+    for a, b in zip(fast, general, strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-12)
+
+
+def test_actor_sample_backward_matches_autograd() -> None:
+    """The actor's written-out squashed-Gaussian backward against autograd on the textbook formula (float64).
+
+    Raw log stds are spread past both clamp bounds, and the loss weighs action, log-probability and mode
+    differently, so every path of the backward is checked; agreement is to 1e-10.
+    """
+    torch.manual_seed(0)
+    actor = TanhGaussianActor(OBS, ACT, (16, 16)).double()
+    with torch.no_grad():
+        actor.net[-1].bias[ACT:] = torch.tensor([-12.0, 3.0])  # one raw log std below, one above the clamp
+        actor.net[-1].weight[ACT] *= 0.01  # ... and kept there for most rows
+    obs, eps = torch.randn(9, OBS, dtype=torch.float64), torch.randn(9, ACT, dtype=torch.float64)
+    w = torch.randn(3, 9, ACT, dtype=torch.float64)
+
+    def textbook(obs: torch.Tensor):
+        mean, log_std = actor.net(obs).chunk(2, dim=-1)
+        log_std = log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+        pre = mean + log_std.exp() * eps
+        gauss = (-0.5 * eps**2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        squash = (2.0 * (math.log(2.0) - pre - F.softplus(-2.0 * pre))).sum(-1)  # log(1 - tanh(pre)^2)
+        return torch.tanh(pre), gauss - squash, torch.tanh(mean)
+
+    params = list(actor.parameters())
+    results = []
+    for f in (lambda o: actor.sample_and_mode(o, eps=eps), textbook):
+        action, logp, mode = f(obs)
+        loss = (action * w[0]).sum() + (logp * w[1, :, 0]).sum() + (mode * w[2]).sum()
+        results.append((action, logp, mode, *torch.autograd.grad(loss, params)))
+    for mine, theirs in zip(*results, strict=True):
+        torch.testing.assert_close(mine, theirs, rtol=0, atol=1e-10)

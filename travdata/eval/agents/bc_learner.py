@@ -59,7 +59,7 @@ class BCLearner:
         self.steps += 1
         return {"losses/bc": float(loss.detach())}
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         """The cloned action in [-1, 1] for obs (obs_dim,) or (N, obs_dim); BC always acts by its mode."""
         x = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)

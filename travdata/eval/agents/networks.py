@@ -146,6 +146,63 @@ def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None)
     return x.masked_fill(dropout_mask(tuple(x.shape), p, generator, x.device), 0.0).mul_(dropout_scale(p))
 
 
+class _PlainEnsembleMLP(torch.autograd.Function):
+    """Q-values (k, B) of a ReLU ensemble MLP on shared inputs obs (B, o) and action (B, a), all members.
+
+    The critic's training and actor steps on the plain path (no LayerNorm, no dropout: SAC and SAC + BC)
+    with the backward written out, because autograd's version of these few layers costs more than their
+    matrix multiplies at UTD 1: here the ReLU masks are applied in place, the head's input gradient is a
+    broadcast product instead of a (k, B, 1) x (k, 1, F) batched matmul, the input gradient is formed only
+    for the inputs that need it (the actor step needs the 3 action columns, not the 75 of the first layer),
+    and one graph node replaces about twenty.
+
+    `params` are the layers' (weight (k, in, out), bias (k, 1, out)) in order, the head last.
+    """
+
+    @staticmethod
+    def forward(ctx, obs: torch.Tensor, action: torch.Tensor, *params: torch.Tensor) -> torch.Tensor:
+        weights, biases = params[0::2], params[1::2]
+        k = weights[0].shape[0]
+        x = torch.cat([obs, action], dim=-1)
+        h = x.expand(k, *x.shape)  # stride-0 batch: one baddbmm for all members
+        saved = [x]
+        for w, b in zip(weights[:-1], biases[:-1], strict=True):
+            h = torch.baddbmm(b, h, w).relu_()
+            saved.append(h)
+        q = torch.baddbmm(biases[-1], h, weights[-1]).squeeze(-1)
+        ctx.obs_dim = obs.shape[-1]
+        ctx.save_for_backward(*saved, *weights)
+        return q
+
+    @staticmethod
+    def backward(ctx, grad_q: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        n_layers = (len(ctx.saved_tensors) + 1) // 2  # hidden layers + head
+        saved, weights = ctx.saved_tensors[:n_layers], ctx.saved_tensors[n_layers:]
+        need = ctx.needs_input_grad
+        k, o = weights[0].shape[0], ctx.obs_dim
+        g = grad_q.unsqueeze(-1)  # (k, B, 1)
+        grads: list[torch.Tensor | None] = [None] * (2 * n_layers)
+        h_last = saved[-1]
+        if need[2 + 2 * (n_layers - 1)]:
+            grads[-2] = torch.bmm(h_last.transpose(1, 2), g)
+        if need[3 + 2 * (n_layers - 1)]:
+            grads[-1] = g.sum(1, keepdim=True)
+        gh = g * weights[-1].transpose(1, 2)  # (k, B, 1) * (k, 1, F): the head's input gradient
+        for j in range(n_layers - 2, -1, -1):
+            torch.ops.aten.threshold_backward.grad_input(gh, saved[j + 1], 0.0, grad_input=gh)  # ReLU, in place
+            layer_in = saved[j] if j > 0 else saved[0].expand(k, *saved[0].shape)
+            if need[2 + 2 * j]:
+                grads[2 * j] = torch.bmm(layer_in.transpose(1, 2), gh)
+            if need[3 + 2 * j]:
+                grads[2 * j + 1] = gh.sum(1, keepdim=True)
+            if j > 0:
+                gh = torch.bmm(gh, weights[j].transpose(1, 2))
+        w0 = weights[0]
+        g_obs = torch.bmm(gh, w0[:, :o].transpose(1, 2)).sum(0) if need[0] else None
+        g_action = torch.bmm(gh, w0[:, o:].transpose(1, 2)).sum(0) if need[1] else None
+        return g_obs, g_action, *grads
+
+
 class EnsembleCritic(nn.Module):
     """`n` Q-functions Q_i(o, a) as one batched MLP; DroQ-style dropout and LayerNorm are options.
 
@@ -168,6 +225,11 @@ class EnsembleCritic(nn.Module):
         self.norms = nn.ModuleList(EnsembleLayerNorm(o, n) for o in hidden_dims) if layer_norm else None
         self.head = EnsembleLinear(dims[-1], 1, n)
 
+    @property
+    def _plain_params(self) -> list[nn.Parameter]:
+        """(weight, bias) of every layer then the head, as _PlainEnsembleMLP takes them."""
+        return [p for layer in (*self.layers, self.head) for p in (layer.weight, layer.bias)]
+
     def forward(
         self,
         obs: torch.Tensor,
@@ -181,8 +243,10 @@ class EnsembleCritic(nn.Module):
         Dropout is active when `train` is true and the config asks for it (DroQ applies it in every
         critic evaluation during training, targets included).
         """
-        x = torch.cat([obs, action], dim=-1)
         drop = train and self.dropout > 0.0
+        if self.norms is None and not drop and members is None and torch.is_grad_enabled():
+            return _PlainEnsembleMLP.apply(obs, action, *self._plain_params)
+        x = torch.cat([obs, action], dim=-1)
         scale = dropout_scale(self.dropout) if drop else 1.0
         for i, layer in enumerate(self.layers):
             x = layer(x, members)  # a fresh tensor that no backward needs: safe to change in place
@@ -200,9 +264,49 @@ def mlp(in_dim: int, hidden_dims: tuple[int, ...], out_dim: int) -> nn.Sequentia
     dims = (in_dim, *hidden_dims)
     layers: list[nn.Module] = []
     for i, o in itertools.pairwise(dims):
-        layers += [nn.Linear(i, o), nn.ReLU()]
+        layers += [nn.Linear(i, o), nn.ReLU(inplace=True)]  # in place on the fresh linear output
     layers.append(nn.Linear(dims[-1], out_dim))
     return nn.Sequential(*layers)
+
+
+HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+"""log sqrt(2 pi), the standard normal's log-density offset per dimension."""
+
+
+class _SquashedGaussian(torch.autograd.Function):
+    """(tanh(pre), log pi, tanh(mean)) from the actor's output (B, 2A) = [mean, raw log std] and noise (B, A).
+
+    pre = mean + exp(clamp(raw log std)) * eps. log pi = sum over A of -eps^2 / 2 - log std - log sqrt(2 pi)
+    - log(1 - tanh(pre)^2), the last term as 2 (log 2 - pre - softplus(-2 pre)) for stability. Written out
+    with its backward because autograd records about twenty small nodes for it, each costing more than
+    its arithmetic on a (256, 3) batch; the backward uses d log(1 - tanh(x)^2) / dx = -2 tanh(x).
+    """
+
+    @staticmethod
+    def forward(ctx, out: torch.Tensor, eps: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        mean, raw = out.chunk(2, dim=-1)
+        log_std = raw.clamp(LOG_STD_MIN, LOG_STD_MAX)
+        std = log_std.exp()
+        pre = torch.addcmul(mean, std, eps)
+        action = torch.tanh(pre)
+        log_2 = math.log(2.0)
+        # -log(1 - tanh^2) = 2 (pre + softplus(-2 pre) - log 2), summed with the Gaussian terms in one pass
+        squash = F.softplus(pre * -2.0).add_(pre).sub_(log_2).mul_(2.0)
+        per_dim = eps.square().mul_(-0.5).sub_(log_std).sub_(HALF_LOG_2PI).add_(squash)
+        mode = torch.tanh(mean)
+        ctx.save_for_backward(raw, std, eps, action, mode)
+        return action, per_dim.sum(-1), mode
+
+    @staticmethod
+    def backward(ctx, g_action: torch.Tensor, g_logp: torch.Tensor, g_mode: torch.Tensor):
+        raw, std, eps, action, mode = ctx.saved_tensors
+        g_lp = g_logp.unsqueeze(-1)
+        # d log pi / d pre = 2 tanh(pre); d action / d pre = 1 - tanh(pre)^2
+        g_pre = torch.addcmul(g_lp * 2.0 * action, g_action, 1.0 - action.square())
+        g_mean = torch.addcmul(g_pre, g_mode, 1.0 - mode.square())
+        inside = (raw >= LOG_STD_MIN) & (raw <= LOG_STD_MAX)  # the clamp passes gradient only inside
+        g_log_std = (g_pre * std * eps - g_lp) * inside
+        return torch.cat([g_mean, g_log_std], dim=-1), None
 
 
 class TanhGaussianActor(nn.Module):
@@ -233,16 +337,11 @@ class TanhGaussianActor(nn.Module):
         `eps` (B, action_dim), standard normal, is the sample's noise when given (drawn ahead by the
         learner); otherwise it is drawn from `generator`.
         """
-        mean, log_std = self._mean_log_std(obs)
-        std = log_std.exp()
+        out = self.net(obs)
         if eps is None:
-            eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
-        pre = torch.addcmul(mean, std, eps)
-        action = torch.tanh(pre)
-        gauss_logp = (-0.5 * eps.pow(2) - log_std - 0.5 * math.log(2.0 * math.pi)).sum(-1)
-        # log(1 - tanh(x)^2) written stably as 2 * (log 2 - x - softplus(-2x)).
-        squash = (2.0 * (math.log(2.0) - pre - F.softplus(-2.0 * pre))).sum(-1)
-        return action, gauss_logp - squash, torch.tanh(mean)
+            shape = (*out.shape[:-1], out.shape[-1] // 2)
+            eps = torch.randn(shape, generator=generator, dtype=out.dtype, device=out.device)
+        return _SquashedGaussian.apply(out, eps)
 
 
 class Temperature(nn.Module):

@@ -106,7 +106,7 @@ class SACLearner:
         if compile_networks:
             self.critic.forward = torch.compile(self.critic.forward, dynamic=False)
             self.target_critic.forward = torch.compile(self.target_critic.forward, dynamic=False)
-            self.actor._mean_log_std = torch.compile(self.actor._mean_log_std, dynamic=False)
+            self.actor.net.forward = torch.compile(self.actor.net.forward, dynamic=False)
 
     def _modules(self) -> tuple[str, ...]:
         names = ("actor", "critic", "target_critic", "temperature")
@@ -154,7 +154,7 @@ class SACLearner:
             lerp_flat_(self._target_flat, self._online_flat, cfg.tau)
         return loss.detach(), q.detach().mean()
 
-    def _actor_step(self, mb: Batch, eps: torch.Tensor) -> dict[str, torch.Tensor]:
+    def _actor_step(self, mb: Batch, eps: torch.Tensor, alpha: torch.Tensor) -> dict[str, torch.Tensor]:
         cfg = self.config
         with torch.no_grad():
             feat = self._features(mb.obs)  # the actor does not train the encoder (DrQ convention)
@@ -162,7 +162,6 @@ class SACLearner:
         try:
             action, logp, mode = self.actor.sample_and_mode(feat, eps=eps)
             q = self.critic(feat, action, None, self.generator).mean(dim=0)
-            alpha = self.temperature().detach()
             loss = (alpha * logp - q).mean()
             metrics = {"losses/actor": loss.detach(), "train/entropy": -logp.detach().mean()}
             if cfg.bc_weight > 0.0:
@@ -176,12 +175,14 @@ class SACLearner:
             self.actor_opt.step()
         finally:
             self.critic.requires_grad_(True)
-        temp_loss = (self.temperature() * (-logp.detach() - self.target_entropy)).mean()
-        self.temperature_opt.zero_grad()
-        temp_loss.backward()
-        self.temperature_opt.step()
-        metrics["losses/temperature"] = temp_loss.detach()
-        metrics["train/alpha"] = self.temperature().detach()
+        with torch.no_grad():
+            # loss = alpha * mean(-logp - target entropy) with alpha = exp(log_alpha), so its gradient is
+            # the loss itself: written out instead of an autograd graph of one scalar
+            temp_loss = alpha * (metrics["train/entropy"] - self.target_entropy)
+            self.temperature_opt.grad.copy_(temp_loss)
+            self.temperature_opt.step()
+            metrics["losses/temperature"] = temp_loss
+            metrics["train/alpha"] = self.temperature()
         return metrics
 
     def apply_update(self, batch: Batch, noise: UpdateNoise) -> dict[str, torch.Tensor]:
@@ -196,9 +197,11 @@ class SACLearner:
             alpha = self.temperature()  # fixed during the critic steps: the temperature moves after them
         for i in range(utd):
             members = None if noise.target_members is None else noise.target_members[i]
-            loss, q_mean = self._critic_step(batch.slice(i * b, (i + 1) * b), noise.next_eps[i], members, alpha)
+            mb = batch if utd == 1 else batch.slice(i * b, (i + 1) * b)
+            loss, q_mean = self._critic_step(mb, noise.next_eps[i], members, alpha)
         metrics = {"losses/critic": loss, "train/q_mean": q_mean}
-        metrics |= self._actor_step(batch.slice((utd - 1) * b, utd * b), noise.actor_eps)
+        # the actor's alpha is the critic steps' one: the temperature moves after the actor
+        metrics |= self._actor_step(mb, noise.actor_eps, alpha)
         self.steps += 1
         return metrics
 
@@ -208,7 +211,7 @@ class SACLearner:
         values = torch.stack(list(metrics.values())).tolist()  # the call's only host synchronisation
         return dict(zip(metrics, values, strict=True))
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """Actions in [-1, 1] for obs (obs_dim,) or (N, obs_dim); sampled unless `deterministic`."""
         x = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
