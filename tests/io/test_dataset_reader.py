@@ -188,8 +188,9 @@ def test_colour_video_and_depth_video_frames_by_episode_then_frame(tmp_path) -> 
     np.testing.assert_allclose(frames[F.DEPTH], depth, atol=8.19 / 4095)  # one 12-bit step
 
 
-@pytest.mark.xfail(strict=True, reason="known: LeRobot's seek-then-decode of the depth (HEVC) video loses the "
-                   "first frames of an episode that starts between key frames (FrameTimestampError)")
+@pytest.mark.xfail(strict=True, reason="known: with travdata's depth video settings (x265 bframes=0, open GOP) "
+                   "LeRobot's seek-then-decode loses the first frames of a writer's episode that starts between key "
+                   "frames (FrameTimestampError); x265 open-gop=0 decodes them (see writer.depth_encoder_config)")
 def test_depth_video_episode_starting_between_key_frames(tmp_path) -> None:
     frames = LocalDataset(_write_videos(tmp_path / "ds", (3, 4))).frames([F.DEPTH])[F.DEPTH]
     assert frames.shape == (7, *VIDEO)

@@ -92,6 +92,10 @@ def depth_encoder_config(max_m: float):
     negative decode time, and LeRobot's video concatenation (aggregate_datasets, used to merge logs and by
     merge_datasets) then writes decode times that run backwards whenever the file before ends on a short
     episode, which the MP4 muxer refuses ("non monotonically increasing dts"); tests/io/test_lerobot_tools.py.
+
+    Known: without B-frames x265 still writes an open GOP, and when one writer's episode starts between key frames
+    LeRobot's decoder (seek to the key frame before, then decode) loses that episode's first frames
+    (FrameTimestampError); adding `open-gop=0` decodes them (tests/io/test_dataset_reader.py, xfail).
     """
     from lerobot.configs.video import DepthEncoderConfig  # heavy: LeRobot's config pulls in torch
 
