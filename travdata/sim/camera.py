@@ -17,6 +17,7 @@ of `PlannerEnv`'s ``rgb_array_chase`` render mode, GL-free.
 
 from __future__ import annotations
 
+import importlib
 import os
 from dataclasses import dataclass
 
@@ -24,7 +25,10 @@ import numpy as np
 
 from travdata.errors import ConfigError
 
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+os.environ.setdefault("MUJOCO_GL", "osmesa")  # before MuJoCo's first import, which picks its GL backend
+
+import mujoco
+from mujoco.rendering.classic import gl_context
 
 BACKENDS = ("ray", "gl")
 
@@ -40,10 +44,6 @@ def _ensure_headless_gl() -> None:
     module importing mujoco first), it chose GLFW, which cannot open a window on a headless machine. Then
     use the backend MUJOCO_GL names (egl or osmesa, default osmesa) for the Renderers created from here on.
     """
-    import importlib
-
-    from mujoco.rendering.classic import gl_context
-
     current = getattr(gl_context, "GLContext", None)
     if os.environ.get("DISPLAY") or (current is not None and "glfw" not in current.__module__):
         return
@@ -142,8 +142,6 @@ class _RayGrid:
 
     def cast(self, data: object, pos: np.ndarray, mat: np.ndarray, exclude_body: int, max_depth_m: float) -> RGBDFrame:
         """The view from `pos` (3,) with rotation `mat` (3, 3); z-depth 0 beyond `max_depth_m` or with no hit."""
-        import mujoco
-
         vec = np.ascontiguousarray(self._dirs_cam @ mat.T).reshape(-1)
         mujoco.mj_multiRay(
             self.model,
@@ -177,8 +175,6 @@ class RGBDCamera:
     """
 
     def __init__(self, model: object, config: CameraConfig = DEFAULT_CAMERA, exclude_body: str | None = None):
-        import mujoco
-
         self.model = model
         self.config = config
         self._cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, config.camera)

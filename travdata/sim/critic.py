@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors import SafetensorError
+from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 from torch import nn
 
@@ -231,8 +231,6 @@ def load_critic(path: Path) -> Critic:
 
 def critic_recipe(path: Path) -> dict:
     """The JSON recipe stored in a critic file's metadata (empty if it has none)."""
-    from safetensors import safe_open
-
     with safe_open(str(path), framework="pt") as handle:
         meta = handle.metadata() or {}
     return json.loads(meta[RECIPE_KEY]) if RECIPE_KEY in meta else {}

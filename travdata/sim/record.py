@@ -49,6 +49,7 @@ from travdata.io.log_writer import LogWriter
 from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE, TF_MESSAGE_TYPE
 from travdata.io.output_dir import check_output_file, check_output_log
 from travdata.io.provenance import PROVENANCE_KEY, current_provenance
+from travdata.sim import robot as R
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
 from travdata.sim.demonstrators import Demonstrator, PolicyDemonstrator, make_demonstrator
@@ -202,10 +203,6 @@ class _Recorder:
     """Turns simulator state into contract messages on one LogWriter."""
 
     def __init__(self, writer: LogWriter, world: World) -> None:
-        import mujoco
-
-        from travdata.sim import robot as R
-
         self.w = writer
         self.world = world
         m = world.model

@@ -19,7 +19,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
+
+from travdata.errors import ConfigError
 
 LEGS = ("FR", "FL", "RR", "RL")
 """Leg prefixes in legged_gym / Unitree order."""
@@ -148,8 +151,6 @@ def robot_parts(
 ) -> RobotParts:
     """MJCF fragments of the robot; `kp` (N m/rad) and `kv` (N m s/rad) are the joint servo gains."""
     if timestep_s > TIMESTEP_S:
-        from travdata.errors import ConfigError
-
         raise ConfigError(f"robot timestep {timestep_s} s is coarser than {TIMESTEP_S} s; use 0.002 or finer")
     half = spawn_yaw_rad / 2.0
     quat = (np.cos(half), 0.0, 0.0, np.sin(half))
@@ -256,8 +257,6 @@ def robot_mjcf(
 
 def robot_geom_ids(model: object) -> np.ndarray:
     """Ids of every geom on the robot (trunk subtree), for telling robot contacts from world contacts."""
-    import mujoco
-
     trunk = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TRUNK_BODY)
     root = np.asarray(model.body_rootid)
     return np.flatnonzero(root[np.asarray(model.geom_bodyid)] == root[trunk])
@@ -272,8 +271,6 @@ def reset_to_stand(
     height_m: float = SPAWN_HEIGHT_M,
 ) -> None:
     """Put the robot at `xy`, heading `yaw_rad`, in the standing pose at rest, and run forward kinematics."""
-    import mujoco
-
     mujoco.mj_resetData(model, data)
     jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "floating_base")
     adr = int(model.jnt_qposadr[jid])
@@ -286,24 +283,18 @@ def reset_to_stand(
 
 def joint_qpos_indices(model: object) -> np.ndarray:
     """qpos addresses of the 12 joints, JOINT_NAMES order."""
-    import mujoco
-
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
     return np.asarray(model.jnt_qposadr)[ids].astype(np.int64)
 
 
 def joint_dof_indices(model: object) -> np.ndarray:
     """qvel / dof addresses of the 12 joints, JOINT_NAMES order."""
-    import mujoco
-
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
     return np.asarray(model.jnt_dofadr)[ids].astype(np.int64)
 
 
 def actuator_indices(model: object) -> np.ndarray:
     """Actuator ids of the 12 joint servos, JOINT_NAMES order."""
-    import mujoco
-
     return np.array(
         [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n.removesuffix("_joint")) for n in JOINT_NAMES],
         dtype=np.int64,

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from travdata.errors import ConfigError
+from travdata.schemas import validate
 
 SCENE_NAMES = ("train", "sparse", "dense", "unseen")
 """Preset names accepted by `generate_scene`."""
@@ -229,8 +231,6 @@ class SceneSpec:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], where: str = "scene spec") -> SceneSpec:
         """Inverse of to_dict; validates against the scene schema first (ConfigError naming `where`)."""
-        from travdata.schemas import validate
-
         validate(dict(data), "scene", where)
         return cls(
             name=str(data["name"]),
@@ -267,8 +267,6 @@ class SceneSpec:
 
 def load_scene_spec(path: Path) -> SceneSpec:
     """Read a scene spec JSON file (schemas/scene.schema.json); ConfigError naming the file if invalid."""
-    import json
-
     path = Path(path)
     try:
         data = json.loads(path.read_text())

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
+from travdata.errors import ConfigError
 from travdata.sim import robot as R
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW, TrotConfig, TrotController
 from travdata.sim.critic_input import RobotState
@@ -178,8 +179,6 @@ def summarise(results: Sequence[TrackingResult]) -> TrackingSummary:
     """Pool per-command results that share one friction."""
     frictions = {r.friction for r in results}
     if len(frictions) != 1:
-        from travdata.errors import ConfigError
-
         raise ConfigError(f"summarise needs results at one friction, got {sorted(frictions)}")
     return TrackingSummary(
         friction=results[0].friction,

@@ -14,6 +14,7 @@ from travdata.sim.scene import GOAL_RADIUS_M, GRASS_RGBA, OBSTACLE_RGBA, POOL_RG
 
 def trajectory_from_log(path: Path, topic: str = "/odom") -> np.ndarray:
     """Base (x, y) positions (N, 2) from the odometry topic of a recorded log (any rosbags-readable format)."""
+    # lazy: rosbags' reader (~100 ms) is for this function only; every planner env imports the module (TopDownMap)
     from rosbags.highlevel import AnyReader, AnyReaderError
 
     path = Path(path)
@@ -40,6 +41,7 @@ def render_topdown(
     title: str | None = None,
 ) -> Path:
     """Write a top-down PNG of `scene` (and `trajectory_xy` (N, 2) if given) to `out`; returns `out`."""
+    # lazy: matplotlib (~0.9 s) and its Agg backend choice only for the PNG; TopDownMap is numpy-only
     import matplotlib
 
     matplotlib.use("Agg")
@@ -85,7 +87,7 @@ def render_topdown(
 
 
 def _rect(x: float, y: float, hx: float, hy: float, yaw: float, colour: Sequence[float], z: int) -> object:
-    from matplotlib import patches
+    from matplotlib import patches  # lazy, as in render_topdown (its only caller)
 
     c, s = np.cos(yaw), np.sin(yaw)
     corner = (x - c * hx + s * hy, y - s * hx - c * hy)

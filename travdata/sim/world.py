@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from travdata.errors import ConfigError
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDCamera, RGBDFrame
 from travdata.sim.scene import SceneSpec
 from travdata.sim.scene_mjcf import scene_mjcf_parts
@@ -237,8 +238,6 @@ class World:
     def render(self) -> RGBDFrame:
         """The head camera's current view."""
         if self.camera is None:
-            from travdata.errors import ConfigError
-
             raise ConfigError("this World was built with camera=None; pass a CameraConfig to render")
         return self.camera.render(self.data)
 
