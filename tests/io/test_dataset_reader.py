@@ -173,7 +173,7 @@ def _write_videos(root: Path, lengths: tuple[int, ...]) -> Path:
 
 
 VIDEO_LENGTHS = (4, 6, 2)
-"""Even lengths: every episode starts on a key frame of the videos (LeRobot's GOP is 2); see the xfail below."""
+"""Even lengths: every episode starts on a key frame of the videos (LeRobot's GOP is 2); odd ones are below."""
 
 
 def test_colour_video_and_depth_video_frames_by_episode_then_frame(tmp_path) -> None:
@@ -188,12 +188,16 @@ def test_colour_video_and_depth_video_frames_by_episode_then_frame(tmp_path) -> 
     np.testing.assert_allclose(frames[F.DEPTH], depth, atol=8.19 / 4095)  # one 12-bit step
 
 
-@pytest.mark.xfail(strict=True, reason="known: with travdata's depth video settings (x265 bframes=0, open GOP) "
-                   "LeRobot's seek-then-decode loses the first frames of a writer's episode that starts between key "
-                   "frames (FrameTimestampError); x265 open-gop=0 decodes them (see writer.depth_encoder_config)")
-def test_depth_video_episode_starting_between_key_frames(tmp_path) -> None:
-    frames = LocalDataset(_write_videos(tmp_path / "ds", (3, 4))).frames([F.DEPTH])[F.DEPTH]
-    assert frames.shape == (7, *VIDEO)
+@pytest.mark.parametrize("lengths", [(3, 4), (5, 3, 2)])
+def test_episodes_starting_between_key_frames_decode_every_frame(tmp_path, lengths) -> None:
+    """One writer's episodes of odd lengths start between the videos' key frames; every frame still decodes
+    (depth needs closed GOPs: writer.depth_encoder_config)."""
+    frames = LocalDataset(_write_videos(tmp_path / "ds", lengths)).frames([F.RGB, F.DEPTH])
+    episode = np.concatenate([np.full(n, ep) for ep, n in enumerate(lengths)])
+    frame = np.concatenate([np.arange(n) for n in lengths])
+    depth = (1.0 + 0.5 * frame + 0.1 * episode)[:, None, None] * np.ones(VIDEO)
+    np.testing.assert_allclose(frames[F.DEPTH], depth, atol=8.19 / 4095)
+    assert frames[F.RGB].shape[0] == sum(lengths)
 
 
 def test_columns_name_every_missing_or_image_feature(written) -> None:

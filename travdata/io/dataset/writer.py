@@ -84,6 +84,10 @@ def dropped_frames(dataset) -> dict[str, int]:
     return {key: int(count) for key, count in dropped.items() if count}
 
 
+X265_DEPTH_PARAMS = "lossless=1:log-level=error:rc-lookahead=5:bframes=0:open-gop=0"
+"""x265's settings for depth video (see depth_encoder_config)."""
+
+
 def depth_encoder_config(max_m: float):
     """LeRobot's depth video settings: linear 12-bit quantisation over [0, max_m], lossless HEVC, quiet x265.
 
@@ -93,14 +97,14 @@ def depth_encoder_config(max_m: float):
     merge_datasets) then writes decode times that run backwards whenever the file before ends on a short
     episode, which the MP4 muxer refuses ("non monotonically increasing dts"); tests/io/test_lerobot_tools.py.
 
-    Known: without B-frames x265 still writes an open GOP, and when one writer's episode starts between key frames
-    LeRobot's decoder (seek to the key frame before, then decode) loses that episode's first frames
-    (FrameTimestampError); adding `open-gop=0` decodes them (tests/io/test_dataset_reader.py, xfail).
+    Closed GOPs (`open-gop=0`): with x265's default open GOP, an episode that one writer starts between key frames
+    (a log with gaps, or a long run split into episodes) lost its first frames in LeRobot's decoder (seek to
+    the key frame before, then decode: FrameTimestampError); tests/io/test_dataset_reader.py.
     """
     from lerobot.configs.video import DepthEncoderConfig  # heavy: LeRobot's config pulls in torch
 
     return DepthEncoderConfig(use_log=False, depth_min=0.0, depth_max=max_m,
-                              extra_options={"x265-params": "lossless=1:log-level=error:rc-lookahead=5:bframes=0"})
+                              extra_options={"x265-params": X265_DEPTH_PARAMS})
 
 
 __all__ = ["ENCODER_QUEUE_FRAMES", "create_lossless_writer", "create_writer", "depth_encoder_config",
