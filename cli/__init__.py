@@ -3,7 +3,8 @@
 __all__ = ["app", "main"]
 
 
-def __getattr__(name: str):  # lazy, so `import travdata.cli` stays cheap
+# lazy: app imports every travdata.cli.X, whose import runs this __init__ first: at the top it would be a cycle
+def __getattr__(name: str):
     if name in ("app", "main"):
         from travdata.cli import app as _app_module
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from dataclasses import asdict, replace
 from enum import StrEnum
 from pathlib import Path
 
@@ -11,9 +13,12 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
+from travdata.cli.line_progress import make_progress
 from travdata.cli.output import JSON_HELP, print_json, progress_console
 
 from travdata.errors import ConfigError
+from travdata.io.output_dir import check_output_dir, check_output_log
+from travdata.io.timefmt import format_time_ns
 
 app = typer.Typer(
     help=(
@@ -86,11 +91,9 @@ def inspect_logs(
     Topics travdata cannot decode (protobuf or json channels, a missing or empty message definition) are marked;
     `convert logs` skips them unless the mapping names them.
     """
-    import json
-
+    # lazy: the log readers (rosbags, ~0.1 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.io.log_inventory import inventory
     from travdata.io.open_log import group_logs
-    from travdata.io.timefmt import format_time_ns
 
     inventories = [inventory(log) for log in group_logs(logs)]
     if as_json:
@@ -165,17 +168,14 @@ def convert_to_dataset(
 ):
     """`convert logs` without its summary: check every option, convert with progress on `progress_to` (default
     stdout), return the library's ConversionResult (quickstart calls it too)."""
-    from dataclasses import replace
-
+    # lazy: numpy, the readers and the converter (~0.4 s) and rich's progress bars load only when converting
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
-    from travdata.cli.line_progress import make_progress
 
     from travdata.io.convert_log import ConvertOptions
     from travdata.io.convert_many import convert_logs, quiet_encoders
     from travdata.io.dataset_features import DepthStorage
     from travdata.io.mapping import load_mapping
     from travdata.io.open_log import group_logs
-    from travdata.io.output_dir import check_output_dir
 
     # Every option and the mapping are checked before a log is opened; a refused value names its option.
     try:
@@ -223,8 +223,6 @@ def convert_to_dataset(
 def conversion_json(result) -> dict:
     """The summary `convert logs --json` prints: totals, each log's summary (as meta/travdata.json records it),
     the failed logs and the notes the text summary prints."""
-    from dataclasses import asdict
-
     return {
         "out": str(result.out_dir),
         "seconds": result.seconds,
@@ -313,7 +311,7 @@ def sample_log(
     overwrite: bool = typer.Option(False, help="Replace OUT if it exists (a file, or a rosbag2 folder for rosbag2 formats)."),
 ) -> None:
     """Write a synthetic Go1-like log whose signals are known functions of time (for trying the converter)."""
-    from travdata.io.output_dir import check_output_log
+    # lazy: numpy and the log writers (~0.3 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.io.sample_log import SampleLogSpec, write_sample_log
 
     if (out_arg is None) == (out_opt is None):

@@ -13,7 +13,10 @@ from enum import StrEnum
 from pathlib import Path
 
 import typer
+from travdata.cli.line_progress import phase
 from travdata.cli.output import JSON_HELP, print_json, progress_console
+
+from travdata.io.output_dir import check_output_file
 
 app = typer.Typer(
     help="Fit the traversability estimator (V_flat, V_terrain with MC dropout) or import a critic from elsewhere.",
@@ -49,6 +52,7 @@ def inspect_cmd(
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Print an estimator file's header (settings, network shapes, provenance) and its sha256."""
+    # lazy: numpy and the estimator code (~0.2 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.label.estimator_file import load_estimator
 
     loaded = load_estimator(estimator)
@@ -97,7 +101,7 @@ def import_cmd(
     are refused for a critic with its own input spec. To fine-tune on simulated returns as Algorithm 1 does, use
     `travdata estimator fit --critic FILE`.
     """
-    from travdata.io.output_dir import check_output_file
+    # lazy: torch (~2 s) loads only when this command runs, so `travdata --help` stays fast
     from travdata.label.critic_import import FLAT_NOMINAL, import_critic
     from travdata.label.critic_spec import load_critic_spec
     from travdata.label.estimator_file import resolve_estimator_path
@@ -160,10 +164,8 @@ def fit_cmd(
     gains are fitted for it. The simulator has no policy action: locomotion.last_action is approximated by its
     controller's last joint targets in legged_gym's units, (targets - default pose) / 0.25.
     """
-    from travdata.cli.line_progress import phase
-
+    # lazy: torch and MuJoCo (seconds) load only when this command runs, so `travdata --help` stays fast
     from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
-    from travdata.io.output_dir import check_output_file
 
     inputs = [] if critic in ("builtin", "fit") else [Path(critic)]
     if input_spec is not None and Path(input_spec).is_file():

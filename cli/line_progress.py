@@ -78,7 +78,7 @@ class LineProgress:
 def make_progress(console: Console, columns: tuple[Any, ...]) -> Any:
     """rich's live bars on a terminal, plain lines otherwise."""
     if console.is_terminal:
-        from rich.progress import Progress
+        from rich.progress import Progress  # lazy: only a terminal draws bars; kept off `travdata --help`
 
         return Progress(*columns, console=console)
     return LineProgress(console)
@@ -91,7 +91,7 @@ def phase(console: Console, description: str) -> Iterator[None]:
     For library calls that report no progress of their own; the description names the step and its size.
     """
     started = time.monotonic()
-    if console.is_terminal:
+    if console.is_terminal:  # rich.progress lazy, as in make_progress
         from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
         columns = (SpinnerColumn(finished_text="done"), TextColumn("{task.description}", markup=False),

@@ -73,7 +73,7 @@ def quiet_lerobot() -> Iterator[None]:
     previous = os.environ.get("TQDM_DISABLE")
     os.environ["TQDM_DISABLE"] = "1"
     restore: list[Any] = []
-    try:
+    try:  # lazy, and after TQDM_DISABLE is set: tqdm reads it on its first import (datasets also costs ~2.5 s)
         import datasets
 
         if datasets.is_progress_bar_enabled():
@@ -81,7 +81,7 @@ def quiet_lerobot() -> Iterator[None]:
             restore.append(datasets.enable_progress_bars)
     except ImportError:  # comes with lerobot; without it there is nothing to silence
         pass
-    try:
+    try:  # lazy, as datasets above
         from huggingface_hub.utils import are_progress_bars_disabled, disable_progress_bars, enable_progress_bars
 
         if not are_progress_bars_disabled():

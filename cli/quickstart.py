@@ -7,9 +7,13 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from travdata.cli.convert import Executor, conversion_json, convert_to_dataset, print_summary
+from travdata.cli.line_progress import phase
 from travdata.cli.output import JSON_HELP, print_json, progress_console
+from travdata.cli.sim import record_json
 
 from travdata.errors import ConfigError
+from travdata.io.output_dir import check_output_dir, check_output_file, check_output_log
 
 console = Console(markup=False, emoji=False, highlight=False)  # paths are the user's; print them as given
 
@@ -30,11 +34,7 @@ def quickstart(
     quickest way to see what the converter does. Files: OUT/train_human.mcap (and its .scene.json),
     OUT/dataset/, OUT/scene.png; an earlier run's are refused unless --overwrite.
     """
-    from travdata.cli.convert import Executor, conversion_json, convert_to_dataset, print_summary
-    from travdata.cli.line_progress import phase
-    from travdata.cli.sim import record_json
-
-    from travdata.io.output_dir import check_output_dir, check_output_file, check_output_log
+    # lazy: MuJoCo and the simulator (~1 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.sim.camera import CameraConfig
     from travdata.sim.record import record, sidecar_path
     from travdata.sim.scene import generate_scene

@@ -10,9 +10,11 @@ from enum import StrEnum
 from pathlib import Path
 
 import typer
+from travdata.cli.line_progress import phase
 from travdata.cli.output import JSON_HELP, print_json, progress_console, quiet_lerobot
 
 from travdata.errors import ConfigError
+from travdata.io.output_dir import check_output_dir, check_output_file
 
 app = typer.Typer(
     help="Run the frozen critic-based traversability estimator over a dataset and write a relabelled copy.",
@@ -63,9 +65,7 @@ def rewards_cmd(
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Write DATASET relabelled with traversability.* features, reward terms, next.reward and next.done."""
-    from travdata.cli.line_progress import phase
-
-    from travdata.io.output_dir import check_output_dir
+    # lazy: numpy, LeRobot's reader and the estimators load only when this command runs, so `travdata --help` stays fast
     from travdata.label.estimator_file import load_estimator
     from travdata.label.relabel import RelabelSettings, relabel_dataset
     from travdata.label.rewards import RewardWeights
@@ -107,7 +107,7 @@ def plot_cmd(
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace the PNGs in --out if they exist."),
 ) -> None:
     """Draw T over time with its sigma band, and a top-down map of positions coloured by T (PNG)."""
-    from travdata.io.output_dir import check_output_file
+    # lazy: numpy and LeRobot's reader (matplotlib later) load only when this command runs, so `travdata --help` stays fast
     from travdata.label.plot import plot_relabelled
 
     if out is None:

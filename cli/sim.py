@@ -6,16 +6,24 @@ stderr (cli/output.py).
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
+import time
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Console
+from rich.table import Table
+from travdata.cli.line_progress import make_progress, phase
 from travdata.cli.output import JSON_HELP, OVERWRITE_HELP, jsonable, print_json, progress_console
 
+from travdata import __version__
 from travdata.errors import ConfigError
 from travdata.io.output_dir import check_output_file, check_output_log
+from travdata.io.provenance import current_provenance
 
 app = typer.Typer(
     help="Simulate the Go1-sized quadruped in MuJoCo: record ROS logs, view scenes, fit the locomotion critic.",
@@ -79,10 +87,8 @@ def track(
     as_json: bool = typer.Option(False, "--json", help="Print the full report as JSON on stdout instead of tables."),
 ) -> None:
     """Measure the trot controller's velocity tracking over the command range on flat and slippery ground."""
-    from rich.console import Console
+    # lazy: MuJoCo and the controller (~0.5 s) and rich's progress bars load only when this command runs
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
-    from rich.table import Table
-    from travdata.cli.line_progress import make_progress
 
     from travdata.sim.tracking import DEFAULT_COMMANDS, random_walk_report, tracking_report
 
@@ -171,15 +177,9 @@ def fit_critic_cmd(
     The defaults reproduce the shipped travdata/sim/assets/critic.safetensors:
     `travdata sim fit-critic --out travdata/sim/assets/critic.safetensors --overwrite`.
     """
-    import dataclasses
-    import os
-    import time
-
+    # lazy: torch and MuJoCo (seconds) load only when this command runs, so `travdata --help` stays fast
     import torch
-    from travdata.cli.line_progress import phase
 
-    from travdata import __version__
-    from travdata.io.provenance import current_provenance
     from travdata.sim.critic import CriticFitConfig, fit_critic, save_critic
     from travdata.sim.rollout import collect_locomotion_rollouts
 
@@ -256,8 +256,7 @@ def record_cmd(
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Drive a demonstrator through a scene and write the go1-preset topics as a ROS log."""
-    from travdata.cli.line_progress import phase
-
+    # lazy: MuJoCo and the simulator (~1 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.sim.camera import CameraConfig
     from travdata.sim.record import record, sidecar_path
     from travdata.sim.scene import generate_scene, load_scene_spec
@@ -293,7 +292,7 @@ def record_cmd(
 
 def record_json(summary, goals: int) -> dict:
     """A RecordSummary as `--json` prints it: every field but the 50 Hz trajectory, plus the scene's goal count."""
-    from travdata.sim.record import sidecar_path
+    from travdata.sim.record import sidecar_path  # lazy, as in record_cmd: the module loads MuJoCo
 
     return {
         "path": summary.path, "scene_file": sidecar_path(summary.path), "format": summary.fmt, "scene": summary.scene,
@@ -321,6 +320,7 @@ def view_cmd(
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ) -> None:
     """Write a top-down PNG of a scene with pools, obstacles, goals and optionally a recorded trajectory."""
+    # lazy: MuJoCo and the simulator (~1 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.sim.record import read_scene_info
     from travdata.sim.scene import SceneSpec, generate_scene, load_scene_spec
     from travdata.sim.view import render_topdown, trajectory_from_log
@@ -378,8 +378,7 @@ def disturbance_cmd(
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Push the walking robot hard once and plot sigma beside nominal walking (the paper's Sec. VI figure)."""
-    from travdata.cli.line_progress import phase
-
+    # lazy: MuJoCo and the estimator (~1 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.eval.uncertainty import DisturbanceConfig, disturbance_experiment, json_path
     from travdata.label.estimator_file import BUILTIN, resolve_estimator_path
 
