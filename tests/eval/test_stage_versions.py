@@ -14,12 +14,21 @@ import pytest
 
 from travdata.eval.benchmark import fingerprint as fp
 
+RECORD = Path(__file__).parent / "data" / "stage_fingerprints.json"
+"""The record beside this test (fp.RECORD_FILE in a source checkout, where `--record` writes)."""
+
 
 @pytest.fixture(scope="module")
 def recorded() -> dict[str, Any]:
-    doc = fp.load_record()
-    assert doc, f"{fp.RECORD_FILE} is missing: run `{fp.RECORD_COMMAND}`"
+    doc = fp.load_record(RECORD)
+    assert doc, f"{RECORD} is missing: run `{fp.RECORD_COMMAND}`"
     return doc
+
+
+@pytest.fixture(scope="module")
+def keys() -> dict[str, tuple[dict[str, Any], str]]:
+    """Every stage's key as the benchmark builds it, and where (nothing is built)."""
+    return fp.stage_keys()
 
 
 @pytest.fixture(scope="module")
@@ -34,9 +43,9 @@ def test_the_record_covers_every_stage(recorded: dict[str, Any]) -> None:
 
 
 @pytest.mark.parametrize("stage", fp.STAGES)
-def test_the_stage_key_is_the_recorded_one(stage: str, recorded: dict[str, Any]) -> None:
+def test_the_stage_key_is_the_recorded_one(stage: str, recorded: dict[str, Any], keys: dict) -> None:
     """Cheap (no stage is built): a bumped version or a changed config says to re-record."""
-    key, where = fp.stage_keys()[stage]
+    key, where = keys[stage]
     problem = fp.key_problem(stage, recorded, key, where)
     if problem is not None:
         pytest.fail(problem, pytrace=False)
@@ -126,18 +135,26 @@ def test_a_difference_within_the_tolerance_passes(recorded: dict[str, Any]) -> N
 
 
 def test_a_bumped_version_asks_to_re_record(recorded: dict[str, Any]) -> None:
-    key, where = fp.stage_keys()["dataset"]
-    bumped = {**key, "version": key["version"] + 1}
-    problem = fp.key_problem("dataset", recorded, bumped, where)
+    entry = recorded["stages"]["dataset"]
+    bumped = {**entry["key"], "version": entry["version"] + 1}
+    problem = fp.key_problem("dataset", recorded, bumped, entry["where"])
     assert problem is not None
-    assert f"version changed from {key['version']} to {key['version'] + 1}" in problem
-    assert fp.RECORD_COMMAND in problem
+    assert f"version changed from {entry['version']} to {entry['version'] + 1} ({entry['where']})" in problem
+    assert problem.endswith(f"re-record with `{fp.RECORD_COMMAND}`")
 
 
 def test_a_changed_config_under_the_same_version_asks_to_re_record(recorded: dict[str, Any]) -> None:
-    key, where = fp.stage_keys()["rgb_encoder"]
-    problem = fp.key_problem("rgb_encoder", recorded, {**key, "colour_steps": key["colour_steps"] + 1}, where)
+    entry = recorded["stages"]["rgb_encoder"]
+    changed = {**entry["key"], "colour_steps": entry["key"]["colour_steps"] + 1}
+    problem = fp.key_problem("rgb_encoder", recorded, changed, entry["where"])
     assert problem is not None and "its key changed" in problem and fp.RECORD_COMMAND in problem
+
+
+def test_the_recorded_keys_are_their_recorded_digests(recorded: dict[str, Any]) -> None:
+    """The guard's unit tests above start from recorded keys; each must be the key its digest names."""
+    for stage in fp.STAGES:
+        entry = recorded["stages"][stage]
+        assert fp.key_problem(stage, recorded, entry["key"], entry["where"]) is None, stage
 
 
 def test_a_stage_missing_from_the_record_asks_to_record_it(recorded: dict[str, Any]) -> None:
