@@ -1,4 +1,4 @@
-"""Benchmark building blocks: content-addressed stages, history stacks, flat observations, online T, reports."""
+"""Benchmark building blocks: content-addressed stages, online T, progress, reports."""
 
 from __future__ import annotations
 
@@ -11,9 +11,7 @@ import numpy as np
 import pytest
 
 from travdata.errors import ConfigError
-from travdata.eval.agents import PlannerActionBounds, PlannerColumns, build_transitions
-from travdata.eval.benchmark.adapters import OnlineTerrainCost, far_as_max, flatten_observation
-from travdata.eval.benchmark.offline_data import stacked
+from travdata.eval.benchmark.adapters import OnlineTerrainCost
 from travdata.eval.benchmark.paper import PAPER_CLAIMS, Claim
 from travdata.eval.benchmark.profile import get_profile
 from travdata.eval.benchmark.progress import REPORT_EVERY, ProgressEvent, RunProgress
@@ -60,48 +58,6 @@ def test_interrupted_stage_is_not_taken_as_done(tmp_path: Path) -> None:
     assert not store.done("s", {"a": 1})
     path, _ = store.run("s", {"a": 1}, lambda out: None)
     assert not (path / "half.txt").exists()
-
-
-def test_history_stack_repeats_the_first_frame_and_stays_in_its_episode() -> None:
-    per_frame = np.arange(10, dtype=np.float32)[:, None] * np.ones((1, 2), np.float32)  # row i -> (i, i)
-    episode = np.array([0, 0, 0, 0, 1, 1, 1, 1, 1, 1])
-    frame = np.array([0, 1, 2, 3, 0, 1, 2, 3, 4, 5])
-    out = stacked(per_frame, episode, frame, 3)
-    assert out.shape == (10, 6)
-    assert out[0].tolist() == [0, 0, 0, 0, 0, 0]  # frames -2, -1 repeat frame 0
-    assert out[3].tolist() == [1, 1, 2, 2, 3, 3]
-    assert out[4].tolist() == [4, 4, 4, 4, 4, 4]  # the second episode never reads the first
-    assert out[9].tolist() == [7, 7, 8, 8, 9, 9]
-
-
-def test_online_observation_has_the_offline_layout() -> None:
-    """The same state gives the same vector from the env path and from build_transitions."""
-    delta = (0.2, 0.15, 0.4)
-    emb = np.array([[0.5, -0.5], [0.25, 0.75]], np.float32)
-    cols = PlannerColumns(
-        velocity=np.array([[0.1, 0.0, 0.2], [0.3, 0.05, -0.1]]),
-        pose=np.array([[0.0, 0.0, 0.0], [0.1, 0.0, np.pi / 2]]),
-        goal=np.array([[2.0, 1.0], [2.0, 1.0]]),
-        command=np.array([[0.0, 0.0, 0.0], [0.1, 0.15, -0.2]]),
-        reward=np.zeros(2),
-        done=np.zeros(2, bool),
-        episode_index=np.zeros(2, int),
-        frame_index=np.arange(2),
-    )
-    t = build_transitions(cols, PlannerActionBounds(delta), emb)
-    obs_env = {
-        "depth": emb[1],
-        "velocity": cols.velocity[1],
-        "prev_action": cols.command[1] - cols.command[0],  # the env reports the applied physical change
-        "goal": np.array([1.0, -1.9]),  # goal (2, 1) from (0.1, 0) at yaw 90 degrees, in the body frame
-    }
-    flat = flatten_observation(obs_env, delta, use_depth=True, use_rgb=False)
-    np.testing.assert_allclose(flat, t["next_obs"][0], atol=1e-6)
-
-
-def test_far_depth_reads_as_maximum_range() -> None:
-    d = far_as_max(np.array([[0.0, 2.0, np.nan]]))
-    assert np.isinf(d[0, 0]) and d[0, 1] == 2.0 and np.isinf(d[0, 2])
 
 
 def test_online_tracking_cost_is_the_command_velocity_gap() -> None:

@@ -6,8 +6,8 @@ import numpy as np
 import torch
 
 from travdata.eval.agents import LoopConfig, MixedSampler, ReplayBuffer, SACLearner, run_online, sac
-from travdata.eval.benchmark.adapters import FlatPlannerEnv
 from travdata.eval.encoders import ConvEncoder, EncoderSpec, FrozenEncoder
+from travdata.eval.planner import FlatPlannerEnv
 from travdata.sim.planner_env import PlannerEnv, PlannerEnvConfig
 
 

@@ -18,13 +18,21 @@ import numpy as np
 import torch
 
 from travdata.eval.agents import MixedSampler, ReplayBuffer, SACLearner, load_learner, sac
-from travdata.eval.agents.offline import PLANNER_STATE_DIM
-from travdata.eval.benchmark.adapters import FlatPlannerEnv, flatten_observation
 from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, env_config
 from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.benchmark.store import digest
 from travdata.eval.encoders import EncoderSpec, ImageStateEncoder, save_encoder
-from travdata.eval.planner import SCORE, OnlineSteps, best_chunk, load_best, load_state, train_in_chunks
+from travdata.eval.planner import (
+    PLANNER_STATE_DIM,
+    SCORE,
+    FlatPlannerEnv,
+    OnlineSteps,
+    best_chunk,
+    flatten_observation,
+    load_best,
+    load_state,
+    train_in_chunks,
+)
 from travdata.sim.planner_env import PlannerEnv
 from travdata.sim.scene import generate_scene
 

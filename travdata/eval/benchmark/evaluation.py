@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from travdata.eval.benchmark.adapters import FlatPlannerEnv
 from travdata.eval.benchmark.envs import TEST_SCENES, env_config
 from travdata.eval.benchmark.profile import BenchmarkProfile
+from travdata.eval.planner import FlatPlannerEnv
 
 COLLISION_MERGE_S = 1.0
 """Contacts that start less than this long after the previous one ended count as one collision."""

@@ -13,12 +13,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from travdata.errors import ConfigError
 from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, camera, cycle, env_config
 from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.benchmark.store import StageStore
+from travdata.eval.encoders import AutoencoderConfig, EncoderSpec, load_encoder, save_encoder, train_colour_encoder
+from travdata.eval.planner.embeddings import embed_dataset
 from travdata.io import features as F
 from travdata.io.dataset import LocalDataset
 
@@ -28,7 +28,8 @@ ESTIMATORS = ("ours", "tracking", "sysid")
 """Estimators of the estimator study."""
 DATASET = "dataset"
 """Dataset folder inside a convert / relabel stage folder."""
-REPO_ID = "local/benchmark"
+EMBEDDINGS_FILE = "embeddings.npz"
+"""The embeddings inside an embeddings stage folder (travdata.eval.planner.DatasetEmbeddings.save)."""
 
 
 def log_plan(profile: BenchmarkProfile) -> list[dict[str, Any]]:
@@ -142,8 +143,6 @@ def relabel(out: Path, dataset_dir: Path, estimator_file: Path) -> dict[str, Any
 
 def train_colour(out: Path, dataset_dir: Path, profile: BenchmarkProfile, seed: int = 0) -> dict[str, Any]:
     """Self-supervised colour encoder (autoencoder) on the dataset's colour frames -> out/rgb_encoder."""
-    from travdata.eval.encoders import AutoencoderConfig, EncoderSpec, save_encoder, train_colour_encoder
-
     rgb = LocalDataset(dataset_dir / DATASET).frames([F.RGB])[F.RGB]  # (N, H, W, 3) uint8, episode then frame
     spec = EncoderSpec("rgb", profile.image_size, profile.embed_dim, profile.channels)
     module, losses = train_colour_encoder(
@@ -154,16 +153,13 @@ def train_colour(out: Path, dataset_dir: Path, profile: BenchmarkProfile, seed: 
 
 
 def embed(out: Path, relabelled_dir: Path, depth_encoder: Path, rgb_encoder: Path) -> dict[str, Any]:
-    """Per-frame depth and colour embeddings of a relabelled dataset -> out/embeddings.npz."""
-    from travdata.eval.benchmark.adapters import FarAsMax
-    from travdata.eval.encoders import load_encoder
+    """Per-frame depth and colour embeddings of a relabelled dataset -> out/embeddings.npz.
 
-    # rows by episode then frame: the order read_planner_columns gives the Stage-4 runs that use these
-    frames = LocalDataset(relabelled_dir / DATASET).frames([F.DEPTH, F.RGB])
-    d = FarAsMax(load_encoder(depth_encoder)).embed(frames[F.DEPTH])
-    c = load_encoder(rgb_encoder).embed(frames[F.RGB])
-    np.savez(out / "embeddings.npz", depth=d, rgb=c)
-    return {"frames": len(d)}
+    Rows by episode then frame: the order read_planner_columns gives the Stage-4 runs that use these.
+    """
+    emb = embed_dataset(relabelled_dir / DATASET, load_encoder(depth_encoder), load_encoder(rgb_encoder))
+    emb.save(out / EMBEDDINGS_FILE)
+    return {"frames": len(emb)}
 
 
 class OfflineData:
@@ -189,8 +185,9 @@ class OfflineData:
         )[0]
 
     def dataset_key(self, source: str) -> dict:
-        # 2: depth stored over the camera's 10 m range (version 1 clipped it at 8.19 m); 3: frames on planner steps
-        return {"stage": "dataset", "version": 3, "logs": self.logs_key, "source": source}
+        # 2: depth stored over the camera's 10 m range (version 1 clipped it at 8.19 m); 3: frames on planner steps;
+        # 4: depth video in closed GOPs (io.dataset.writer.X265_DEPTH_PARAMS)
+        return {"stage": "dataset", "version": 4, "logs": self.logs_key, "source": source}
 
     def dataset(self, source: str) -> Path:
         logs = self.logs()
@@ -259,7 +256,7 @@ class OfflineData:
         out = self.store.run(
             "embeddings", self.embeddings_key(source, estimator), lambda o: embed(o, rel, self.depth_encoder(), rgb)
         )[0]
-        return out / "embeddings.npz"
+        return out / EMBEDDINGS_FILE
 
     def prepare(self, source: str, estimator: str) -> dict[str, str]:
         """Everything a Stage-4 run of this data cell needs, as paths (JSON-ready, for worker processes)."""
@@ -272,21 +269,4 @@ class OfflineData:
         }
 
 
-def stacked(per_frame: np.ndarray, episode: np.ndarray, frame: np.ndarray, k: int) -> np.ndarray:
-    """History stacks (N, k * E) of per-frame embeddings (N, E): frames t-k+1..t of the same episode.
-
-    Frames before an episode's start repeat its first frame, as the env fills its history at reset.
-    """
-    order = np.lexsort((frame, episode))
-    pos = np.empty(len(order), dtype=np.int64)
-    pos[order] = np.arange(len(order))
-    out = []
-    for lag in range(k - 1, -1, -1):
-        src = np.maximum(np.asarray(frame) - lag, 0)
-        # row of (episode, src) = the row whose sorted position is pos - (frame - src)
-        idx = order[pos - (np.asarray(frame) - src)]
-        out.append(per_frame[idx])
-    return np.concatenate(out, axis=1).astype(np.float32)
-
-
-__all__ = ["DATASET", "ESTIMATORS", "SOURCES", "OfflineData", "log_plan", "stacked"]
+__all__ = ["DATASET", "EMBEDDINGS_FILE", "ESTIMATORS", "SOURCES", "OfflineData", "log_plan"]

@@ -27,27 +27,36 @@ from travdata.eval.agents import (
     BCConfig,
     Learner,
     MixedSampler,
-    PlannerActionBounds,
     ReplayBuffer,
     SACConfig,
     make_learner,
-    offline_buffer,
-    read_planner_columns,
     rlpd,
     sac,
     sac_bc,
 )
 from travdata.eval.agents.config import config_to_dict
-from travdata.eval.benchmark.adapters import FlatPlannerEnv, OnlineTerrainCost, embed_env_encoders
+from travdata.eval.benchmark.adapters import OnlineTerrainCost, embed_env_encoders
 from travdata.eval.benchmark.envs import TEST_SCENES, TRAIN_GOALS, TRAIN_SCENE, env_config
 from travdata.eval.benchmark.evaluation import evaluate_planner
-from travdata.eval.benchmark.offline_data import REPO_ID, stacked
 from travdata.eval.benchmark.profile import BenchmarkProfile, budget_chunks
 from travdata.eval.benchmark.progress import RunProgress
 from travdata.eval.benchmark.run_spec import INPUTS, METHODS, RunSpec
 from travdata.eval.benchmark.stats.budgets import BUDGET_KEY
 from travdata.eval.encoders import load_encoder
-from travdata.eval.planner import GradientSteps, OnlineSteps, chunk_ends, chunks, load_state, train_in_chunks
+from travdata.eval.planner import (
+    DatasetEmbeddings,
+    FlatPlannerEnv,
+    GradientSteps,
+    OnlineSteps,
+    PlannerActionBounds,
+    chunk_ends,
+    chunks,
+    history_embeddings,
+    load_state,
+    offline_buffer,
+    read_planner_columns,
+    train_in_chunks,
+)
 from travdata.label.estimator_file import load_estimator
 from travdata.sim.planner_env import PLANNER_HZ, PlannerEnv
 
@@ -85,13 +94,13 @@ def learner_config(method: str, profile: BenchmarkProfile, seed: int) -> SACConf
 def offline_arrays(spec: RunSpec) -> ReplayBuffer:
     """The offline replay buffer of the run's cell (embeddings stacked like the env's frame history)."""
     profile = spec.profile
-    columns = read_planner_columns(REPO_ID, spec.relabelled)
-    emb = np.load(spec.embeddings)
+    columns = read_planner_columns(spec.relabelled)
+    emb = DatasetEmbeddings.load(spec.embeddings)
     parts = []
     if spec.uses_depth:
-        parts.append(stacked(emb["depth"], columns.episode_index, columns.frame_index, profile.frames))
+        parts.append(history_embeddings(emb.depth, columns.episode_index, columns.frame_index, profile.frames))
     if spec.uses_rgb:
-        parts.append(stacked(emb["rgb"], columns.episode_index, columns.frame_index, profile.frames))
+        parts.append(history_embeddings(emb.rgb, columns.episode_index, columns.frame_index, profile.frames))
     return offline_buffer(columns, PlannerActionBounds(tuple(profile.max_delta)), np.concatenate(parts, axis=1))
 
 

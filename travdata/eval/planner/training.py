@@ -77,7 +77,7 @@ class OnlineSteps:
 
     env: gym.Env
     """The training environment; its resets walk a goal cycle that a resumed run continues, so it has
-    `reset_count` and `set_reset_count(n)` (benchmark.adapters.FlatPlannerEnv)."""
+    `reset_count` and `set_reset_count(n)` (observation.FlatPlannerEnv)."""
     eval_env: gym.Env
     """The environment of the curve's evaluation episodes."""
     online: ReplayBuffer

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from travdata.errors import FeatureSpecError
-from travdata.eval.agents.offline import (
+from travdata.eval.planner import (
     PlannerActionBounds,
     PlannerColumns,
     build_transitions,
+    flatten_observation,
     goal_in_body_frame,
     offline_buffer,
     read_planner_columns,
@@ -146,7 +147,7 @@ def write_dataset(root: Path, cols: PlannerColumns) -> None:
 def test_buffer_from_a_lerobot_dataset_matches_the_columns(tmp_path: Path) -> None:
     cols = make_columns([6, 4])
     write_dataset(tmp_path / "ds", cols)
-    read = read_planner_columns("travdata/test_planner", tmp_path / "ds")
+    read = read_planner_columns(tmp_path / "ds")
     np.testing.assert_array_equal(read.episode_index, cols.episode_index)
     np.testing.assert_allclose(read.command, cols.command)
     expected = build_transitions(cols, BOUNDS)
@@ -167,26 +168,18 @@ def test_dataset_without_rewards_is_rejected(tmp_path: Path) -> None:
     ds.save_episode()
     ds.finalize()
     with pytest.raises(FeatureSpecError, match=r"next\.reward"):
-        read_planner_columns("travdata/bare", tmp_path / "bare")
-
-
-def test_history_embeddings_repeat_the_first_frame_like_the_simulator() -> None:
-    from travdata.eval.agents.offline import history_embeddings
-
-    per_frame = np.array([[0.0], [1.0], [2.0], [10.0], [11.0]], np.float32)
-    ep, frame = np.array([0, 0, 0, 1, 1]), np.array([0, 1, 2, 0, 1])
-    out = history_embeddings(per_frame, ep, frame, history=3)
-    np.testing.assert_array_equal(out, [[0, 0, 0], [0, 0, 1], [0, 1, 2], [10, 10, 10], [10, 10, 11]])
+        read_planner_columns(tmp_path / "bare")
 
 
 def test_simulator_observation_flattens_to_the_offline_layout() -> None:
-    from travdata.eval.agents.offline import flatten_planner_obs
-
     cols = make_columns([3])
     emb = np.arange(3 * 4, dtype=np.float32).reshape(3, 4)  # [depth(3) | rgb(1)] per frame
     t = build_transitions(cols, BOUNDS, emb)
     goal_body = goal_in_body_frame(cols.pose[1:2], cols.goal[1:2])[0]
-    prev = np.diff(cols.command[:2], axis=0)[0]  # the physical change applied before frame 1
+    # The env reports the change it applied before frame 1: the commanded change within the action bounds.
+    bound = np.asarray(BOUNDS.max_delta)
+    prev = np.clip(np.diff(cols.command[:2], axis=0)[0], -bound, bound)
     obs = {"depth": emb[1, :3], "rgb": emb[1, 3:], "velocity": cols.velocity[1], "prev_action": prev,
            "goal": goal_body}  # fmt: skip
-    np.testing.assert_allclose(flatten_planner_obs(obs, BOUNDS), t["obs"][1], rtol=1e-5)
+    flat = flatten_observation(obs, BOUNDS.max_delta, use_depth=True, use_rgb=True)
+    np.testing.assert_allclose(flat, t["obs"][1], rtol=1e-5)

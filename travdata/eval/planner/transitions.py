@@ -1,16 +1,16 @@
-"""The offline buffer: planner transitions (o, a, r, o', a', done) from a relabelled LeRobot dataset.
+"""Offline planner transitions (o, a, r, o', a', done) from a relabelled LeRobot dataset.
 
 The planner acts on the change of command, a_t = clamp(action_{t+1} - action_t, -b, b) / b, where `action`
 is the dataset's commanded (vx, vy, yaw rate) and b the per-step bound, so planner actions lie in [-1, 1].
-Its observation at frame t is [image embeddings, measured velocity (3), previous planner action a_{t-1} (3),
-goal vector in the body frame (2)]. Transitions join consecutive frames of one episode; nothing crosses an
-episode boundary. The builder takes plain numpy columns so it is testable without video;
-`read_planner_columns` fills them from a dataset on disk through the dataset facade (rows by episode, then frame).
+Its observation at frame t has the layout of travdata.eval.planner.observation: [image embeddings,
+measured velocity (3), previous planner action a_{t-1} (3), goal vector in the body frame (2)].
+Transitions join consecutive frames of one episode; nothing crosses an episode boundary. The builder takes
+plain numpy columns so it is testable without video; `read_planner_columns` fills them from a dataset on
+disk through the dataset facade (rows by episode, then frame).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,37 +18,10 @@ import numpy as np
 
 from travdata.errors import FeatureSpecError
 from travdata.eval.agents.buffers import FIELDS, ReplayBuffer
+from travdata.eval.planner.history import episode_runs
+from travdata.eval.planner.observation import PlannerActionBounds
 from travdata.io import features as F
 from travdata.io.dataset import LocalDataset
-from travdata.io.features import EPISODE_INDEX, FRAME_INDEX
-
-REWARD = F.NEXT_REWARD
-"""Per-frame reward written by `travdata relabel rewards` (float)."""
-DONE = F.NEXT_DONE
-"""Per-frame terminal flag written by `travdata relabel rewards` (bool)."""
-PLANNER_STATE_DIM = 8
-"""Non-image part of the planner observation: velocity (3) + previous action (3) + body-frame goal (2)."""
-
-
-@dataclass(frozen=True)
-class PlannerActionBounds:
-    """Per-step bound on the change of command: the planner's action space is [-max_delta, max_delta]."""
-
-    max_delta: tuple[float, float, float] = (0.2, 0.15, 0.4)
-    """Largest change per planner step of (vx m/s, vy m/s, yaw rate rad/s); travdata.sim's planner default."""
-
-    def __post_init__(self) -> None:
-        if len(self.max_delta) != 3 or min(self.max_delta) <= 0.0:
-            raise FeatureSpecError(f"max_delta must be 3 positive numbers, got {self.max_delta}")
-
-    def to_unit(self, delta: np.ndarray) -> np.ndarray:
-        """Clamp command changes (..., 3) to the bounds and scale them into [-1, 1]."""
-        b = np.asarray(self.max_delta, np.float32)
-        return (np.clip(delta, -b, b) / b).astype(np.float32)
-
-    def from_unit(self, action: np.ndarray) -> np.ndarray:
-        """Planner actions (..., 3) in [-1, 1] -> command changes in physical units."""
-        return (np.clip(action, -1.0, 1.0) * np.asarray(self.max_delta, np.float32)).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -97,52 +70,6 @@ def goal_in_body_frame(pose: np.ndarray, goal: np.ndarray) -> np.ndarray:
     return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1).astype(np.float32)
 
 
-def _episode_runs(episode_index: np.ndarray) -> list[np.ndarray]:
-    """Row positions of each episode (input already sorted by episode then frame)."""
-    starts = np.flatnonzero(np.diff(episode_index, prepend=episode_index[:1] - 1))
-    return np.split(np.arange(len(episode_index)), starts[1:])
-
-
-def history_embeddings(
-    per_frame: np.ndarray, episode_index: np.ndarray, frame_index: np.ndarray, history: int
-) -> np.ndarray:
-    """Stack each frame's embedding with those of the `history - 1` frames before it in its episode.
-
-    per_frame (N, E) -> (N, history * E), oldest first, newest last; before an episode's first frame the
-    first frame repeats, as travdata.sim's ObservationBuilder fills its history at reset. Rows keep the
-    input order.
-    """
-    if history < 1:
-        raise FeatureSpecError(f"history must be >= 1, got {history}")
-    order = np.lexsort((frame_index, episode_index))
-    out = np.empty((len(per_frame), history * per_frame.shape[1]), np.float32)
-    for run in _episode_runs(episode_index[order]):
-        rows = order[run]
-        emb = per_frame[rows]
-        for lag in range(history):
-            src = np.maximum(np.arange(len(rows)) - (history - 1 - lag), 0)
-            out[rows, lag * per_frame.shape[1] : (lag + 1) * per_frame.shape[1]] = emb[src]
-    return out
-
-
-def flatten_planner_obs(obs: Mapping[str, np.ndarray], bounds: PlannerActionBounds) -> np.ndarray:
-    """travdata.sim's planner observation dict -> the flat vector the offline buffer stores.
-
-    Layout: [depth embedding, rgb embedding (if present), velocity, previous action scaled into [-1, 1]
-    by `bounds`, goal vector in the body frame], the same as `build_transitions` with embeddings given as
-    [depth | rgb] per row.
-    """
-    parts = [np.asarray(obs["depth"], np.float32).reshape(-1)]
-    if "rgb" in obs:
-        parts.append(np.asarray(obs["rgb"], np.float32).reshape(-1))
-    parts += [
-        np.asarray(obs["velocity"], np.float32),
-        bounds.to_unit(np.asarray(obs["prev_action"], np.float32)),
-        np.asarray(obs["goal"], np.float32),
-    ]
-    return np.concatenate(parts)
-
-
 def build_transitions(
     columns: PlannerColumns, bounds: PlannerActionBounds, embeddings: np.ndarray | None = None
 ) -> dict[str, np.ndarray]:
@@ -162,7 +89,7 @@ def build_transitions(
     order = np.lexsort((columns.frame_index, columns.episode_index))
     ep = columns.episode_index[order]
     out: dict[str, list[np.ndarray]] = {k: [] for k in FIELDS}
-    for run in _episode_runs(ep):
+    for run in episode_runs(ep):
         rows = order[run]
         if len(rows) < 2:
             continue
@@ -205,23 +132,21 @@ def offline_buffer(
     return buf
 
 
-PLANNER_FEATURES = (F.VELOCITY, F.POSE, F.GOAL, F.ACTION, REWARD, DONE, EPISODE_INDEX, FRAME_INDEX)
+PLANNER_FEATURES = (F.VELOCITY, F.POSE, F.GOAL, F.ACTION, F.NEXT_REWARD, F.NEXT_DONE, F.EPISODE_INDEX, F.FRAME_INDEX)
 """Dataset columns `read_planner_columns` reads."""
 
 
-def read_planner_columns(repo_id: str, root: Path) -> PlannerColumns:
+def read_planner_columns(root: Path) -> PlannerColumns:
     """Read the planner's numeric columns from the LeRobot v3.0 dataset at `root` (no video is decoded).
 
     Opened through the dataset facade `LocalDataset`: checked first (a damaged dataset is one line), offline
-    (never a Hugging Face Hub request), rows by episode then frame. `repo_id` is kept for callers; the local
-    folder is what is read."""
-    del repo_id
+    (never a Hugging Face Hub request), rows by episode then frame."""
     dataset = LocalDataset(root, check_videos=False)
     missing = [name for name in PLANNER_FEATURES if name not in dataset.features]
     if missing:
         raise FeatureSpecError(
             f"{root}: dataset lacks {missing} needed for the planner buffer; run `travdata relabel rewards` "
-            f"to add {REWARD!r}/{DONE!r}, and convert with the navigation mapping for the others"
+            f"to add {F.NEXT_REWARD!r}/{F.NEXT_DONE!r}, and convert with the navigation mapping for the others"
         )
     col = dataset.columns(PLANNER_FEATURES)
     return PlannerColumns(
@@ -229,26 +154,18 @@ def read_planner_columns(repo_id: str, root: Path) -> PlannerColumns:
         pose=col[F.POSE],
         goal=col[F.GOAL],
         command=col[F.ACTION],
-        reward=col[REWARD].reshape(-1),
-        done=col[DONE].reshape(-1),
-        episode_index=col[EPISODE_INDEX].reshape(-1),
-        frame_index=col[FRAME_INDEX].reshape(-1),
+        reward=col[F.NEXT_REWARD].reshape(-1),
+        done=col[F.NEXT_DONE].reshape(-1),
+        episode_index=col[F.EPISODE_INDEX].reshape(-1),
+        frame_index=col[F.FRAME_INDEX].reshape(-1),
     )
 
 
 __all__ = [
-    "DONE",
-    "EPISODE_INDEX",
-    "FRAME_INDEX",
     "PLANNER_FEATURES",
-    "PLANNER_STATE_DIM",
-    "REWARD",
-    "PlannerActionBounds",
     "PlannerColumns",
     "build_transitions",
-    "flatten_planner_obs",
     "goal_in_body_frame",
-    "history_embeddings",
     "offline_buffer",
     "read_planner_columns",
 ]
