@@ -14,7 +14,6 @@ from travdata.eval.agents.errors import CheckpointError
 from travdata.eval.encoders import (
     AutoencoderConfig,
     ConvEncoder,
-    EmbeddingCache,
     EncoderSpec,
     FrozenEncoder,
     load_encoder,
@@ -90,21 +89,6 @@ def test_history_stack_is_the_concatenation_of_frame_embeddings() -> None:
     enc.module.register_forward_hook(lambda m, i, o: calls.append(i[0].shape[0]))
     enc(np.concatenate([stack[1:], squares(1, seed=9)]))
     assert calls == [1]
-
-
-def test_cache_encodes_each_source_once_per_encoder(tmp_path: Path) -> None:
-    torch.manual_seed(0)
-    enc_a, enc_b = FrozenEncoder(ConvEncoder(RGB_SPEC)), FrozenEncoder(ConvEncoder(RGB_SPEC))
-    cache = EmbeddingCache(tmp_path)
-    frames = squares(10)
-    reads = []
-    source = lambda: reads.append(1) or frames  # noqa: E731
-    first = cache.get("datasets/run1:observation.images.rgb", enc_a, source)
-    again = cache.get("datasets/run1:observation.images.rgb", enc_a, source)
-    other = cache.get("datasets/run1:observation.images.rgb", enc_b, source)
-    assert len(reads) == 2  # once for enc_a, once for enc_b
-    np.testing.assert_array_equal(first, again)
-    assert not np.allclose(first, other)
 
 
 def test_frozen_encoder_plugs_into_the_planner_environment() -> None:

@@ -4,17 +4,15 @@ No pretrained weights can be downloaded, so travdata trains its own: the colour 
 the encoder half of a convolutional autoencoder on the dataset's frames (`train_colour_encoder`), the depth
 encoder as the image branch of the depth-only planner (`ConvEncoder` with modality "depth", trained with
 its policy and then frozen). `FrozenEncoder` embeds frames one by one (a history stack is the concatenation
-of per-frame embeddings) and remembers recent frames, and `EmbeddingCache` stores a dataset's embeddings so
-each frame is encoded once per encoder.
+of per-frame embeddings) and remembers recent frames; a dataset's frames are embedded once, by
+travdata.eval.planner.embed_dataset.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import re
 from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Literal
@@ -243,37 +241,6 @@ def load_encoder(path: Path) -> FrozenEncoder:
     return FrozenEncoder(module)
 
 
-class EmbeddingCache:
-    """Per-frame embeddings of a frame source, stored once per (source, encoder) pair under `root`.
-
-    The file name joins a sanitised source key (e.g. dataset root plus feature name) and the encoder
-    digest, so a retrained encoder never reads stale embeddings.
-    """
-
-    def __init__(self, root: Path) -> None:
-        self.root = Path(root)
-
-    def path(self, source_key: str, encoder: FrozenEncoder) -> Path:
-        """Where the embeddings of `source_key` under `encoder` live."""
-        safe = re.sub(r"[^A-Za-z0-9._-]+", "_", source_key).strip("_")[-120:]
-        return self.root / f"{safe}.{encoder.digest[:16]}.safetensors"
-
-    def get(self, source_key: str, encoder: FrozenEncoder, frames: Callable[[], np.ndarray]) -> np.ndarray:
-        """Embeddings (N, embed_dim) of the source: read from disk, or computed from `frames()` and saved."""
-        path = self.path(source_key, encoder)
-        if path.exists():
-            try:
-                return load_file(str(path))["embeddings"].numpy()
-            except (OSError, SafetensorError, KeyError) as err:
-                raise CheckpointError(f"{path}: corrupt embedding cache ({err}); delete the file") from err
-        emb = encoder.embed(frames())
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        save_file({"embeddings": torch.from_numpy(emb)}, str(tmp), metadata={"encoder": encoder.digest})
-        tmp.replace(path)
-        return emb
-
-
 class ImageStateEncoder(nn.Module):
     """Trainable observation trunk for a planner that sees images: flat obs -> [k conv embeddings, state].
 
@@ -325,7 +292,6 @@ __all__ = [
     "AutoencoderConfig",
     "ConvDecoder",
     "ConvEncoder",
-    "EmbeddingCache",
     "EncoderSpec",
     "FrozenEncoder",
     "ImageStateEncoder",
