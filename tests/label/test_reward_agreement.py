@@ -17,10 +17,11 @@ from travdata.eval.benchmark.adapters import OnlineTerrainCost
 from travdata.io import features as F
 from travdata.io.convert_log import ConvertOptions
 from travdata.io.convert_many import convert_logs
+from travdata.io.dataset import LocalDataset
 from travdata.io.mapping import load_mapping
 from travdata.io.open_log import group_logs
 from travdata.label.estimator_file import load_estimator
-from travdata.label.relabel import RelabelSettings, open_dataset, read_columns, relabel_dataset
+from travdata.label.relabel import RelabelSettings, relabel_dataset
 from travdata.label.rewards import dataset_arrivals
 from travdata.sim.camera import CameraConfig
 from travdata.sim.planner_env import PlannerEnvConfig
@@ -69,7 +70,8 @@ def _run(base: Path, seconds: float, hook) -> tuple[EnvSteps, Path]:
 
 def _labels(dataset: Path, out: Path, estimator: str, inference: str | None) -> dict[str, np.ndarray]:
     relabel_dataset(dataset, out, load_estimator(estimator), RelabelSettings(inference=inference))
-    cols, episode = read_columns(open_dataset(out), LABELS)
+    dataset = LocalDataset(out, check_videos=False)
+    cols, episode = dataset.columns(LABELS), dataset.episode_index
     assert np.unique(episode).size == 1
     return {k: v.reshape(len(v), -1).squeeze(1) if v.ndim > 1 and v.shape[1] == 1 else v for k, v in cols.items()}
 

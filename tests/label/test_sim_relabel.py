@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from travdata.io import features as F
+from travdata.io.dataset import LocalDataset
 from travdata.label.estimator_file import load_estimator
-from travdata.label.relabel import open_dataset, read_columns, relabel_dataset
+from travdata.label.relabel import relabel_dataset
 
 
 @pytest.fixture(scope="module")
@@ -39,13 +40,11 @@ def test_pool_frames_cost_clearly_more_than_grass_frames(sim_dataset, tmp_path):
     loaded = load_estimator("builtin")
     out = tmp_path / "relabelled"
     relabel_dataset(sim_dataset, out, loaded)
-    cols, _ = read_columns(
-        open_dataset(out), ["traversability.cost", "traversability.weight", F.GT_ON_POOL, "next.reward"]
-    )
-    cost = cols["traversability.cost"].reshape(-1)
+    cols = LocalDataset(out, check_videos=False).columns([F.TRAV_COST, F.TRAV_WEIGHT, F.GT_ON_POOL, F.NEXT_REWARD])
+    cost = cols[F.TRAV_COST].reshape(-1)
     pool = cols[F.GT_ON_POOL].reshape(-1) > 0.5
     assert 5 <= pool.sum() <= len(pool) - 5
-    w1 = cols["traversability.weight"]
+    w1 = cols[F.TRAV_WEIGHT]
     assert np.all((w1 >= 0) & (w1 <= 1))
     # "clearly": the gap exceeds three standard errors of the difference of means
     se = np.sqrt(cost[pool].var() / pool.sum() + cost[~pool].var() / (~pool).sum())

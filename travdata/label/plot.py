@@ -12,7 +12,7 @@ import numpy as np
 
 from travdata.errors import FeatureSpecError
 from travdata.io import features as F
-from travdata.label.relabel import open_dataset, read_columns
+from travdata.io.dataset import LocalDataset
 
 NEEDED = (F.TRAV_COST, F.TRAV_SIGMA, F.TRAV_WEIGHT, F.POSE, F.TIMESTAMP)
 
@@ -30,11 +30,11 @@ def plot_relabelled(dataset_root: str | Path, out_dir: str | Path, episode: int 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    dataset = open_dataset(dataset_root)
-    missing = [n for n in NEEDED if n not in dataset.meta.features]
+    dataset = LocalDataset(dataset_root, check_videos=False)  # numeric columns only: videos must exist, unread
+    missing = [n for n in NEEDED if n not in dataset.features]
     if missing:
         raise FeatureSpecError(f"{dataset_root} lacks {', '.join(missing)}; run `travdata relabel rewards` on it first")
-    cols, ep = read_columns(dataset, list(NEEDED))
+    cols, ep = dataset.columns(list(NEEDED)), dataset.episode_index
     if episode is not None:
         keep = ep == episode
         if not keep.any():

@@ -23,13 +23,14 @@ import os
 import shutil
 import time
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from travdata.errors import ConfigError, FeatureSpecError, TravdataError
+from travdata.io import features as F
 from travdata.io.dataset import TRAVDATA_META_FILE, LocalDataset
 from travdata.io.dataset.edit import copy_with_features, write_dataset_stats
 from travdata.io.output_dir import check_output_dir, make_parents, remove_empty, remove_stale_staging, replace_folder
@@ -40,16 +41,16 @@ from travdata.label.estimators import check_features, make_estimator
 from travdata.label.rewards import REWARD_WIDTHS, RewardWeights, check_offline_weights, planner_rewards
 
 TRAV_FEATURES = {
-    "traversability.cost": "cost",
-    "traversability.value": "value",
-    "traversability.sigma": "sigma",
-    "traversability.track": "track",
-    "traversability.weight": "weight",
+    F.TRAV_COST: "cost",
+    F.TRAV_VALUE: "value",
+    F.TRAV_SIGMA: "sigma",
+    F.TRAV_TRACK: "track",
+    F.TRAV_WEIGHT: "weight",
 }
 """Dataset feature -> Traversability field."""
-REWARD_TERM_FEATURES = ("reward.goal", "reward.fov", "reward.terrain", "next.reward")
-DONE_FEATURE = "next.done"
-TRUNCATED_FEATURE = "next.truncated"
+REWARD_TERM_FEATURES = (F.REWARD_GOAL, F.REWARD_FOV, F.REWARD_TERRAIN, F.NEXT_REWARD)
+DONE_FEATURE = F.NEXT_DONE
+TRUNCATED_FEATURE = F.NEXT_TRUNCATED
 FLAG_FEATURES = (DONE_FEATURE, TRUNCATED_FEATURE)
 """Boolean end flags: the step from frame t terminates the episode, or cuts it without terminating."""
 ADDED_FEATURES = (*TRAV_FEATURES, *REWARD_TERM_FEATURES, *FLAG_FEATURES)
@@ -123,7 +124,9 @@ def relabel_dataset(
         requirements.setdefault(name, width)
     check_features(requirements, shapes, f"dataset {src}")
 
-    columns, episode = read_columns(dataset, list(requirements))
+    # names the feature table has but no column holds (none today) are left out, as check_features allows
+    columns = dataset.columns([n for n in requirements if n in dataset.column_names])
+    episode = dataset.episode_index
     _check_finite(columns, episode, src)
     trav = est.estimate(columns, episode, dataset.fps)
     rewards = planner_rewards(columns, episode, trav.cost, settings.weights, dataset.fps)
@@ -161,17 +164,6 @@ def relabel_dataset(
         if not done:
             remove_empty(created)
     return RelabelReport(out, len(episode), int(np.unique(episode).size), time.perf_counter() - t0, record)
-
-
-def open_dataset(root: str | Path) -> LocalDataset:
-    """A local dataset for reading its numeric columns (videos must exist but are not read)."""
-    return LocalDataset(root, check_videos=False)
-
-
-def read_columns(dataset: LocalDataset, names: Sequence[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Numeric columns (N, ...) of those `names` the dataset has, rows by episode then frame, and the episode
-    index per row (N,). Names it lacks are left out: callers check the feature table first."""
-    return dataset.columns([n for n in names if n in dataset.column_names]), dataset.episode_index
 
 
 def _feature_values(trav: Traversability, rewards: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -244,7 +236,5 @@ __all__ = [
     "TRAV_FEATURES",
     "RelabelReport",
     "RelabelSettings",
-    "open_dataset",
-    "read_columns",
     "relabel_dataset",
 ]

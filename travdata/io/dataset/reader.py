@@ -150,11 +150,6 @@ class LocalDataset:
         return self.lerobot().meta.features
 
     @property
-    def meta(self):
-        """LeRobot's metadata of the dataset (LeRobotDatasetMetadata; depth statistics in the stored unit)."""
-        return self.lerobot().meta
-
-    @property
     def column_names(self) -> list[str]:
         """Every column `columns` can read (numeric features and LeRobot's index columns), in stored order."""
         return list(self.lerobot().hf_dataset.column_names)
