@@ -33,8 +33,9 @@ def main() -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from rosbags.highlevel import AnyReader
 
-    from travdata.io.convert_log import ConvertOptions, create_lossless_writer, depth_encoder_config
+    from travdata.io.convert_log import ConvertOptions
     from travdata.io.convert_many import convert_logs, quiet_encoders
+    from travdata.io.dataset.writer import create_lossless_writer, depth_encoder_config
     from travdata.io.dataset_features import DepthStorage
     from travdata.io.mapping import load_mapping
     from travdata.io.open_log import group_logs

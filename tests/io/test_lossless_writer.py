@@ -13,7 +13,7 @@ from convert_helpers import convert, sample_log
 
 from travdata.errors import TravdataError
 from travdata.io import convert_log as convert_log_module
-from travdata.io.convert_log import create_lossless_writer, depth_encoder_config
+from travdata.io.dataset.writer import create_lossless_writer, depth_encoder_config
 from travdata.io.sample_log import SampleLogSpec
 
 

@@ -20,7 +20,7 @@ from travdata.io.convert_plan import (
     resolve_topics,
     skipped_topics,
 )
-from travdata.io.dataset.writer import create_lossless_writer, create_writer, depth_encoder_config, dropped_frames
+from travdata.io.dataset.writer import create_writer, dropped_frames
 from travdata.io.dataset_features import (
     DepthStorage,
     buffered_bytes_per_frame,
@@ -354,6 +354,4 @@ class _ImageFrames:
 
 
 __all__ = ["EPISODE_BUFFER_BYTES", "MAX_FPS", "TASK", "ConvertOptions", "DepthRange", "LogSummary", "convert_log",
-           "create_lossless_writer", "depth_encoder_config", "split_for_writer"]
-# create_lossless_writer and depth_encoder_config live in travdata.io.dataset.writer; named here for the callers
-# that import them from this module (bench/convert.py).
+           "split_for_writer"]
