@@ -146,9 +146,14 @@ class SACLearner:
                 next_q = next_q.sub_(alpha * next_logp)
             target = torch.addcmul(mb.reward, (1.0 - mb.done).mul_(cfg.gamma), next_q)
         q = self.critic(self._features(mb.obs), mb.action, None, self.generator)
-        loss = (q - target).square_().mean()
+        with torch.no_grad():
+            # loss = mean((q - target)^2) over members and rows; its gradient 2 (q - target) / n is passed
+            # to backward directly instead of recording three more graph nodes
+            err = q.detach() - target
+            loss = err.square().mean()
+            grad_q = err.mul_(2.0 / err.numel())
         self.critic_opt.zero_grad()
-        loss.backward()
+        q.backward(grad_q)
         self.critic_opt.step()
         with torch.no_grad():
             lerp_flat_(self._target_flat, self._online_flat, cfg.tau)
