@@ -7,7 +7,8 @@ them plus one actor and one temperature step, and the rate below counts critic s
 Variants (issue 12's table): RLPD (10 critics, LayerNorm, 2 in the target, UTD 20), DroQ-style (2 critics,
 dropout 0.01 + LayerNorm, UTD 20), RLPD + dropout (10 critics, UTD 20), SAC (2 critics, UTD 1), and on request
 SAC+BC and BC. Every timing runs in a fresh process pinned with taskset (1 thread: core 1; 2 threads: cores 0
-and 1), in rounds that alternate the variants so load from other jobs hits all alike; the median is shown.
+and 1), in rounds that alternate the variants so load from other jobs hits all alike; the median is shown,
+and the best 0.25 s window per CPU second (on a shared machine the least disturbed rate).
 
 The floor: FLOPs of one call's matrix multiplies (forward and backward of every critic, the target
 subset, the actor on the next observations, and the actor step) divided by the GEMM rate measured here
@@ -130,17 +131,30 @@ def worker(name: str, seconds: float, device: str, compile_networks: bool, utd: 
         learner.update(batches[i % 4])
     sync()
     warm = time.perf_counter() - t0
-    calls, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
+    per_window = window_calls(warm / 3)
+    calls, wall0, cpu0, best = 0, time.perf_counter(), time.process_time(), 0.0
     while time.perf_counter() - wall0 < seconds or calls == 0:
-        learner.update(batches[calls % 4])
-        calls += 1
-    sync()
+        c0 = time.process_time()
+        for _ in range(per_window):
+            learner.update(batches[calls % 4])
+            calls += 1
+        sync()
+        best = max(best, per_window * steps / max(time.process_time() - c0, 1e-9))
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     import travdata
 
     return {"impl": "travdata", "config": name, "steps_per_s": calls * steps / wall,
-            "steps_per_cpu_s": calls * steps / cpu, "calls": calls, "warm_s": warm,
-            "src": str(Path(travdata.__file__).parent)}  # fmt: skip
+            "steps_per_cpu_s": calls * steps / cpu, "best_window_steps_per_cpu_s": best, "calls": calls,
+            "warm_s": warm, "src": str(Path(travdata.__file__).parent)}  # fmt: skip
+
+
+WINDOW_S = 0.25
+"""CPU seconds of one timing window: the best window is the rate least disturbed by other jobs."""
+
+
+def window_calls(call_s: float) -> int:
+    """Calls per timing window for calls of about `call_s` seconds (at least one)."""
+    return max(1, round(WINDOW_S / max(call_s, 1e-6)))
 
 
 def cores_for(threads: int) -> str:
@@ -189,12 +203,14 @@ def report_line(name: str, runs: dict[str, list[dict]], gemm: dict[str, float], 
     for impl, rs in runs.items():
         wall = statistics.median(r["steps_per_s"] for r in rs)
         cpu = statistics.median(r["steps_per_cpu_s"] for r in rs)
-        medians[impl] = (wall, cpu)
-        line += f" {impl} {wall:6.1f} steps/s ({cpu:6.1f} per CPU-s) {100 * wall / floor:3.0f}%"
-        line += f" ({100 * cpu / floor_cpu:3.0f}% per CPU-s) of floor |"
+        best = max(r.get("best_window_steps_per_cpu_s", 0.0) for r in rs)
+        medians[impl] = (wall, cpu, best)
+        line += f" {impl} {wall:6.1f} steps/s ({cpu:6.1f} per CPU-s, best window {best:6.1f})"
+        line += f" {100 * wall / floor:3.0f}% ({100 * cpu / floor_cpu:3.0f}% per CPU-s) of floor |"
     if len(medians) > 1:
-        (a, ac), (b, bc) = list(medians.values())[:2]
-        line += f" {'/'.join(list(medians)[:2])} {a / b:.2f}x ({ac / bc:.2f}x per CPU-s)"
+        (a, ac, ab), (b, bc, bb) = list(medians.values())[:2]
+        line += f" {'/'.join(list(medians)[:2])} {a / b:.2f}x ({ac / bc:.2f}x per CPU-s"
+        line += f", {ab / bb:.2f}x best windows)" if ab and bb else ")"
     return line
 
 

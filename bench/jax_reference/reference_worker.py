@@ -19,6 +19,8 @@ import time
 
 OBS_DIM, ACTION_DIM, HIDDEN, BATCH = 72, 3, (256, 256), 256
 """The sizes of bench/agents.py (planner observation, action, networks, minibatch)."""
+WINDOW_S = 0.25
+"""CPU seconds of one timing window, as in bench/agents.py (the best window is the least disturbed rate)."""
 
 CONFIGS = {
     # name: (SACLearner.create keyword arguments, UTD ratio); the same variants as bench/agents.py
@@ -66,15 +68,23 @@ def main() -> None:
         agent, info = agent.update(batches[i % 4], utd)
     jax.block_until_ready(info)
     compile_s = time.perf_counter() - t0
-    calls, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
-    while time.perf_counter() - wall0 < args.seconds or calls == 0:
-        agent, info = agent.update(batches[calls % 4], utd)
-        calls += 1
+    t0, c0 = time.perf_counter(), time.process_time()
+    agent, info = agent.update(batches[0], utd)
     jax.block_until_ready(info)
+    per_window = max(1, round(WINDOW_S / max(time.process_time() - c0, time.perf_counter() - t0, 1e-6)))
+    calls, wall0, cpu0, best = 0, time.perf_counter(), time.process_time(), 0.0
+    while time.perf_counter() - wall0 < args.seconds or calls == 0:
+        w0 = time.process_time()
+        for _ in range(per_window):
+            agent, info = agent.update(batches[calls % 4], utd)
+            calls += 1
+        jax.block_until_ready(info)
+        best = max(best, per_window * utd / max(time.process_time() - w0, 1e-9))
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     print(json.dumps({
         "impl": "jax-reference", "config": args.config, "steps_per_s": calls * utd / wall,
-        "steps_per_cpu_s": calls * utd / cpu, "calls": calls, "compile_s": compile_s,
+        "steps_per_cpu_s": calls * utd / cpu, "best_window_steps_per_cpu_s": best, "calls": calls,
+        "compile_s": compile_s,
         "versions": {"jax": jax.__version__},
     }))  # fmt: skip
 
