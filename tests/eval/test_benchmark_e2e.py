@@ -213,6 +213,11 @@ def test_reseeded_stages_give_seed_one_its_own_depth_planner(methods_run: Path) 
     assert all(p.stat().st_mtime_ns == t for p, t in before.items())  # seed 0 keeps the shared stages' runs
     encoders = {s: {r["spec"]["depth_encoder"] for r in runs} for s, runs in by_seed.items()}
     assert len(encoders[0]) == len(encoders[1]) == 1 and encoders[0] != encoders[1]
+    human = {
+        s: [e["seed"] for e in stages["logs"] if e["demonstrator"] == "human"]
+        for s, stages in ((0, doc["stages"]), (1, doc["stages"]["per_stage_seed"]["1"]))
+    }
+    assert human[0] == [0] and human[1] == [1000]  # the human stand-in's noise follows the stage seed
     assert set(doc["stages"]["per_stage_seed"]) == {"1"}
     assert "Stages per seed" in (methods_run / "report.md").read_text()
 

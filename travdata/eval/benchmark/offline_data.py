@@ -32,17 +32,30 @@ EMBEDDINGS_FILE = "embeddings.npz"
 """The embeddings inside an embeddings stage folder (travdata.eval.planner.DatasetEmbeddings.save)."""
 
 
-def log_plan(profile: BenchmarkProfile) -> list[dict[str, Any]]:
-    """Which logs Stage 3 records: demonstrator, goal sequence and noise seed of each."""
+LOG_SEEDS_PER_STAGE_SEED = 1000
+"""Noise seeds of stage seed s's logs start at s * this (so no two stage seeds share one)."""
+
+
+def log_plan(profile: BenchmarkProfile, stage_seed: int = 0) -> list[dict[str, Any]]:
+    """Which logs Stage 3 records: demonstrator, goal sequence and noise seed of each.
+
+    The noise seeds follow the stage seed, so with `--reseed-stages` each learner seed's human stand-in
+    demonstrations differ too (not only the depth planner's); stage seed 0 keeps seeds 0, 1, ...
+    """
     plan = []
     for demo, n in (("human", profile.human_logs), ("depth", profile.depth_logs)):
         for i, goal in enumerate(cycle(TRAIN_GOALS, n)):
-            plan.append({"demonstrator": demo, "goal_index": goal, "seed": i, "name": f"{demo}_{i:02d}.mcap"})
+            seed = LOG_SEEDS_PER_STAGE_SEED * stage_seed + i
+            plan.append({"demonstrator": demo, "goal_index": goal, "seed": seed, "name": f"{demo}_{i:02d}.mcap"})
     return plan
 
 
 def record_logs(
-    out: Path, profile: BenchmarkProfile, depth_stage: Path, on_log: Callable[[], None] | None = None
+    out: Path,
+    profile: BenchmarkProfile,
+    depth_stage: Path,
+    on_log: Callable[[], None] | None = None,
+    stage_seed: int = 0,
 ) -> dict[str, Any]:
     """Record every log of `log_plan` into `out` (ROS2 MCAP); returns per-log summaries."""
     from travdata.eval.benchmark.depth_planner import DepthPlannerPolicy
@@ -52,7 +65,7 @@ def record_logs(
 
     policy = DepthPlannerPolicy(depth_stage, profile)
     summaries = []
-    for entry in log_plan(profile):
+    for entry in log_plan(profile, stage_seed):
         demo = (
             make_demonstrator("human")
             if entry["demonstrator"] == "human"
@@ -170,8 +183,9 @@ class OfflineData:
         p = profile.to_dict()
         self.logs_key = {
             "stage": "logs",
-            # 2: recordings are PlannerEnv episodes (commands on the planner steps, one more control period)
-            "version": 2,
+            # 2: recordings are PlannerEnv episodes (commands on the planner steps, one more control period);
+            # 3: the human stand-in's noise seeds follow the stage seed (log_plan)
+            "version": 3,
             "depth": depth_key,
             **{
                 k: p[k]
@@ -181,7 +195,9 @@ class OfflineData:
 
     def logs(self, on_log: Callable[[], None] | None = None) -> Path:
         return self.store.run(
-            "logs", self.logs_key, lambda out: record_logs(out, self.profile, self.depth_dir, on_log)
+            "logs",
+            self.logs_key,
+            lambda out: record_logs(out, self.profile, self.depth_dir, on_log, int(self.depth_key["seed"])),
         )[0]
 
     def dataset_key(self, source: str) -> dict:

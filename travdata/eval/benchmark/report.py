@@ -96,8 +96,7 @@ def _shared_stage_line(doc: dict[str, Any]) -> str:
         return (
             "Stages per seed (reseed_stages): learner seed s uses the depth planner (Stage 2) and the recorded, "
             f"relabelled, embedded offline data (Stage 3) of stage seed {seed} + s, so the intervals cover the "
-            "variation of the depth planner and its demonstrations too; the human stand-in's logs use fixed "
-            "noise seeds and come out the same for every stage seed."
+            "variation of the depth planner and its demonstrations, and of the human stand-in's noise, too."
         )
     return (
         "Shared stages: the depth planner (Stage 2), the recorded logs and the relabelled, embedded offline data "

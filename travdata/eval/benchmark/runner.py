@@ -90,10 +90,9 @@ class BenchmarkConfig:
     controls: bool = False
     """Add the control arms (studies.CONTROL_METHODS) to the methods study; the paper's arms stay as they are."""
     reseed_stages: bool = False
-    """Give each learner seed its own Stages 2-3 (seed stage_seed + learner seed: depth planner, and so the
-    depth-planner demonstrations): the CIs then cover the demonstrations' variation too, at one Stage 2 and
-    Stage 3 per seed. Learner seed 0 keeps the shared stages. The human stand-in's noise seeds are fixed by
-    offline_data.log_plan, so its logs come out the same for every stage seed."""
+    """Give each learner seed its own Stages 2-3 (seed stage_seed + learner seed: the depth planner and its
+    demonstrations, and the human stand-in's noise seeds, offline_data.log_plan): the CIs then cover the
+    demonstrations' variation too, at one Stage 2 and Stage 3 per seed. Learner seed 0 keeps the shared stages."""
     test: str = "permutation"
     """Seed-level test of the paper's claims: permutation (exact sign flips) | t (see stats.StatsSettings)."""
     extra: dict[str, Any] = field(default_factory=dict)
