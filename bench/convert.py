@@ -33,14 +33,14 @@ def main() -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from rosbags.highlevel import AnyReader
 
-    from travdata.io.convert_log import ConvertOptions
-    from travdata.io.convert_many import convert_logs, quiet_encoders
+    from travdata.io.convert.convert_log import ConvertOptions
+    from travdata.io.convert.convert_many import convert_logs, quiet_encoders
+    from travdata.io.convert.dataset_features import DepthStorage
+    from travdata.io.convert.mapping import load_mapping
+    from travdata.io.convert.sample_log import SampleLogSpec, color_image, depth_image_mm, write_sample_log
     from travdata.io.dataset.writer import create_lossless_writer, depth_encoder_config
-    from travdata.io.dataset_features import DepthStorage
-    from travdata.io.mapping import load_mapping
-    from travdata.io.open_log import group_logs
-    from travdata.io.sample_log import SampleLogSpec, color_image, depth_image_mm, write_sample_log
-    from travdata.io.typestores import default_typestore
+    from travdata.io.logs.open_log import group_logs
+    from travdata.io.logs.typestores import default_typestore
 
     quiet_encoders()
     work = args.keep or Path(tempfile.mkdtemp(prefix="travdata-bench-"))

@@ -48,7 +48,7 @@ def write_log(path: Path, seconds: float, gap_s: float, width: int, height: int)
     from mcap.writer import CompressionType
     from mcap.writer import Writer as McapWriter
 
-    from travdata.io.sample_log import T0_NS, SampleLogSpec, write_sample_log
+    from travdata.io.convert.sample_log import T0_NS, SampleLogSpec, write_sample_log
 
     spec = SampleLogSpec(duration_s=seconds, width=width, height=height)
     if not gap_s:
@@ -85,15 +85,15 @@ def convert_child(log: Path, out: Path, depth_format: str, depth_max_m: float, f
     if depth_format == "imports":
         from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: F401  (the floor: imports only)
 
-        import travdata.io.convert_many  # noqa: F401
+        import travdata.io.convert.convert_many  # noqa: F401
 
         _report({})
         return
-    from travdata.io.convert_log import ConvertOptions
-    from travdata.io.convert_many import convert_logs
-    from travdata.io.dataset_features import DepthStorage
-    from travdata.io.mapping import load_mapping
-    from travdata.io.open_log import group_logs
+    from travdata.io.convert.convert_log import ConvertOptions
+    from travdata.io.convert.convert_many import convert_logs
+    from travdata.io.convert.dataset_features import DepthStorage
+    from travdata.io.convert.mapping import load_mapping
+    from travdata.io.logs.open_log import group_logs
 
     options = ConvertOptions(fps=fps, depth=DepthStorage(depth_format, depth_max_m))
     result = convert_logs(group_logs([log]), out, load_mapping(), options, executor="inline")

@@ -16,7 +16,7 @@ from pathlib import Path
 def time_rosbags(path: Path, topics: set[str]) -> tuple[int, int, float]:
     from rosbags.highlevel import AnyReader
 
-    from travdata.io.typestores import default_typestore
+    from travdata.io.logs.typestores import default_typestore
 
     t = time.perf_counter()
     n = size = 0
@@ -44,7 +44,7 @@ def time_mcap(path: Path, topics: set[str]) -> tuple[int, int, float]:
 
 
 def time_travdata(path: Path, topics: set[str]) -> tuple[int, int, float]:
-    from travdata.io.open_log import discover_log, open_log
+    from travdata.io.logs.open_log import discover_log, open_log
 
     t = time.perf_counter()
     n = size = 0
@@ -57,7 +57,7 @@ def time_travdata(path: Path, topics: set[str]) -> tuple[int, int, float]:
 
 
 def main() -> None:
-    from travdata.io.sample_log import SampleLogSpec, write_sample_log
+    from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
 
     paths = [Path(p) for p in sys.argv[1:]]
     if not paths:

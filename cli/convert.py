@@ -92,8 +92,8 @@ def inspect_logs(
     `convert logs` skips them unless the mapping names them.
     """
     # lazy: the log readers (rosbags, ~0.1 s) load only when this command runs, so `travdata --help` stays fast
-    from travdata.io.log_inventory import inventory
-    from travdata.io.open_log import group_logs
+    from travdata.io.logs.log_inventory import inventory
+    from travdata.io.logs.open_log import group_logs
 
     inventories = [inventory(log) for log in group_logs(logs)]
     if as_json:
@@ -171,11 +171,11 @@ def convert_to_dataset(
     # lazy: numpy, the readers and the converter (~0.4 s) and rich's progress bars load only when converting
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 
-    from travdata.io.convert_log import ConvertOptions
-    from travdata.io.convert_many import convert_logs, quiet_encoders
-    from travdata.io.dataset_features import DepthStorage
-    from travdata.io.mapping import load_mapping
-    from travdata.io.open_log import group_logs
+    from travdata.io.convert.convert_log import ConvertOptions
+    from travdata.io.convert.convert_many import convert_logs, quiet_encoders
+    from travdata.io.convert.dataset_features import DepthStorage
+    from travdata.io.convert.mapping import load_mapping
+    from travdata.io.logs.open_log import group_logs
 
     # Every option and the mapping are checked before a log is opened; a refused value names its option.
     try:
@@ -312,7 +312,7 @@ def sample_log(
 ) -> None:
     """Write a synthetic Go1-like log whose signals are known functions of time (for trying the converter)."""
     # lazy: numpy and the log writers (~0.3 s) load only when this command runs, so `travdata --help` stays fast
-    from travdata.io.sample_log import SampleLogSpec, write_sample_log
+    from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
 
     if (out_arg is None) == (out_opt is None):
         given = "both OUT and --out" if out_arg is not None else "neither OUT nor --out"

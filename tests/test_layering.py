@@ -70,4 +70,4 @@ def test_imports_point_down_the_layers(module: str) -> None:
 def test_the_checker_sees_modules_of_every_layer() -> None:
     # Guards the test above against silently checking nothing (a moved folder, a renamed package).
     assert {_layer(m) for m in MODULES} >= set(LAYER)
-    assert "travdata.io.convert_many" in MODULES and "travdata.cli.app" in MODULES
+    assert "travdata.io.convert.convert_many" in MODULES and "travdata.cli.app" in MODULES

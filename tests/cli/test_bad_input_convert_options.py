@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from bad_input_helpers import assert_one_line_error, run_cli, tree_state
 
-from travdata.io.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
 
 SPEC = SampleLogSpec(duration_s=1.0)
 

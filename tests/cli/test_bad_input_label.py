@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 from bad_input_helpers import assert_one_line_error, assert_usage_error, run_cli, tree_state
 
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import group_logs
-from travdata.io.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.logs.open_log import group_logs
 from travdata.label.estimator_file import load_estimator
 
 DATA = Path("data/chunk-000/file-000.parquet")

@@ -18,8 +18,8 @@ import pytest
 from bad_input_helpers import assert_one_line_error, run_cli, tree_state
 from helpers.mcap_copy import ExtraChannel, copy_mcap
 
+from travdata.io.convert.sample_log import T0_NS, SampleLogSpec, write_sample_log
 from travdata.io.output_dir import is_dataset_dir
-from travdata.io.sample_log import T0_NS, SampleLogSpec, write_sample_log
 from travdata.io.timefmt import format_time_ns
 
 SPEC = SampleLogSpec(duration_s=1.5)

@@ -73,7 +73,7 @@ JSON_CASES = {
 @pytest.mark.parametrize("case", JSON_CASES)
 def test_with_json_a_refused_output_is_still_the_only_line(tmp_path: Path, capsys, monkeypatch, case: str) -> None:
     """With --json, progress goes to stderr; the output is checked before it starts, so the error stands alone."""
-    from travdata.io.sample_log import SampleLogSpec, write_sample_log
+    from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
 
     write_sample_log(tmp_path / "s.mcap", "mcap", SampleLogSpec(duration_s=1.0))
     existing = tmp_path / "existing.out"

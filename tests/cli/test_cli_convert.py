@@ -13,8 +13,9 @@ from travdata.cli import convert as cli_convert
 from travdata.cli.app import app
 from typer.testing import CliRunner
 
-from travdata.io import convert_many, dataset_features, log_writer, mapping
-from travdata.io.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.convert import convert_many, dataset_features, mapping
+from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.logs import log_writer
 
 runner = CliRunner()
 
@@ -140,7 +141,7 @@ def test_skip_bad_lists_every_failed_log_by_its_path(tmp_path: Path) -> None:
 
 def _summary_of(out: Path) -> dict:
     """The log's summary as recorded in the dataset's meta/travdata.json."""
-    from travdata.io.convert_many import read_provenance
+    from travdata.io.convert.convert_many import read_provenance
 
     (summary,) = read_provenance(out)["logs"]
     return summary
@@ -202,7 +203,7 @@ def test_summary_lists_unmapped_topics_it_could_not_decode(tmp_path: Path) -> No
 
 
 def test_summary_says_when_a_float32_run_was_split_into_parts(tmp_path: Path, monkeypatch) -> None:
-    from travdata.io import convert_log
+    from travdata.io.convert import convert_log
 
     log = write_sample_log(tmp_path / "s.mcap", "mcap", SampleLogSpec(duration_s=3.0))
     monkeypatch.setattr(convert_log, "EPISODE_BUFFER_BYTES", 4 * 64 * 48 * 4)  # about four depth frames a part

@@ -14,8 +14,8 @@ from bad_input_helpers import run_cli
 from travdata.cli.output import jsonable
 
 import travdata.eval.benchmark as benchmark
-from travdata.io.convert_many import read_provenance
-from travdata.io.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.convert.convert_many import read_provenance
+from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
 
 
 def _json(args: list, capsys, monkeypatch) -> tuple[dict, str]:

@@ -8,7 +8,7 @@ import pytest
 from bad_input_helpers import assert_one_line_error, run_cli
 from travdata.cli.errors import debug_command, error_message
 
-import travdata.io.open_log as open_log
+import travdata.io.logs.open_log as open_log
 from travdata.errors import ConfigError, CorruptLogError
 
 

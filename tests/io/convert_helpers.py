@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import ConversionResult, convert_logs, read_provenance
-from travdata.io.mapping import TopicMapping, load_mapping
-from travdata.io.open_log import group_logs
-from travdata.io.sample_log import T0_NS, MessageEdit, SampleLogSpec, write_sample_log
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import ConversionResult, convert_logs, read_provenance
+from travdata.io.convert.mapping import TopicMapping, load_mapping
+from travdata.io.convert.sample_log import T0_NS, MessageEdit, SampleLogSpec, write_sample_log
+from travdata.io.logs.open_log import group_logs
 
 SUFFIX = {"mcap": ".mcap", "mcap-ros1": ".mcap", "rosbag2": "", "rosbag2-mcap": "", "ros1": ".bag"}
 

@@ -18,11 +18,11 @@ from convert_helpers import convert, frame_times_s, load
 
 from travdata.errors import ConfigError, CorruptLogError, TravdataError, UnknownMessageTypeError
 from travdata.io import features as F
-from travdata.io.dataset_features import CAMERA_INFO
+from travdata.io.convert.dataset_features import CAMERA_INFO
+from travdata.io.convert.mapping import GO1, load_mapping
+from travdata.io.convert.sample_log import LOG_LATENCY_NS, T0_NS, SampleLogSpec, write_sample_log
 from travdata.io.decode import DecodeError, decode_camera_info
-from travdata.io.log_writer import LogWriter
-from travdata.io.mapping import GO1, load_mapping
-from travdata.io.sample_log import LOG_LATENCY_NS, T0_NS, SampleLogSpec, write_sample_log
+from travdata.io.logs.log_writer import LogWriter
 
 SPEC = SampleLogSpec(duration_s=1.6, width=32, height=16)
 FRONT = "/front/image_raw"

@@ -11,10 +11,10 @@ from convert_helpers import column, convert, load, sample_log
 
 from travdata.errors import ConfigError
 from travdata.io import features as F
-from travdata.io.clock import RoleTimes, choose_clocks
-from travdata.io.convert_many import read_provenance
-from travdata.io.mapping import load_mapping
-from travdata.io.sample_log import LOG_LATENCY_NS, T0_NS, SampleLogSpec, command
+from travdata.io.convert.clock import RoleTimes, choose_clocks
+from travdata.io.convert.convert_many import read_provenance
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import LOG_LATENCY_NS, T0_NS, SampleLogSpec, command
 
 NS = 1_000_000_000
 SPEC = SampleLogSpec(duration_s=2.0)

@@ -10,8 +10,8 @@ import yaml
 from convert_helpers import convert, load, sample_log
 
 from travdata.errors import CorruptLogError, MissingTopicError, TravdataError, UnknownMessageTypeError
-from travdata.io.mapping import load_mapping
-from travdata.io.sample_log import T0_NS, SampleLogSpec
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import T0_NS, SampleLogSpec
 
 SPEC = SampleLogSpec(duration_s=3.0)
 

@@ -9,7 +9,7 @@ import pytest
 from convert_helpers import column, convert, frame_times_s, load, sample_log
 
 from travdata.io import features as F
-from travdata.io.sample_log import (
+from travdata.io.convert.sample_log import (
     LOG_LATENCY_NS,
     SampleLogSpec,
     color_image,
@@ -85,7 +85,7 @@ def test_custom_ground_truth_type_decodes(converted) -> None:
 def test_depth_within_quantisation_step(converted) -> None:
     _fmt, out, _result, dataset = converted
     t = frame_times_s(out, dataset)
-    from travdata.io.convert_many import read_provenance
+    from travdata.io.convert.convert_many import read_provenance
 
     step = read_provenance(out)["depth"]["step_m"]
     for i in (0, len(dataset) // 2, len(dataset) - 1):
@@ -120,7 +120,7 @@ def test_parquet_loads_with_hf_datasets(converted) -> None:
 
 def test_provenance_records_sources_mapping_and_version(converted) -> None:
     from travdata import __version__
-    from travdata.io.convert_many import read_provenance
+    from travdata.io.convert.convert_many import read_provenance
 
     _fmt, out, _result, _dataset = converted
     from travdata.schemas import validate

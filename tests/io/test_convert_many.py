@@ -13,9 +13,9 @@ import pytest
 from convert_helpers import column, convert, frame_times_s, load, sample_log
 
 from travdata.errors import ConfigError, CorruptLogError
-from travdata.io import convert_many
 from travdata.io import features as F
-from travdata.io.sample_log import SampleLogSpec, odom_twist, write_sample_log
+from travdata.io.convert import convert_many
+from travdata.io.convert.sample_log import SampleLogSpec, odom_twist, write_sample_log
 
 SPEC = SampleLogSpec(duration_s=3.0)
 

@@ -28,7 +28,7 @@ from travdata.io.decode import (
     msgtype_of,
     stamp_ns,
 )
-from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS
+from travdata.io.logs.msgs import CUSTOM_MSG_DEFINITIONS
 
 FLAVOURS = ("rosbags-ros2", "rosbags-ros1", "mcap-ros2", "mcap-ros1")
 

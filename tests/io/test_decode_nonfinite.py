@@ -21,7 +21,7 @@ from travdata.io.decode import (
     decode_twist,
     decode_twist_stamped,
 )
-from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS, GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
+from travdata.io.logs.msgs import CUSTOM_MSG_DEFINITIONS, GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
 
 TS = get_typestore(Stores.ROS2_HUMBLE)
 for _name, _text in CUSTOM_MSG_DEFINITIONS.items():

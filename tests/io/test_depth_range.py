@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 from convert_helpers import load, sample_log
 
-from travdata.io import convert_log as convert_log_module
 from travdata.io import features as F
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs, read_provenance
-from travdata.io.dataset_features import DepthStorage
+from travdata.io.convert import convert_log as convert_log_module
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs, read_provenance
+from travdata.io.convert.dataset_features import DepthStorage
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import SampleLogSpec
 from travdata.io.decode import decoder_for
 from travdata.io.decode.stamps import stamp_ns
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import discover_log, group_logs, open_log
-from travdata.io.sample_log import SampleLogSpec
+from travdata.io.logs.open_log import discover_log, group_logs, open_log
 
 NS = 1_000_000_000
 SPEC = SampleLogSpec(duration_s=2.0)

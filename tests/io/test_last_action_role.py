@@ -17,10 +17,10 @@ from convert_helpers import column, convert, frame_times_s, load
 
 from travdata.errors import ConfigError, CorruptLogError
 from travdata.io import features as F
+from travdata.io.convert.mapping import GO1, load_mapping
+from travdata.io.convert.sample_log import LOG_LATENCY_NS, T0_NS, SampleLogSpec, write_sample_log
 from travdata.io.decode import ROLES, DecodeError, decode_joint_state_action, decode_multi_array_action, decoder_for
-from travdata.io.log_writer import LogWriter
-from travdata.io.mapping import GO1, load_mapping
-from travdata.io.sample_log import LOG_LATENCY_NS, T0_NS, SampleLogSpec, write_sample_log
+from travdata.io.logs.log_writer import LogWriter
 
 SPEC = SampleLogSpec(duration_s=1.6, width=32, height=16)
 ACTION_HZ = 50.0

@@ -20,12 +20,12 @@ from convert_helpers import sample_log
 
 from travdata.errors import TravdataError
 from travdata.io import features as F
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs, read_provenance
-from travdata.io.dataset_features import STATE_LAYOUT_INFO, DepthStorage
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import group_logs
-from travdata.io.sample_log import SampleLogSpec
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs, read_provenance
+from travdata.io.convert.dataset_features import STATE_LAYOUT_INFO, DepthStorage
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import SampleLogSpec
+from travdata.io.logs.open_log import group_logs
 
 SPEC = SampleLogSpec(duration_s=2.6, width=32, height=16)
 GAPPED = replace(SPEC, gap_start_s=1.0, gap_length_s=1.2)

@@ -12,9 +12,9 @@ import pytest
 from convert_helpers import convert, sample_log
 
 from travdata.errors import TravdataError
-from travdata.io import convert_log as convert_log_module
+from travdata.io.convert import convert_log as convert_log_module
+from travdata.io.convert.sample_log import SampleLogSpec
 from travdata.io.dataset.writer import create_lossless_writer, depth_encoder_config
-from travdata.io.sample_log import SampleLogSpec
 
 
 def test_no_frame_is_dropped_when_the_encoder_falls_behind(tmp_path: Path) -> None:

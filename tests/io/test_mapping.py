@@ -10,8 +10,8 @@ import yaml
 from convert_helpers import convert, sample_log
 
 from travdata.errors import ConfigError
-from travdata.io.mapping import GO1, load_mapping
-from travdata.io.sample_log import SampleLogSpec
+from travdata.io.convert.mapping import GO1, load_mapping
+from travdata.io.convert.sample_log import SampleLogSpec
 
 
 def write_yaml(path: Path, data: dict) -> Path:
@@ -43,7 +43,7 @@ def test_invalid_mapping_files_are_refused_with_the_problem(tmp_path: Path, data
 
 
 def test_mapping_renames_topics(tmp_path: Path) -> None:
-    from travdata.io.sample_log import write_sample_log
+    from travdata.io.convert.sample_log import write_sample_log
 
     log = write_sample_log(tmp_path / "other_robot.mcap", "mcap", SampleLogSpec(duration_s=2.0),
                            rename={"/odom": "/robot/odometry", "/cmd_vel": "/teleop/cmd_vel"})

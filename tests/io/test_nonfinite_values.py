@@ -14,7 +14,7 @@ import pytest
 from convert_helpers import column, convert, load, sample_log
 
 from travdata.errors import CorruptLogError
-from travdata.io.sample_log import T0_NS, SampleLogSpec
+from travdata.io.convert.sample_log import T0_NS, SampleLogSpec
 from travdata.io.timefmt import format_time_ns
 
 SPEC = SampleLogSpec(duration_s=1.5)

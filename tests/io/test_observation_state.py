@@ -16,10 +16,10 @@ import pytest
 from convert_helpers import column, convert, load, sample_log
 
 from travdata.io import features as F
-from travdata.io.convert_many import read_provenance
-from travdata.io.dataset_features import STATE_LAYOUT_INFO
-from travdata.io.mapping import load_mapping
-from travdata.io.sample_log import JOINT_NAMES, SampleLogSpec
+from travdata.io.convert.convert_many import read_provenance
+from travdata.io.convert.dataset_features import STATE_LAYOUT_INFO
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import JOINT_NAMES, SampleLogSpec
 
 SPEC = SampleLogSpec(duration_s=1.4, width=32, height=16)
 FULL_ORDER = [F.VELOCITY, F.IMU_ANGULAR_VELOCITY, F.IMU_LINEAR_ACCELERATION, F.IMU_ORIENTATION, F.JOINT_POSITION,

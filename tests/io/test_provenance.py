@@ -17,10 +17,10 @@ import travdata
 from travdata.errors import ConfigError
 from travdata.eval.benchmark.runner import provenance_fields
 from travdata.io import provenance as provenance_module
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs, read_provenance
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import group_logs
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs, read_provenance
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.logs.open_log import group_logs
 from travdata.io.provenance import PACKAGES, PROVENANCE_KEY, current_provenance, git_commit, package_version
 from travdata.label.estimator_file import load_estimator
 from travdata.label.relabel import RECORD_FILE, relabel_dataset

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from travdata.io.resample import (
+from travdata.io.convert.resample import (
     INF_NS,
     episode_runs,
     frame_grid,

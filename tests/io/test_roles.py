@@ -16,8 +16,10 @@ from travdata.schemas import load_schema
 
 from travdata.errors import ConfigError, CorruptLogError, FeatureSpecError
 from travdata.io import features as F
-from travdata.io.convert_plan import plan_frames, read_samples, resolve_topics
-from travdata.io.dataset_features import DepthStorage, lerobot_features
+from travdata.io.convert.convert_plan import plan_frames, read_samples, resolve_topics
+from travdata.io.convert.dataset_features import DepthStorage, lerobot_features
+from travdata.io.convert.mapping import RoleMapping, TopicMapping, load_mapping
+from travdata.io.convert.sample_log import JOINT_NAMES, T0_NS, SampleLogSpec, write_sample_log
 from travdata.io.decode import (
     CAMERA_KINDS,
     INTERPOLATIONS,
@@ -30,10 +32,8 @@ from travdata.io.decode import (
     normalize_msgtype,
 )
 from travdata.io.decode.records import OdometrySample
-from travdata.io.log_writer import LogWriter
-from travdata.io.mapping import RoleMapping, TopicMapping, load_mapping
-from travdata.io.open_log import discover_log, open_log
-from travdata.io.sample_log import JOINT_NAMES, T0_NS, SampleLogSpec, write_sample_log
+from travdata.io.logs.log_writer import LogWriter
+from travdata.io.logs.open_log import discover_log, open_log
 
 SPEC = SampleLogSpec(duration_s=1.6, width=32, height=16)
 ACTION_NAMES = ("a_hip", "a_thigh", "a_calf")

@@ -13,11 +13,11 @@ from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 
 from travdata.errors import MissingTopicError
-from travdata.io.convert_plan import plan_frames, read_samples, resolve_topics
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import discover_log, open_log
-from travdata.io.resample import NS, FrameGrid, active_frames, frame_grid, silence_mask
-from travdata.io.sample_log import T0_NS, SampleLogSpec
+from travdata.io.convert.convert_plan import plan_frames, read_samples, resolve_topics
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.resample import NS, FrameGrid, active_frames, frame_grid, silence_mask
+from travdata.io.convert.sample_log import T0_NS, SampleLogSpec
+from travdata.io.logs.open_log import discover_log, open_log
 
 SPEC = SampleLogSpec(duration_s=3.0)
 SPLIT_S = 1.5

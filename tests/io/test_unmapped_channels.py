@@ -17,8 +17,8 @@ from helpers.mcap_copy import ExtraChannel, copy_mcap
 from mcap.writer import Writer as McapWriter
 
 from travdata.errors import UnknownMessageTypeError
-from travdata.io.open_log import discover_log, open_log
-from travdata.io.sample_log import T0_NS, SampleLogSpec, gyro
+from travdata.io.convert.sample_log import T0_NS, SampleLogSpec, gyro
+from travdata.io.logs.open_log import discover_log, open_log
 
 SPEC = SampleLogSpec(duration_s=1.5)
 EXTRA = "/extra"

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from convert_helpers import sample_log
 
-from travdata.io.sample_log import SampleLogSpec
+from travdata.io.convert.sample_log import SampleLogSpec
 from travdata.io.worker_pool import ParentBoundPool, worker_queue
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="walks /proc (Linux)")

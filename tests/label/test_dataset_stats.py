@@ -27,11 +27,11 @@ import pytest
 from travdata.eval.benchmark.offline_data import DATASET
 from travdata.eval.benchmark.offline_data import relabel as benchmark_relabel
 from travdata.io import features as F
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import group_logs
-from travdata.io.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.logs.open_log import group_logs
 from travdata.label.estimator_file import load_estimator, resolve_estimator_path
 from travdata.label.relabel import relabel_dataset
 

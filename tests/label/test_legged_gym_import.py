@@ -20,13 +20,13 @@ from label_builders import FPS  # noqa: F401  (sets torch to one thread for the 
 from torch import nn
 
 from travdata.io import features as F
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.convert.sample_log import SampleLogSpec, write_sample_log
 from travdata.io.dataset import LocalDataset
 from travdata.io.dataset.edit import copy_with_features
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import group_logs
-from travdata.io.sample_log import SampleLogSpec, write_sample_log
+from travdata.io.logs.open_log import group_logs
 from travdata.label.critic_import import import_critic
 from travdata.label.critic_spec import load_critic_spec
 from travdata.label.estimator_file import load_estimator

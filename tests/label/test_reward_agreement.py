@@ -15,11 +15,11 @@ import pytest
 
 from travdata.eval.benchmark.adapters import OnlineTerrainCost
 from travdata.io import features as F
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs
+from travdata.io.convert.mapping import load_mapping
 from travdata.io.dataset import LocalDataset
-from travdata.io.mapping import load_mapping
-from travdata.io.open_log import group_logs
+from travdata.io.logs.open_log import group_logs
 from travdata.label.estimator_file import load_estimator
 from travdata.label.relabel import RelabelSettings, relabel_dataset
 from travdata.label.rewards import dataset_arrivals

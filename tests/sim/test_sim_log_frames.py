@@ -23,12 +23,12 @@ from rosbags.interfaces import QosDurability
 from rosbags.typesys import Stores, get_typestore
 
 from travdata.errors import ConfigError
-from travdata.io.convert_log import ConvertOptions
-from travdata.io.convert_many import convert_logs, read_provenance
-from travdata.io.log_writer import LogWriter
-from travdata.io.mapping import load_mapping
-from travdata.io.msgs import TF_MESSAGE_TYPE
-from travdata.io.open_log import discover_log, group_logs, open_log
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs, read_provenance
+from travdata.io.convert.mapping import load_mapping
+from travdata.io.logs.log_writer import LogWriter
+from travdata.io.logs.msgs import TF_MESSAGE_TYPE
+from travdata.io.logs.open_log import discover_log, group_logs, open_log
 from travdata.sim import camera as camera_module
 from travdata.sim.record import (
     FRAME_BASE,

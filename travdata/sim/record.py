@@ -45,8 +45,8 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from travdata.errors import ConfigError
-from travdata.io.log_writer import LogWriter
-from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE, TF_MESSAGE_TYPE
+from travdata.io.logs.log_writer import LogWriter
+from travdata.io.logs.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE, TF_MESSAGE_TYPE
 from travdata.io.output_dir import check_output_file, check_output_log
 from travdata.io.provenance import PROVENANCE_KEY, current_provenance
 from travdata.sim import robot as R

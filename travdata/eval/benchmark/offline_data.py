@@ -1,7 +1,7 @@
 """Stage 3: record offline data with both demonstrators, convert it, relabel it, embed its frames.
 
 Every step goes through the path a real user's data takes: `travdata.sim.record.record` writes ROS2 MCAP
-logs (what `travdata sim record` does), `travdata.io.convert_many.convert_logs` turns them into a LeRobot
+logs (what `travdata sim record` does), `travdata.io.convert.convert_many.convert_logs` turns them into a LeRobot
 dataset (`travdata convert logs`), `travdata.label.relabel.relabel_dataset` adds traversability and rewards
 (`travdata relabel rewards`). Each product is its own content-addressed stage, so the estimator study
 relabels one converted dataset three times and the data study converts subsets of the same logs.
@@ -98,11 +98,11 @@ def record_logs(
 
 def convert(out: Path, logs_dir: Path, source: str, profile: BenchmarkProfile) -> dict[str, Any]:
     """Convert the logs of `source` (see SOURCES) into one LeRobot dataset at out/DATASET (5 fps)."""
-    from travdata.io.convert_log import ConvertOptions
-    from travdata.io.convert_many import convert_logs, quiet_encoders
-    from travdata.io.dataset_features import DepthStorage
-    from travdata.io.mapping import load_mapping
-    from travdata.io.open_log import group_logs
+    from travdata.io.convert.convert_log import ConvertOptions
+    from travdata.io.convert.convert_many import convert_logs, quiet_encoders
+    from travdata.io.convert.dataset_features import DepthStorage
+    from travdata.io.convert.mapping import load_mapping
+    from travdata.io.logs.open_log import group_logs
 
     if source not in SOURCES:
         raise ConfigError(f"unknown offline data source {source!r}; choose one of {sorted(SOURCES)}")

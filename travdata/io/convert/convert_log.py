@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from travdata.errors import ConfigError, CorruptLogError, FeatureSpecError, TravdataError
-from travdata.io.convert_plan import (
+from travdata.io.convert.convert_plan import (
     LogPlan,
     plan_frames,
     read_samples,
@@ -20,8 +20,7 @@ from travdata.io.convert_plan import (
     resolve_topics,
     skipped_topics,
 )
-from travdata.io.dataset.writer import create_writer, dropped_frames
-from travdata.io.dataset_features import (
+from travdata.io.convert.dataset_features import (
     DepthStorage,
     buffered_bytes_per_frame,
     image_plans,
@@ -30,10 +29,11 @@ from travdata.io.dataset_features import (
     state_vector,
     video_size_problems,
 )
+from travdata.io.convert.mapping import TopicMapping
+from travdata.io.dataset.writer import create_writer, dropped_frames
 from travdata.io.decode import DecodeError, decoder_for
 from travdata.io.features import STATE
-from travdata.io.mapping import TopicMapping
-from travdata.io.open_log import LogFiles, open_log
+from travdata.io.logs.open_log import LogFiles, open_log
 from travdata.io.timefmt import format_time_ns
 
 TASK = "navigate to the goal"
@@ -107,7 +107,7 @@ class LogSummary:
     suggested_depth_max_m: float | None = None
     """A --depth-max-m that fits every kept frame (the largest depth rounded up to 10 cm); None if none clipped."""
     clock_by_role: dict[str, str] = field(default_factory=dict)
-    """Role -> 'header', 'log' or 'log+offset' (log time shifted onto the header clock); travdata.io.clock."""
+    """Role -> 'header', 'log' or 'log+offset' (log time shifted onto the header clock); travdata.io.convert.clock."""
     clock_notes: list[str] = field(default_factory=list)
     """Plain-text notes on the clocks (zero stamps, shifted topics)."""
     skipped_topics: dict[str, str] = field(default_factory=dict)

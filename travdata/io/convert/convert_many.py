@@ -21,10 +21,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from travdata.errors import ConfigError, TravdataError
-from travdata.io.convert_log import ConvertOptions, LogSummary, convert_log
+from travdata.io.convert.convert_log import ConvertOptions, LogSummary, convert_log
+from travdata.io.convert.mapping import TopicMapping
 from travdata.io.features import STATE
-from travdata.io.mapping import TopicMapping
-from travdata.io.open_log import LogFiles
+from travdata.io.logs.open_log import LogFiles
 from travdata.io.output_dir import (
     check_output_dir,
     make_parents,

@@ -19,11 +19,9 @@ from typing import Any
 import numpy as np
 
 from travdata.errors import CorruptLogError, MissingTopicError, UnknownMessageTypeError
-from travdata.io.clock import ClockChoice, RoleTimes, choose_clocks
-from travdata.io.decode import ROLES, CameraInfoSample, DecodeError, camera_info_decoder, decoder_for, stamp_ns
-from travdata.io.log_types import LogReader, TopicInfo
-from travdata.io.mapping import ImageSource, TopicMapping
-from travdata.io.resample import (
+from travdata.io.convert.clock import ClockChoice, RoleTimes, choose_clocks
+from travdata.io.convert.mapping import ImageSource, TopicMapping
+from travdata.io.convert.resample import (
     INF_NS,
     NS,
     FrameGrid,
@@ -35,6 +33,8 @@ from travdata.io.resample import (
     sample_nearest,
     sort_stream,
 )
+from travdata.io.decode import ROLES, CameraInfoSample, DecodeError, camera_info_decoder, decoder_for, stamp_ns
+from travdata.io.logs.log_types import LogReader, TopicInfo
 from travdata.io.timefmt import format_time_ns
 
 
@@ -228,7 +228,7 @@ def read_samples(reader: LogReader, resolved: dict[str, tuple[str, str]], mappin
     """Pass 1: decode every non-image message, the stamps of image messages and the cameras' CameraInfo, then
     choose each role's clock.
 
-    Returns role plans with sorted streams on the chosen clocks (travdata.io.clock), all message times on
+    Returns role plans with sorted streams on the chosen clocks (travdata.io.convert.clock), all message times on
     those clocks (for silence detection), the message count and the clock choice. A mapped topic that holds no
     message is an error for a required role and leaves an optional role out. `info_topics` (from
     resolve_info_topics) gives each camera's CameraInfo topic: the first message is kept (RolePlan.camera_info),

@@ -11,7 +11,7 @@ import numpy as np
 
 from travdata.errors import ConfigError
 from travdata.io import features as F
-from travdata.io.convert_plan import RolePlan
+from travdata.io.convert.convert_plan import RolePlan
 from travdata.io.decode import ROLES, camera_role
 
 DEPTH_FORMATS = ("video", "float32")

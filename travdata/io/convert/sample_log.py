@@ -19,8 +19,8 @@ from PIL import Image
 
 from travdata.errors import ConfigError
 from travdata.io.decode import encode_compressed_depth
-from travdata.io.log_writer import LogWriter
-from travdata.io.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
+from travdata.io.logs.log_writer import LogWriter
+from travdata.io.logs.msgs import GROUND_TRUTH_TYPE, LOCOMOTION_STATE_TYPE
 
 T0_NS = 1_700_000_000_000_000_000
 """Stamp of the first message: a plausible wall-clock time, as on a real robot."""
@@ -142,7 +142,7 @@ MessageEdit = Callable[[str, int, Any], Any]
 def write_sample_log(path: Path, fmt: str = "mcap", spec: SampleLogSpec | None = None,
                      compression: str | None = None, edit: MessageEdit | None = None,
                      rename: Mapping[str, str] | None = None) -> Path:
-    """Write the synthetic log to `path` in `fmt` (see travdata.io.log_writer.LOG_FORMATS); returns the path.
+    """Write the synthetic log to `path` in `fmt` (see travdata.io.logs.log_writer.LOG_FORMATS); returns the path.
 
     `edit` sees every message before it is written and may replace or drop it: the way tests and demos
     inject faults (NaN odometry, a wrong-sized image, stamps that run backwards) into an otherwise known log.

@@ -2,7 +2,7 @@
 
 Which decoder reads which message type for which role is the role table's (travdata.io.decode.roles,
 `decoder_for`). Both spellings of a type name become one by `normalize_msgtype`, re-exported here from
-travdata.io.log_types, where the readers (which do not load the decoders) use it too.
+travdata.io.logs.log_types, where the readers (which do not load the decoders) use it too.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Any
 
 from travdata.errors import UnknownMessageTypeError
 from travdata.io.decode.camera_info import decode_camera_info
-from travdata.io.log_types import normalize_msgtype
+from travdata.io.logs.log_types import normalize_msgtype
 
 Decoder = Callable[[Any], Any]
 """A decoder: deserialised message -> record (or image array)."""

@@ -4,7 +4,7 @@ A role is what a topic means to the dataset ("odometry", "imu", ...); its `RoleS
 message types can fill it and which decoder reads each, the record the decoders return, how the role is
 resampled onto the frame grid, the features it writes (names, dtype, component names) and how one decoded
 record becomes those features' values. The mapping (role names, interpolation), the frame planner (decoders,
-extraction) and the dataset's feature declarations (travdata.io.dataset_features) all read this table, so
+extraction) and the dataset's feature declarations (travdata.io.convert.dataset_features) all read this table, so
 adding a role is one entry here, its decoder and record, and its entry in schemas/topic_mapping.schema.json
 (tests/io/test_roles.py checks the schema offers exactly these roles).
 
@@ -59,7 +59,7 @@ Extract = Callable[[Any, Any, str], dict[str, np.ndarray]]
 first one (a joint missing, an action of another length)."""
 
 INTERPOLATIONS = ("nearest", "linear", "hold")
-"""How a role is resampled (travdata.io.resample): nearest frame (images), linear between the bracketing
+"""How a role is resampled (travdata.io.convert.resample): nearest frame (images), linear between the bracketing
 samples, or hold the last value at or before the frame."""
 CAMERA_KINDS = ("rgb", "depth")
 """rgb: a colour camera (uint8 video); depth: a depth camera (metres, stored as --depth-format says)."""
@@ -82,7 +82,7 @@ class RoleFeature:
     """Stream-named features: otherwise the components are f"{unnamed}{i}"."""
     dtype: str = "float32"
     """LeRobot dtype: float32 for vectors; "video" for images (a depth image may be stored as "image" instead,
-    as travdata.io.dataset_features.DepthStorage says)."""
+    as travdata.io.convert.dataset_features.DepthStorage says)."""
     angular: tuple[int, ...] = ()
     """Components that are angles: linear interpolation goes the short way round the circle."""
     unit_norm: bool = False

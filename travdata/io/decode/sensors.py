@@ -118,7 +118,7 @@ def decode_joint_state(msg: Any) -> JointStateSample:
 
 
 def decode_locomotion_state(msg: Any) -> LocomotionStateSample:
-    """Decode travdata_msgs/LocomotionState (definition in travdata.io.msgs); raises `DecodeError` for a NaN or
+    """Decode travdata_msgs/LocomotionState (definition in travdata.io.logs.msgs); raises `DecodeError` for a NaN or
     infinite joint target, gait phase or command."""
     joint_targets = _frozen(msg.joint_targets, "joint_targets")
     gait_phase = _frozen([msg.gait_phase], "gait_phase", length=1)
@@ -135,7 +135,7 @@ def decode_locomotion_state(msg: Any) -> LocomotionStateSample:
 
 
 def decode_ground_truth(msg: Any) -> GroundTruthSample:
-    """Decode travdata_msgs/GroundTruth (definition in travdata.io.msgs); raises `DecodeError` for a NaN or
+    """Decode travdata_msgs/GroundTruth (definition in travdata.io.logs.msgs); raises `DecodeError` for a NaN or
     infinite friction."""
     friction = _frozen([msg.friction], "friction", length=1)
     _require_finite("GroundTruth", "friction", friction, ("friction",))

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from travdata.io.log_types import LogReader
-from travdata.io.open_log import LogFiles, open_log
+from travdata.io.logs.log_types import LogReader
+from travdata.io.logs.open_log import LogFiles, open_log
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 """Message types whose first message is read for its pixel encoding (Image) or format (CompressedImage)."""

@@ -25,7 +25,7 @@ from rosbags.rosbag2.metadata import dump_qos_v8  # the YAML ros2 bag stores in 
 from rosbags.typesys.store import Typestore
 
 from travdata.errors import ConfigError
-from travdata.io.typestores import default_typestore
+from travdata.io.logs.typestores import default_typestore
 
 LOG_FORMATS = ("mcap", "mcap-ros1", "rosbag2", "rosbag2-mcap", "ros1")
 """mcap: plain ROS2 MCAP (mcap-ros2-support); mcap-ros1: plain MCAP with ros1msg schemas; rosbag2: folder with

@@ -22,9 +22,9 @@ from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from travdata.errors import CorruptLogError, TravdataError, UnknownMessageTypeError
-from travdata.io.log_types import LogMessage, TopicInfo, normalize_msgtype
+from travdata.io.logs.log_types import LogMessage, TopicInfo, normalize_msgtype
+from travdata.io.logs.typestores import Definition, RegisteredTypes, register_definitions
 from travdata.io.timefmt import format_time_ns
-from travdata.io.typestores import Definition, RegisteredTypes, register_definitions
 
 LARGE_MESSAGE_BYTES = 4096
 """Channels whose first message is at least this big are deserialised by mcap-ros*-support, others by rosbags."""

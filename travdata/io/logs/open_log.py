@@ -7,8 +7,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from travdata.errors import TravdataError
-from travdata.io.log_types import LogReader
-from travdata.io.rosbags_reader import RosbagsLogReader
+from travdata.io.logs.log_types import LogReader
+from travdata.io.logs.rosbags_reader import RosbagsLogReader
 
 LOG_SUFFIXES = (".bag", ".mcap", ".db3")
 
@@ -86,7 +86,7 @@ def open_log(log: LogFiles) -> LogReader:
     if log.kind == "rosbag2":
         return RosbagsLogReader(log.files, "rosbag2")
     # lazy: mcap and its ROS1/ROS2 decoders (~100 ms) load only for a plain MCAP file, so inspecting a bag is quicker
-    from travdata.io.mcap_reader import McapLogReader, mcap_schema_encodings
+    from travdata.io.logs.mcap_reader import McapLogReader, mcap_schema_encodings
 
     encodings: set[str] = set()
     for f in log.files:

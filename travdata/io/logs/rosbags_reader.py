@@ -1,6 +1,6 @@
 """Log backend on rosbags: ROS1 bags (plain or compressed) and rosbag2 folders (sqlite3 or mcap storage).
 
-Records are read with rosbags' bag readers; the typestore is built per connection (travdata.io.typestores), so
+Records are read with rosbags' bag readers; the typestore is built per connection (travdata.io.logs.typestores), so
 a connection whose definition is missing, empty or broken is reported by `unreadable_topics()` instead of
 refusing the log. rosbag2's sqlite3 storage is read by `_Sqlite3Storage` below rather than rosbags' own, which
 fails the whole log on the empty definition rosbag2 stores when a custom type was missing at record time.
@@ -29,9 +29,9 @@ from rosbags.rosbag2.reader import DirectoryReader
 from rosbags.rosbag2.storage_mcap import McapReader as Rosbag2McapStorage
 
 from travdata.errors import CorruptLogError, TravdataError, UnknownMessageTypeError
-from travdata.io.log_types import LogMessage, TopicInfo, normalize_msgtype
+from travdata.io.logs.log_types import LogMessage, TopicInfo, normalize_msgtype
+from travdata.io.logs.typestores import Definition, register_definitions
 from travdata.io.timefmt import format_time_ns
-from travdata.io.typestores import Definition, register_definitions
 
 _DEFINITION_FORMATS = {
     MessageDefinitionFormat.MSG: "msg",

@@ -16,8 +16,8 @@ from typing import Any, Literal
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from travdata.io.log_types import normalize_msgtype
-from travdata.io.msgs import CUSTOM_MSG_DEFINITIONS, ROS1_STANDARD_GAPS
+from travdata.io.logs.log_types import normalize_msgtype
+from travdata.io.logs.msgs import CUSTOM_MSG_DEFINITIONS, ROS1_STANDARD_GAPS
 
 _IDL_SEPARATOR = "=" * 80 + "\n"
 
