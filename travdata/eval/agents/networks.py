@@ -176,8 +176,9 @@ class _PlainEnsembleMLP(torch.autograd.Function):
 
     @staticmethod
     def backward(ctx, grad_q: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
-        n_layers = (len(ctx.saved_tensors) + 1) // 2  # hidden layers + head
-        saved, weights = ctx.saved_tensors[:n_layers], ctx.saved_tensors[n_layers:]
+        tensors = ctx.saved_tensors  # unpacked once: each access re-checks every saved tensor
+        n_layers = (len(tensors) + 1) // 2  # hidden layers + head
+        saved, weights = tensors[:n_layers], tensors[n_layers:]
         need = ctx.needs_input_grad
         k, o = weights[0].shape[0], ctx.obs_dim
         g = grad_q.unsqueeze(-1)  # (k, B, 1)
