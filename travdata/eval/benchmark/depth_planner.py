@@ -75,6 +75,7 @@ def stage_key(profile: BenchmarkProfile, seed: int) -> dict[str, Any]:
         "version": 3,
         "seed": seed,
         "scene": scene_digest(),
+        "max_depth_m": MAX_DEPTH_M,  # the depth encoder's far clip: a code constant, so in the key by hand
         **{k: p[k] for k in fields},
     }
 

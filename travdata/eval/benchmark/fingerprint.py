@@ -41,7 +41,7 @@ from travdata.eval.benchmark.runs import RESULT_FILE, run_job
 from travdata.eval.benchmark.store import StageStore, digest
 from travdata.eval.benchmark.studies import Cell
 from travdata.io.dataset import LocalDataset
-from travdata.io.open_log import discover_log, open_log
+from travdata.io.logs.open_log import discover_log, open_log
 from travdata.io.provenance import current_provenance
 
 REPO_ROOT = Path(__file__).resolve().parents[3]

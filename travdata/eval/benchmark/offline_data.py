@@ -32,6 +32,8 @@ EMBEDDINGS_FILE = "embeddings.npz"
 """The embeddings inside an embeddings stage folder (travdata.eval.planner.DatasetEmbeddings.save)."""
 
 
+COLOUR_BATCH = 32
+"""Minibatch of the colour autoencoder (in OfflineData.colour_key)."""
 LOG_SEEDS_PER_STAGE_SEED = 1000
 """Noise seeds of stage seed s's logs start at s * this (so no two stage seeds share one)."""
 
@@ -159,7 +161,7 @@ def train_colour(out: Path, dataset_dir: Path, profile: BenchmarkProfile, seed: 
     rgb = LocalDataset(dataset_dir / DATASET).frames([F.RGB])[F.RGB]  # (N, H, W, 3) uint8, episode then frame
     spec = EncoderSpec("rgb", profile.image_size, profile.embed_dim, profile.channels)
     module, losses = train_colour_encoder(
-        rgb, spec, AutoencoderConfig(steps=profile.colour_steps, batch_size=32, seed=seed)
+        rgb, spec, AutoencoderConfig(steps=profile.colour_steps, batch_size=COLOUR_BATCH, seed=seed)
     )
     digest = save_encoder(out / "rgb_encoder.safetensors", module)
     return {"digest": digest, "loss_first": losses[0], "loss_last": losses[-1], "frames": len(rgb)}
@@ -245,6 +247,7 @@ class OfflineData:
             "stage": "rgb_encoder",
             "version": 1,
             "dataset": self.dataset_key("mixed"),
+            "batch_size": COLOUR_BATCH,
             **{k: p[k] for k in ("image_size", "embed_dim", "channels", "colour_steps")},
         }
 
