@@ -53,7 +53,7 @@ from travdata.sim import robot as R
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDFrame
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
 from travdata.sim.demonstrators import Demonstrator, PolicyDemonstrator, make_demonstrator
-from travdata.sim.planner_env import ObservationBuilder, PlannerEnv, PlannerEnvConfig, TerrainCost
+from travdata.sim.planner_env import PLANNER_HZ, ObservationBuilder, PlannerEnv, PlannerEnvConfig, TerrainCost
 from travdata.sim.robot import TRUNK_BODY
 from travdata.sim.scene import SceneSpec, generate_scene
 from travdata.sim.world import StepTruth, World
@@ -86,7 +86,6 @@ is latched and published once, first."""
 CAMERA_HZ = 15.0
 IMU_HZ = 200.0
 GOAL_HZ = 1.0
-PLANNER_HZ = 5.0
 FRAME_ODOM = "odom"
 FRAME_BASE = "base_link"
 """The trunk body frame: /odom's child_frame_id, IMU, joints and controller state."""
