@@ -5,10 +5,12 @@ and shape; its data becomes a view into the buffer), and gives them gradients th
 buffer. A step is then one `torch._fused_adam_` call on four flat tensors, zeroing the gradients one fill,
 and the Polyak average of a target network (`lerp_flat_`) one `lerp_` over the whole buffer.
 
-Why: at UTD 1 a learner call is a few small networks' worth of work, and `torch.optim.Adam` spends most of
-its ~0.25 ms per step (measured, one pinned core, SAC at bench/agents.py's sizes) in per-parameter Python
-bookkeeping; `FlatAdam.step` is two dispatched ops whatever the number of tensors. The update rule is
-PyTorch's fused Adam kernel itself, so results equal `torch.optim.Adam(fused=True)` to float rounding.
+Why: at UTD 1 a learner call is a few small networks' worth of work, and `torch.optim.Adam` adds
+per-parameter Python bookkeeping to every step; `FlatAdam.step` is two dispatched ops whatever the number
+of tensors. Measured at bench/agents.py's sizes (one pinned core, best windows of interleaved runs): about
+0.2 ms less per SAC call (three optimiser steps and the target update), 1.03x SAC and 1.14x BC steps per
+CPU second. The update rule is PyTorch's fused Adam kernel itself, so results equal
+`torch.optim.Adam(fused=True)` to float rounding.
 
 The state dict has `torch.optim.Adam`'s layout (per-parameter `step`, `exp_avg`, `exp_avg_sq` and one param
 group), so checkpoints written before and after this class load into either.
