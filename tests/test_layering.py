@@ -71,3 +71,36 @@ def test_the_checker_sees_modules_of_every_layer() -> None:
     # Guards the test above against silently checking nothing (a moved folder, a renamed package).
     assert {_layer(m) for m in MODULES} >= set(LAYER)
     assert "travdata.io.convert.convert_many" in MODULES and "travdata.cli.app" in MODULES
+
+
+def _dependencies(module: str, path: Path) -> set[str]:
+    """Modules whose code runs when `module`'s imports run (at its top or inside its functions): each imported
+    module, a `from package import submodule`'s submodule, and every package __init__ on the way that `module`
+    does not itself sit in (its own packages' __init__ have run before it)."""
+    named = set()
+    package = module.split(".") if path.name == "__init__.py" else module.split(".")[:-1]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            named.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            target = ".".join([*base, *([node.module] if node.module else [])])
+            named.add(target)
+            named.update(f"{target}.{alias.name}" for alias in node.names)
+    deps = set()
+    for target in (t for t in named if t in MODULES):
+        parts = target.split(".")
+        deps.update(".".join(parts[:i]) for i in range(2, len(parts) + 1))
+    inside = {".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 2)}
+    return {d for d in deps if d in MODULES and d not in inside}
+
+
+def test_no_import_cycles_not_even_through_a_package_init() -> None:
+    from graphlib import CycleError, TopologicalSorter
+
+    graph = {m: _dependencies(m, p) for m, p in MODULES.items()}
+    try:
+        TopologicalSorter(graph).prepare()
+    except CycleError as exc:
+        cycle = exc.args[1]
+        pytest.fail(f"import cycle (imports inside functions count): {' -> '.join(reversed(cycle))}")

@@ -31,7 +31,12 @@ class EstimatorError(TravdataError):
     """A traversability estimator file or critic checkpoint is invalid or does not fit."""
 
 
+class CheckpointError(TravdataError):
+    """A learner checkpoint, replay buffer or encoder artifact is missing, corrupt or does not fit."""
+
+
 __all__ = [
+    "CheckpointError",
     "ConfigError",
     "CorruptLogError",
     "EstimatorError",

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from travdata.eval.agents.errors import CheckpointError
+from travdata.errors import CheckpointError
 from travdata.eval.encoders import (
     AutoencoderConfig,
     ConvEncoder,

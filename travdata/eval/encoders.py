@@ -24,8 +24,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 from torch.nn import functional as F
 
-from travdata.errors import ConfigError, FeatureSpecError
-from travdata.eval.agents.errors import CheckpointError
+from travdata.errors import CheckpointError, ConfigError, FeatureSpecError
 
 ARTIFACT_KIND = "travdata.encoder/1"
 """Tag stored in an encoder artifact's safetensors metadata."""

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from safetensors.numpy import load_file, save_file
 
-from travdata.eval.agents.errors import CheckpointError
+from travdata.errors import CheckpointError
 
 FIELDS = ("obs", "action", "reward", "next_obs", "next_action", "done")
 """The arrays of a transition, in order: o, a, r, o', a', done."""

@@ -16,7 +16,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
-from travdata.eval.agents.errors import CheckpointError
+from travdata.errors import CheckpointError
 from travdata.io.provenance import current_provenance
 
 TENSORS_FILE = "model.safetensors"

@@ -7,11 +7,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from travdata.errors import CheckpointError
 from travdata.eval.agents.bc_learner import BCLearner
 from travdata.eval.agents.buffers import Batch
 from travdata.eval.agents.checkpoint import load_checkpoint
 from travdata.eval.agents.config import BCConfig, SACConfig
-from travdata.eval.agents.errors import CheckpointError
 from travdata.eval.agents.sac_learner import SACLearner
 
 

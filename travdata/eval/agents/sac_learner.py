@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from travdata.errors import CheckpointError
 from travdata.eval.agents.buffers import Batch
 from travdata.eval.agents.checkpoint import (
     checked_config,
@@ -32,10 +33,10 @@ from travdata.eval.agents.checkpoint import (
     save_checkpoint,
 )
 from travdata.eval.agents.config import SACConfig, config_to_dict
-from travdata.eval.agents.errors import CheckpointError
 from travdata.eval.agents.memory import keep_freed_memory
 from travdata.eval.agents.networks import EnsembleCritic, TanhGaussianActor, Temperature
 from travdata.eval.agents.optim import adam, flatten_parameters, lerp_flat_
+from travdata.eval.encoders import ImageStateEncoder
 
 
 @dataclass(frozen=True)
@@ -255,8 +256,6 @@ class SACLearner:
             config = checked_config(Path(path), state, "SACLearner", SACConfig)
             encoder = None
             if state.get("encoder") is not None:
-                from travdata.eval.encoders import ImageStateEncoder  # lazy: encoders imports this package
-
                 try:
                     encoder = ImageStateEncoder.from_description(state["encoder"])
                 except (KeyError, TypeError, ValueError) as err:
