@@ -24,21 +24,27 @@ unbound, so relabelling binds it to each dataset's own joint names.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from travdata.errors import ConfigError, EstimatorError
 from travdata.io import features as F
 from travdata.io.critic_obs import CriticInputSpec, previous_frame
 from travdata.label.compose import Gains, TrackSpec
+from travdata.label.critic_import import critic_from_state_dict, load_critic
 from travdata.label.critic_spec import CriticSpecFile, bind_to_features, load_critic_spec
-from travdata.label.estimator_file import EstimatorFile
+from travdata.label.estimator_file import EstimatorFile, file_sha256
 from travdata.label.estimators import sysid_signal
 from travdata.label.fit import TrainConfig, fine_tune_v_terrain, fit_v_flat, r2_score, split_episodes
+from travdata.label.mc_dropout import mc_dropout, plain_forward
 from travdata.label.sysid import fit_sysid
 from travdata.sim import robot as R
+from travdata.sim.critic import CriticFitConfig, builtin_critic_path, critic_recipe, fit_critic
+from travdata.sim.critic_input import RobotState, default_spec
+from travdata.sim.rollout import RolloutConfig, collect_locomotion_rollouts
 from travdata.sim.scene import POOL_FRICTION_RANGE
 
 CONTROL_HZ = 50.0
@@ -119,8 +125,6 @@ class EstimatorFitResult:
 
 def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitResult:
     """Run Algorithm 1 (or fit a baseline) on simulated rollouts and save the estimator to `out`."""
-    from travdata.sim.critic_input import default_spec
-    from travdata.sim.rollout import RolloutConfig
 
     spec_file = load_critic_spec(config.input_spec) if config.input_spec is not None else None
     spec = spec_file.spec if spec_file is not None else default_spec()
@@ -174,8 +178,6 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
         "steps": terrain.n_steps,
         "dropout": config.dropout,
     }
-
-    from travdata.label.mc_dropout import mc_dropout
 
     third = max(4, config.episodes // 3)
     test_cfg = RolloutConfig(n_episodes=third, episode_s=config.episode_s, seed=config.seed + 5)
@@ -252,9 +254,6 @@ def sim_feature_table() -> dict[str, dict]:
 
     Built from one simulated frame of the standing robot, so it lists exactly the columns the rollouts have.
     """
-    import mujoco
-
-    from travdata.sim.critic_input import RobotState
 
     model = mujoco.MjModel.from_xml_string(R.robot_mjcf())
     data = mujoco.MjData(model)
@@ -324,22 +323,14 @@ def steady_state_values(data, gamma: float, tail_s: float) -> np.ndarray:
 
 
 def _rollouts(base, frictions, seed: int, **overrides):
-    from dataclasses import replace
-
-    from travdata.sim.rollout import collect_locomotion_rollouts
 
     return collect_locomotion_rollouts(replace(base, frictions=tuple(frictions), seed=seed, **overrides))
 
 
 def _critic(config: EstimatorFitConfig):
     """(ValueNet, gamma, provenance) for the configured critic."""
-    from travdata.label.critic_import import load_critic
-    from travdata.label.estimator_file import file_sha256
 
     if config.critic == "fit":
-        from travdata.sim.critic import CriticFitConfig, fit_critic
-        from travdata.sim.rollout import RolloutConfig
-
         cfg = CriticFitConfig(
             rollout=RolloutConfig(
                 n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed + 3, push_prob_per_s=0.1
@@ -348,13 +339,10 @@ def _critic(config: EstimatorFitConfig):
             seed=config.seed,
         )
         model, fit_report = fit_critic(cfg)
-        from travdata.label.critic_import import critic_from_state_dict
 
         net = critic_from_state_dict(model.state_dict(), "critic.", "elu")
         return net, config.gamma or cfg.gamma, {"source": "fit", "report": fit_report.to_dict()}
     if config.critic == "builtin":
-        from travdata.sim.critic import builtin_critic_path
-
         path = builtin_critic_path()
         if not path.is_file():
             raise EstimatorError(
@@ -370,14 +358,12 @@ def _critic(config: EstimatorFitConfig):
 def _recipe_gamma(path: Path) -> float:
     if path.suffix != ".safetensors":
         return 0.99
-    from travdata.sim.critic import critic_recipe
 
     recipe = critic_recipe(path)
     return float(recipe.get("config", {}).get("gamma", recipe.get("gamma", 0.99)))
 
 
 def _fit_sysid(spec, track, terrain, config: EstimatorFitConfig, report: dict) -> EstimatorFile:
-    from travdata.sim.rollout import RolloutConfig
 
     model = fit_sysid(_sysid_signal(spec, track, terrain), terrain.friction, terrain.episode, CONTROL_HZ)
     test_cfg = RolloutConfig(n_episodes=max(4, config.episodes // 3), episode_s=config.episode_s)
@@ -408,14 +394,12 @@ def _sysid_signal(spec, track, data) -> np.ndarray:
 
 
 def _values(net, obs: np.ndarray) -> np.ndarray:
-    from travdata.label.mc_dropout import plain_forward
 
     return plain_forward(net, obs)
 
 
 def _test_report(critic, v_flat, v_terrain, data, bound: CriticInputSpec, gamma: float, tail_s: float) -> dict:
     """Fit and separation on fresh terrain episodes without friction switches (grass-like vs pool-like)."""
-    from travdata.label.mc_dropout import plain_forward
 
     ret = data.discounted_returns(gamma, values=steady_state_values(data, gamma, tail_s))
     obs = critic_obs(bound, data)

@@ -21,9 +21,12 @@ from typing import Any
 
 import numpy as np
 
+from travdata.eval.agents.loop import to_env_action
 from travdata.eval.benchmark.envs import TEST_SCENES, env_config
 from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.planner import FlatPlannerEnv
+from travdata.sim.planner_env import PlannerEnv
+from travdata.sim.scene import GOAL_SEEDS, generate_scene
 
 COLLISION_MERGE_S = 1.0
 """Contacts that start less than this long after the previous one ended count as one collision."""
@@ -118,7 +121,6 @@ def eval_seed(scene: str, goal_index: int) -> int:
 
 def test_goals(scene: str, n: int) -> list[tuple[float, float]]:
     """The first `n` goals of `scene`'s goal sequences, sequence after sequence."""
-    from travdata.sim.scene import GOAL_SEEDS, generate_scene
 
     goals: list[tuple[float, float]] = []
     for k in range(len(GOAL_SEEDS)):
@@ -189,7 +191,6 @@ def run_goal(
     seed: int | None = None,
 ) -> dict[str, Any]:
     """One evaluation episode towards `goal` reset with `seed`; returns its record (see `episode_metrics`)."""
-    from travdata.eval.agents.loop import to_env_action
 
     inner = env.unwrapped
     spec = dataclasses.replace(inner.scene, goals=(tuple(goal),))
@@ -246,7 +247,6 @@ def evaluate_planner(
 
     Episode k of a scene goes to goal k of `test_goals` and is reset with `eval_seed(scene, k)`.
     """
-    from travdata.sim.planner_env import PlannerEnv
 
     out: dict[str, Any] = {}
     for scene in scenes:
@@ -262,7 +262,6 @@ def evaluate_planner(
 
 def evaluation_design(profile: BenchmarkProfile, scenes: Sequence[str] = TEST_SCENES) -> dict[str, Any]:
     """The paired design every arm faces: per scene the start, the goals and the evaluation seeds."""
-    from travdata.sim.scene import generate_scene
 
     out: dict[str, Any] = {}
     for scene in scenes:

@@ -9,18 +9,31 @@ relabels one converted dataset three times and the data study converts subsets o
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from travdata.errors import ConfigError
+from travdata.eval.benchmark.depth_planner import DEPTH_ENCODER_FILE, DepthPlannerPolicy
 from travdata.eval.benchmark.envs import TRAIN_GOALS, TRAIN_SCENE, camera, cycle, env_config
 from travdata.eval.benchmark.profile import BenchmarkProfile
 from travdata.eval.benchmark.store import StageStore
 from travdata.eval.encoders import AutoencoderConfig, EncoderSpec, load_encoder, save_encoder, train_colour_encoder
+from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
 from travdata.eval.planner.embeddings import embed_dataset
 from travdata.io import features as F
+from travdata.io.convert.convert_log import ConvertOptions
+from travdata.io.convert.convert_many import convert_logs, quiet_encoders
+from travdata.io.convert.dataset_features import DepthStorage
+from travdata.io.convert.mapping import load_mapping
 from travdata.io.dataset import LocalDataset
+from travdata.io.logs.open_log import group_logs
+from travdata.label.estimator_file import load_estimator
+from travdata.label.relabel import relabel_dataset
+from travdata.sim.demonstrators import PolicyDemonstrator, make_demonstrator
+from travdata.sim.record import record
+from travdata.sim.scene import generate_scene
 
 SOURCES = {"mixed": ("human", "depth"), "human": ("human",), "depth": ("depth",)}
 """Offline data sources of the data study -> demonstrators whose logs they hold."""
@@ -60,10 +73,6 @@ def record_logs(
     stage_seed: int = 0,
 ) -> dict[str, Any]:
     """Record every log of `log_plan` into `out` (ROS2 MCAP); returns per-log summaries."""
-    from travdata.eval.benchmark.depth_planner import DepthPlannerPolicy
-    from travdata.sim.demonstrators import PolicyDemonstrator, make_demonstrator
-    from travdata.sim.record import record
-    from travdata.sim.scene import generate_scene
 
     policy = DepthPlannerPolicy(depth_stage, profile)
     summaries = []
@@ -100,11 +109,6 @@ def record_logs(
 
 def convert(out: Path, logs_dir: Path, source: str, profile: BenchmarkProfile) -> dict[str, Any]:
     """Convert the logs of `source` (see SOURCES) into one LeRobot dataset at out/DATASET (5 fps)."""
-    from travdata.io.convert.convert_log import ConvertOptions
-    from travdata.io.convert.convert_many import convert_logs, quiet_encoders
-    from travdata.io.convert.dataset_features import DepthStorage
-    from travdata.io.convert.mapping import load_mapping
-    from travdata.io.logs.open_log import group_logs
 
     if source not in SOURCES:
         raise ConfigError(f"unknown offline data source {source!r}; choose one of {sorted(SOURCES)}")
@@ -122,10 +126,6 @@ def convert(out: Path, logs_dir: Path, source: str, profile: BenchmarkProfile) -
 
 def make_estimator_file(out: Path, name: str, profile: BenchmarkProfile) -> dict[str, Any]:
     """The estimator file of study arm `name`: ours (the shipped one), tracking, or a fitted SysID."""
-    import shutil
-
-    from travdata.eval.estimator_fit import EstimatorFitConfig, fit_estimator
-    from travdata.label.estimator_file import load_estimator
 
     target = out / "estimator.safetensors"
     if name == "ours":
@@ -149,8 +149,6 @@ def relabel(out: Path, dataset_dir: Path, estimator_file: Path) -> dict[str, Any
 
     Its statistics are those `relabel_dataset` writes: recomputed from the files in their stored units.
     """
-    from travdata.label.estimator_file import load_estimator
-    from travdata.label.relabel import relabel_dataset
 
     report = relabel_dataset(dataset_dir / DATASET, out / DATASET, load_estimator(estimator_file))
     return {"frames": report.frames, "episodes": report.episodes, "summary": report.record["summary"]}
@@ -257,7 +255,6 @@ class OfflineData:
         return out / "rgb_encoder.safetensors"
 
     def depth_encoder(self) -> Path:
-        from travdata.eval.benchmark.depth_planner import DEPTH_ENCODER_FILE
 
         return self.depth_dir / DEPTH_ENCODER_FILE
 
