@@ -6,8 +6,11 @@ hundred kB of per-goal episodes each: the evidence behind the README's paper tab
 produced at; `restore` puts them back into a fresh OUT/runs/ so `travdata benchmark methods` reuses them instead
 of training again (run ids are digests of the run's configuration, so only an identical run matches).
 
-Records are restored only while travdata's code (travdata/, cli/, pyproject.toml) is what it was at the records'
+Records are restored only while travdata's code (travdata/ and pyproject.toml) is what it was at the records'
 commit: a record is the output of that code, and mixing it with runs of changed code would compare two programs.
+(A static import walk from the benchmark runner, lazy imports included, reaches every module of travdata/, so
+nothing narrower would do; cli/ only builds the run configurations, whose digests are the run ids, and tests,
+bench and docs are free to change.)
 `save` also records a checksum of Stage 2's weights; a session whose rebuilt Stage 2 differs is refused, since its
 runs would learn from another depth planner's demonstrations.
 
@@ -26,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 RECORDS = ROOT / "bench" / "paper_runs"
 MANIFEST = RECORDS / "manifest.json"
-CODE_PATHS = ("travdata", "cli", "pyproject.toml")
+CODE_PATHS = ("travdata", "pyproject.toml")
 
 
 def git(*args: str) -> str:
