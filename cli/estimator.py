@@ -148,12 +148,18 @@ def fit_cmd(
         "name (legged_gym-go1), built from the simulator's columns; recorded in the estimator file.",
     ),
     method: Method = typer.Option(Method.VALUE, help="value (the paper), sysid or tracking (the baselines)."),
-    episodes: int = typer.Option(72, help="Rollout episodes per data set (flat, terrain); 72 reached held-out R^2 0.84 (V_flat) and 0.58 (V_terrain) in about 7 min on one core, 24 gave 0.37 and 0.50."),
+    episodes: int = typer.Option(72, help="Rollout episodes per data set (flat, terrain); 72 reached held-out R^2 0.84 (V_flat) and 0.58 (V_terrain) in 3-4 min on one core, 24 gave 0.37 and 0.50."),
     episode_s: float = typer.Option(8.0, help="Simulated seconds per episode."),
     dropout: float = typer.Option(0.1, help="Dropout rate before V_terrain's output layer."),
     epochs: int = typer.Option(30, help="Training epochs for V_flat and V_terrain."),
     passes: int = typer.Option(20, help="MC-dropout passes n stored in the file."),
     seed: int = typer.Option(0, help="Seed of rollouts and training."),
+    calibrate_flat: bool = typer.Option(
+        True,
+        "--calibrate-flat/--no-calibrate-flat",
+        help="Shift V_flat by one constant so that T_value averages zero on fresh flat-ground walks (V_terrain "
+        "reads firm ground below its return); --no-calibrate-flat keeps Algorithm 1's V_flat as fitted.",
+    ),
     report: Path | None = typer.Option(None, help="Also write the fit report (R^2, sigma growth) as JSON here."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
@@ -184,6 +190,7 @@ def fit_cmd(
         epochs=epochs,
         passes=passes,
         seed=seed,
+        calibrate_flat=calibrate_flat,
     )
     # fit_estimator reports no progress of its own: a spinner with the elapsed time and what it simulates
     rollouts = "" if method == "tracking" else f": {episodes} episodes x {episode_s:g} s per rollout set"

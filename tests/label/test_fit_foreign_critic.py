@@ -94,11 +94,15 @@ def test_fit_derives_the_gains_from_this_critics_sigma(fitted):
 
 def test_v_flat_is_on_the_simulators_reward_scale_and_b_on_this_critics_sigma(fitted, tmp_path):
     """The same budget and seeds with the builtin critic: V_flat (simulated returns against the command) is the
-    same network, so both V_terrain are fine-tuned to the returns it is fitted on; b follows each critic's sigma."""
+    same network up to each fit's flat-ground calibration constant (which depends on its V_terrain), so both
+    V_terrain are fine-tuned to the returns it is fitted on; b follows each critic's sigma."""
     builtin = fit_estimator(EstimatorFitConfig(episodes=3, episode_s=2.0, epochs=2), tmp_path / "b.safetensors")
     est = fitted["estimator"]
     g = np.array([[0.5, 0.0, 0.0], [0.2, -0.2, 0.5], [0.0, 0.3, -0.4]], dtype=np.float32)
-    np.testing.assert_allclose(plain_forward(est.v_flat, g), plain_forward(builtin.estimator.v_flat, g), atol=1e-6)
+    offsets = [e.provenance["v_flat_calibration"]["offset"] for e in (est, builtin.estimator)]
+    np.testing.assert_allclose(
+        plain_forward(est.v_flat, g) + offsets[0], plain_forward(builtin.estimator.v_flat, g) + offsets[1], atol=1e-5
+    )
     assert est.gains.b != pytest.approx(builtin.estimator.gains.b, rel=1e-3)
     assert est.provenance["v_terrain"]["r2_holdout_critic_before"] != pytest.approx(
         builtin.report["v_terrain"]["r2_holdout_critic_before"]

@@ -36,6 +36,7 @@ SPEC = SceneSpec(
 REWARD_ATOL = 1e-4
 LABELS = [
     "next.reward", "next.done", "reward.goal", "reward.fov", "reward.terrain", "timestamp", F.ACTION, F.POSE, F.GOAL,
+    F.TRAV_SIGMA, F.TRAV_WEIGHT,
 ]
 
 
@@ -121,24 +122,33 @@ def test_arrivals_are_read_on_the_same_steps(full_run):
     assert steps.arrived.sum() == 2
 
 
-@pytest.mark.parametrize(
-    ("estimator", "mean_tol", "max_tol"),
-    # builtin (sampled MC dropout) measured: mean 0.02, max 0.07, against T of about 0-1
-    [("builtin:tracking", 1e-5, 1e-5), ("builtin:sysid", 1e-4, 1e-4), ("builtin", 0.05, 0.2)],
-)
-def test_terrain_cost_online_and_offline(full_run, estimator, mean_tol, max_tol):
-    """T the relabel computes for each step's frame vs T the online hook gave at that step's start.
-
-    Deterministic estimators agree to float32 rounding. The file's sampled MC dropout (trunk_once, 20
-    passes) draws a frame's masks by its place in the batch, which differs online and offline: the
-    difference is the sampling error of 20 passes, measured here.
-    """
+@pytest.mark.parametrize(("estimator", "tol"), [("builtin:tracking", 1e-5), ("builtin:sysid", 1e-4)])
+def test_terrain_cost_online_and_offline(full_run, estimator, tol):
+    """T the relabel computes for each step's frame vs T the online hook gave at that step's start:
+    deterministic estimators agree to float32 rounding."""
     steps, _, hook, dataset, base = full_run
     n = len(steps.reward)
     labels = _labels(dataset, base / f"relabelled-{estimator}", estimator, None)
     diff = np.abs(-labels["reward.terrain"][:n] - np.asarray(hook.logged[estimator]))
     print(f"{estimator}: |T_online - T_offline| mean {diff.mean():.2e}, max {diff.max():.2e} over {n} steps")
-    assert diff.mean() <= mean_tol and diff.max() <= max_tol
+    assert diff.max() <= tol
+
+
+def test_sampled_mc_dropout_differs_online_and_offline_by_its_sampling_error_only(full_run):
+    """The file's sampled MC dropout (trunk_once, n passes) draws a frame's masks by its place in the batch,
+    which differs online and offline, so T differs by the sampling error of two n-pass means: per frame
+    w1 sigma sqrt(2 / n) standard deviations, sigma and w1 from the closed-form relabel. The mean absolute
+    difference must be what that predicts (sqrt(2 / pi) of it), not more (a systematic difference) and not
+    far less (the same masks twice would hide a real difference)."""
+    steps, exact, hook, dataset, base = full_run
+    n = len(steps.reward)
+    passes = load_estimator("builtin").estimator.passes
+    labels = _labels(dataset, base / "relabelled-builtin-sampled", "builtin", None)
+    diff = np.abs(-labels["reward.terrain"][:n] - np.asarray(hook.logged["builtin"]))
+    sd = exact[F.TRAV_WEIGHT][:n] * exact[F.TRAV_SIGMA][:n] * np.sqrt(2.0 / passes)
+    expected = float(np.sqrt(2.0 / np.pi) * sd.mean())
+    print(f"builtin sampled: |T_online - T_offline| mean {diff.mean():.3f} (expected {expected:.3f}) over {n} steps")
+    assert 0.5 * expected <= diff.mean() <= 1.5 * expected
 
 
 def test_a_run_cut_by_its_time_limit_ends_without_done(tmp_path):

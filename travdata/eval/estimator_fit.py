@@ -29,6 +29,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import torch
 
 from travdata.errors import ConfigError, EstimatorError
 from travdata.io import features as F
@@ -98,6 +99,9 @@ class EstimatorFitConfig:
     a: float = 1.0
     sigma_zero_factor: float = 3.0
     v_flat_hidden: tuple[int, ...] = (64, 64)
+    calibrate_flat: bool = True
+    """Shift V_flat so that T_value averages zero on fresh flat-ground walks (`_calibrate_v_flat`); False keeps
+    Algorithm 1's V_flat as fitted to the returns."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -181,6 +185,8 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
 
     third = max(4, config.episodes // 3)
     test_cfg = RolloutConfig(n_episodes=third, episode_s=config.episode_s, seed=config.seed + 5)
+    if config.calibrate_flat:
+        report["v_flat_calibration"] = _calibrate_v_flat(v_flat.net, v_terrain.net, bound, config, test_cfg)
     test = _rollouts(test_cfg, config.terrain_frictions, seed=config.seed + 5, friction_switch_prob=0.0)
     report["test"] = _test_report(critic, v_flat.net, v_terrain.net, test, bound, gamma, config.bootstrap_tail_s)
     sig_seen = mc_dropout(v_terrain.net, critic_obs(bound, test), "closed_form").std
@@ -227,6 +233,7 @@ def reproduce_command(config: EstimatorFitConfig) -> str:
         f"--episode-s {config.episode_s} --dropout {config.dropout} --epochs {config.epochs} "
         f"--passes {config.passes} --seed {config.seed} --out FILE"
         + (f" --input-spec {config.input_spec}" if config.input_spec is not None else "")
+        + ("" if config.calibrate_flat else " --no-calibrate-flat")
     )
 
 
@@ -420,6 +427,33 @@ def _test_report(critic, v_flat, v_terrain, data, bound: CriticInputSpec, gamma:
                 "t_track": float(t_track[mask].mean()),
             }
     return out
+
+
+def _calibrate_v_flat(v_flat, v_terrain, bound: CriticInputSpec, config: EstimatorFitConfig, rollout_cfg) -> dict:
+    """Lower V_flat's output bias by the mean of V_flat - V_terrain on fresh flat-ground walks (in place).
+
+    Algorithm 1 fits V_flat to flat-ground returns and V_terrain to terrain returns. V_terrain sees one frame of
+    proprioception, so it shrinks towards the terrain data's mean: it reads firm ground about 0.6 below its
+    return and pools about 0.5 above (the fit report's `test` block), and T_value = V_flat - V_terrain is then
+    positive everywhere, about 0.9 on firm ground where the paper's estimator reads near zero. One constant,
+    measured on flat-ground rollouts with the same changing commands as the terrain ones, puts flat ground at
+    zero; T still rises by the same amount from flat ground to a pool. The R^2 in the report are of the fits
+    before this shift (V_flat's against the returns)."""
+    flat = _rollouts(rollout_cfg, (config.flat_friction,), seed=config.seed + 9)
+    settled = flat.time_s >= config.settle_s
+    obs = critic_obs(bound, flat)[settled]
+    gap = plain_forward(v_flat, flat.command[settled]) - plain_forward(v_terrain, obs)
+    offset = float(gap.mean())
+    with torch.no_grad():
+        v_flat.head.bias -= offset
+    after = plain_forward(v_flat, flat.command[settled]) - plain_forward(v_terrain, obs)
+    return {
+        "offset": offset,
+        "t_value_flat_before": offset,
+        "t_value_flat_after": float(after.mean()),
+        "steps": int(settled.sum()),
+        "seed": config.seed + 9,
+    }
 
 
 def _after_push(sig: np.ndarray, data, jump_m_s: float, window_s: float = 0.5) -> dict:

@@ -29,7 +29,7 @@ from travdata.io.convert.dataset_features import DepthStorage
 from travdata.io.convert.mapping import load_mapping
 from travdata.io.dataset import LocalDataset
 from travdata.io.logs.open_log import group_logs
-from travdata.label.estimator_file import load_estimator
+from travdata.label.estimator_file import file_sha256, load_estimator, resolve_estimator_path
 from travdata.label.relabel import relabel_dataset
 from travdata.sim.demonstrators import PolicyDemonstrator, make_demonstrator
 from travdata.sim.record import record
@@ -212,8 +212,11 @@ class OfflineData:
         )[0]
 
     def estimator_key(self, name: str) -> dict:
-        # 2: the shipped critic refitted on the slip-sensitive locomotion reward and pool friction 0.05-0.1
-        key: dict[str, Any] = {"stage": "estimator", "version": 2, "name": name, "paper": self.profile.name == "paper"}
+        # 2: the shipped critic refitted on the slip-sensitive locomotion reward and pool friction 0.05-0.1;
+        # 3: ours is identified by the shipped file's checksum, so refitting it is a new stage by itself.
+        key: dict[str, Any] = {"stage": "estimator", "version": 3, "name": name, "paper": self.profile.name == "paper"}
+        if name == "ours":
+            key["sha256"] = file_sha256(resolve_estimator_path("builtin"))
         if name == "sysid":  # only SysID is fitted here; its rollout budget is part of its identity
             key["fit"] = "6x6s" if self.profile.name == "tiny" else "24x8s"
         return key
