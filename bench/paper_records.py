@@ -11,8 +11,8 @@ commit: a record is the output of that code, and mixing it with runs of changed 
 (A static import walk from the benchmark runner, lazy imports included, reaches every module of travdata/, so
 nothing narrower would do; cli/ only builds the run configurations, whose digests are the run ids, and tests,
 bench and docs are free to change.)
-`save` also records a checksum of Stage 2's weights; a session whose rebuilt Stage 2 differs is refused, since its
-runs would learn from another depth planner's demonstrations.
+`save` also records checksums of what the runs read from the stages (Stage 2's weights, the embeddings, the
+relabelled columns); a session whose rebuilt stages differ is refused, since its runs would learn from other data.
 
 Usage: python bench/paper_records.py save OUT | restore OUT
 """
@@ -21,10 +21,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import pickle
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
 
 ROOT = Path(__file__).resolve().parent.parent
 RECORDS = ROOT / "bench" / "paper_runs"
@@ -41,16 +45,31 @@ def code_unchanged_since(commit: str) -> bool:
     return subprocess.run(["git", "diff", "--quiet", commit, "--", *CODE_PATHS], cwd=ROOT).returncode == 0
 
 
-def stage2_checksum(out: Path) -> str | None:
-    """sha256 over the Stage-2 depth planner folders' weight files (None before Stage 2 has run)."""
-    files = sorted(p for d in (out / "stages").glob("depth_planner-*") for p in d.rglob("*.safetensors"))
-    if not files:
-        return None
-    h = hashlib.sha256()
-    for p in files:
-        h.update(p.relative_to(out / "stages").as_posix().encode())
-        h.update(p.read_bytes())
-    return h.hexdigest()
+def stage_checksums(out: Path) -> dict[str, str]:
+    """sha256 of what the runs read from each finished stage folder, by folder name: Stage 2's weights
+    (safetensors), the embeddings' arrays and the relabelled datasets' columns (array bytes, not file bytes, so
+    zip and parquet metadata do not count)."""
+    sums = {}
+    stages = out / "stages"
+    for folder in sorted(stages.glob("depth_planner-*")):
+        h = hashlib.sha256()
+        for f in sorted(folder.rglob("*.safetensors")):
+            h.update(f.relative_to(folder).as_posix().encode() + f.read_bytes())
+        sums[folder.name] = h.hexdigest()
+    for folder in sorted(stages.glob("embeddings-*")):
+        h = hashlib.sha256()
+        with np.load(folder / "embeddings.npz") as arrays:
+            for key in sorted(arrays.files):
+                h.update(key.encode() + np.ascontiguousarray(arrays[key]).tobytes())
+        sums[folder.name] = h.hexdigest()
+    for folder in sorted(stages.glob("relabel-*")):
+        h = hashlib.sha256()
+        for f in sorted((folder / "dataset" / "data").rglob("*.parquet")):
+            table = pq.read_table(f)
+            for name in sorted(table.column_names):
+                h.update(name.encode() + pickle.dumps(table.column(name).to_pylist()))
+        sums[folder.name] = h.hexdigest()
+    return sums
 
 
 def load_manifest() -> dict:
@@ -62,9 +81,12 @@ def save(out: Path) -> None:
     commit = manifest.get("code_commit") or git("rev-parse", "HEAD")
     if not code_unchanged_since(commit):
         sys.exit(f"paper_records: travdata's code changed since the records' commit {commit[:10]}; not saving")
-    checksum = stage2_checksum(out)
-    if manifest.get("stage2_sha256") and checksum and checksum != manifest["stage2_sha256"]:
-        sys.exit(f"paper_records: {out}/stages holds a Stage 2 unlike the records' one; not saving")
+    sums = stage_checksums(out)
+    known = manifest.get("stages", {})
+    differ = sorted(name for name in sums.keys() & known.keys() if sums[name] != known[name])
+    if differ:
+        sys.exit(f"paper_records: {out}/stages holds {', '.join(differ)} unlike the records' (rebuilt differently); "
+                 "not saving")
     (RECORDS / "records").mkdir(parents=True, exist_ok=True)
     saved = []
     for result in sorted((out / "runs").glob("*/result.json")):
@@ -75,7 +97,7 @@ def save(out: Path) -> None:
             tmp.write_text(json.dumps(json.loads(result.read_text()), separators=(",", ":")))
             tmp.replace(target)
             saved.append(result.parent.name)
-    manifest.update(code_commit=commit, stage2_sha256=manifest.get("stage2_sha256") or checksum)
+    manifest.update(code_commit=commit, stages={**sums, **known})
     manifest["runs"] = sorted(p.stem for p in (RECORDS / "records").glob("*.json"))
     MANIFEST.write_text(json.dumps(manifest, indent=1) + "\n")
     print(f"paper_records: {len(saved)} new, {len(manifest['runs'])} in all (code {commit[:10]})")
