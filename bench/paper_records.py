@@ -1,10 +1,10 @@
 """Keep the paper-profile reruns' finished run records in the repository, so a later session resumes them.
 
 A paper-profile study takes longer than one working session, and a session's machine keeps nothing but the
-repository. `save` copies each finished run's result.json from OUT/runs/ to bench/paper_runs/records/ (a few
-hundred kB of per-goal episodes each: the evidence behind the README's paper tables) with the code commit it was
-produced at; `restore` puts them back into a fresh OUT/runs/ so `travdata benchmark methods` reuses them instead
-of training again (run ids are digests of the run's configuration, so only an identical run matches).
+repository. `save` copies each finished run's result.json from OUT/runs/ to bench/paper_runs/records/ (gzipped,
+about 200 kB of per-goal episodes each: the evidence behind the README's paper tables) with the code commit it was
+produced at; `restore` puts them back into a fresh OUT/runs/ so `travdata benchmark methods` reuses them instead of
+training again (run ids are digests of the run's configuration, so only an identical run matches).
 
 Records are restored only while travdata's code (travdata/ and pyproject.toml) is what it was at the records'
 commit: a record is the output of that code, and mixing it with runs of changed code would compare two programs.
@@ -19,10 +19,10 @@ Usage: python bench/paper_records.py save OUT | restore OUT
 
 from __future__ import annotations
 
+import gzip
 import hashlib
 import json
 import pickle
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -90,15 +90,16 @@ def save(out: Path) -> None:
     (RECORDS / "records").mkdir(parents=True, exist_ok=True)
     saved = []
     for result in sorted((out / "runs").glob("*/result.json")):
-        target = RECORDS / "records" / f"{result.parent.name}.json"
+        target = RECORDS / "records" / f"{result.parent.name}.json.gz"
         if not target.exists():
-            # Re-serialised compactly; the document is unchanged.
-            tmp = target.with_suffix(".tmp")
-            tmp.write_text(json.dumps(json.loads(result.read_text()), separators=(",", ":")))
+            # Re-serialised compactly and gzipped (600 kB -> about 200 kB); the document is unchanged.
+            tmp = target.with_name(target.name + ".tmp")
+            text = json.dumps(json.loads(result.read_text()), separators=(",", ":"))
+            tmp.write_bytes(gzip.compress(text.encode(), mtime=0))
             tmp.replace(target)
             saved.append(result.parent.name)
     manifest.update(code_commit=commit, stages={**sums, **known})
-    manifest["runs"] = sorted(p.stem for p in (RECORDS / "records").glob("*.json"))
+    manifest["runs"] = sorted(p.name.removesuffix(".json.gz") for p in (RECORDS / "records").glob("*.json.gz"))
     MANIFEST.write_text(json.dumps(manifest, indent=1) + "\n")
     print(f"paper_records: {len(saved)} new, {len(manifest['runs'])} in all (code {commit[:10]})")
     for name in saved:
@@ -119,7 +120,7 @@ def restore(out: Path) -> None:
         target = out / "runs" / name / "result.json"
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(RECORDS / "records" / f"{name}.json", target)
+            target.write_bytes(gzip.decompress((RECORDS / "records" / f"{name}.json.gz").read_bytes()))
             restored += 1
     print(f"paper_records: {restored} run records restored into {out}/runs (code {commit[:10]})")
 
