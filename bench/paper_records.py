@@ -72,6 +72,16 @@ def stage_checksums(out: Path) -> dict[str, str]:
     return sums
 
 
+def cpu_model() -> str:
+    """This machine's CPU model (/proc/cpuinfo): torch's float32 kernels differ between CPU families (AVX2 or
+    AVX-512), so stages rebuilt on another CPU need not match the records' checksums."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return "unknown"
+    return next((line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")), "unknown")
+
+
 def load_manifest() -> dict:
     return json.loads(MANIFEST.read_text()) if MANIFEST.exists() else {}
 
@@ -85,8 +95,10 @@ def save(out: Path) -> None:
     known = manifest.get("stages", {})
     differ = sorted(name for name in sums.keys() & known.keys() if sums[name] != known[name])
     if differ:
-        sys.exit(f"paper_records: {out}/stages holds {', '.join(differ)} unlike the records' (rebuilt differently); "
-                 "not saving")
+        sys.exit(
+            f"paper_records: {out}/stages holds {', '.join(differ)} unlike the records' (rebuilt differently; records "
+            f"made on {manifest.get('cpu', 'unknown')}, this is {cpu_model()}); not saving"
+        )
     (RECORDS / "records").mkdir(parents=True, exist_ok=True)
     saved = []
     for result in sorted((out / "runs").glob("*/result.json")):
@@ -98,7 +110,7 @@ def save(out: Path) -> None:
             tmp.write_bytes(gzip.compress(text.encode(), mtime=0))
             tmp.replace(target)
             saved.append(result.parent.name)
-    manifest.update(code_commit=commit, stages={**sums, **known})
+    manifest.update(code_commit=commit, stages={**sums, **known}, cpu=manifest.get("cpu") or cpu_model())
     manifest["runs"] = sorted(p.name.removesuffix(".json.gz") for p in (RECORDS / "records").glob("*.json.gz"))
     MANIFEST.write_text(json.dumps(manifest, indent=1) + "\n")
     print(f"paper_records: {len(saved)} new, {len(manifest['runs'])} in all (code {commit[:10]})")
