@@ -14,7 +14,12 @@ bench and docs are free to change.)
 `save` also records checksums of what the runs read from the stages (Stage 2's weights, the embeddings, the
 relabelled columns); a session whose rebuilt stages differ is refused, since its runs would learn from other data.
 
-Usage: python bench/paper_records.py save OUT | restore OUT
+Once the repository's travdata moves on, a rerun clone pins its code to the records' commit with `pin` (it checks
+out travdata/ and pyproject.toml as they were there: the reruns go on measuring that one program, and the README
+says which commit its paper tables come from). `restore` refuses, with that hint, while the code differs, so a
+rerun never silently starts again under other code.
+
+Usage: python bench/paper_records.py save OUT | restore OUT | pin
 """
 
 from __future__ import annotations
@@ -127,8 +132,12 @@ def restore(out: Path) -> None:
         return
     commit = manifest["code_commit"]
     if not code_unchanged_since(commit):
-        print(f"paper_records: code changed since the records' commit {commit[:10]}; records not restored")
-        return
+        sys.exit(
+            f"paper_records: travdata's code differs from the records' commit {commit[:10]}; records not restored. "
+            "In a clone kept for the reruns run `python bench/paper_records.py pin` (checks out "
+            f"{', '.join(CODE_PATHS)} at that commit), or move bench/paper_runs/records aside to start the reruns "
+            "over under this code"
+        )
     restored = 0
     for name in manifest["runs"]:
         target = out / "runs" / name / "result.json"
@@ -139,7 +148,29 @@ def restore(out: Path) -> None:
     print(f"paper_records: {restored} run records restored into {out}/runs (code {commit[:10]})")
 
 
+def pin() -> None:
+    """Check out travdata's code (CODE_PATHS) at the records' commit in this work tree; refuses over uncommitted
+    changes to those paths, which the checkout would overwrite."""
+    commit = load_manifest().get("code_commit")
+    if not commit:
+        sys.exit("paper_records: no records, nothing to pin to")
+    dirty = git("status", "--porcelain", "--untracked-files=all", "--", *CODE_PATHS)
+    if dirty:
+        sys.exit(f"paper_records: uncommitted or untracked files under {', '.join(CODE_PATHS)}; not pinning:\n{dirty}")
+    git("checkout", commit, "--", *CODE_PATHS)
+    # Modules added after the commit would still be importable: the pinned tree must be the commit's exactly.
+    # They are committed at HEAD, so removing them from the work tree loses nothing.
+    for name in git("diff", "--name-only", "--diff-filter=A", commit, "HEAD", "--", *CODE_PATHS).split():
+        git("rm", "-q", "--", name)
+    if not code_unchanged_since(commit):
+        sys.exit(f"paper_records: {', '.join(CODE_PATHS)} still differ from {commit[:10]} after the checkout")
+    print(f"paper_records: {', '.join(CODE_PATHS)} pinned to {commit[:10]} (git status shows them modified)")
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 3 or sys.argv[1] not in ("save", "restore"):
+    if len(sys.argv) == 2 and sys.argv[1] == "pin":
+        pin()
+    elif len(sys.argv) == 3 and sys.argv[1] in ("save", "restore"):
+        {"save": save, "restore": restore}[sys.argv[1]](Path(sys.argv[2]))
+    else:
         sys.exit(__doc__.strip().splitlines()[-1])
-    {"save": save, "restore": restore}[sys.argv[1]](Path(sys.argv[2]))

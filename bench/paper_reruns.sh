@@ -5,7 +5,8 @@
 # OUT/<study>/ (each call of `benchmark methods` rewrites OUT/results.json for the study it ran).
 # Across sessions: the finished runs' records in bench/paper_runs/ are restored into OUT first and the new ones
 # saved there after each study (bench/paper_records.py; run its `save` by hand before stopping mid-study, then
-# commit bench/paper_runs/).
+# commit bench/paper_runs/). Where travdata/ has changed since the records' commit, pin the clone first:
+# `python bench/paper_records.py pin` (restore refuses until then).
 #
 # Usage: bash bench/paper_reruns.sh OUT [STUDY ...]      (default studies: methods estimator inputs data)
 # Seeds: methods and estimator 5, inputs and data 3 (issue 14 item 8). The seed-level test is the t-test:

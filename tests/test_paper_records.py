@@ -54,14 +54,14 @@ def test_a_saved_record_restores_to_the_same_document(records, tmp_path):
     assert not (tmp_path / "fresh" / "runs" / "unfinished-run").exists()
 
 
-def test_records_of_other_code_are_neither_restored_nor_added_to(records, tmp_path, capsys):
+def test_records_of_other_code_are_neither_restored_nor_added_to(records, tmp_path):
     module, root = records
     _out_with_run(tmp_path / "out", "run-a", {"a": 1})
     module.save(tmp_path / "out")
     (root / "travdata" / "code.py").write_text("X = 2\n")  # the benchmark's code changes (uncommitted too)
 
-    module.restore(tmp_path / "fresh")
-    assert "not restored" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="not restored"):
+        module.restore(tmp_path / "fresh")
     assert not (tmp_path / "fresh" / "runs").exists()
     _out_with_run(tmp_path / "out2", "run-b", {"b": 1})
     with pytest.raises(SystemExit, match="code changed"):
@@ -84,3 +84,29 @@ def test_a_save_beside_differently_rebuilt_stages_is_refused(records, tmp_path):
     with pytest.raises(SystemExit, match="embeddings-0123"):
         module.save(out)
     assert json.loads(module.MANIFEST.read_text())["runs"] == ["run-a"]
+
+
+def test_restore_refuses_other_code_and_pin_brings_back_the_records_code(records, tmp_path):
+    module, root = records
+    _out_with_run(tmp_path / "out", "run-a", {"a": 1})
+    module.save(tmp_path / "out")
+    git = ["git", "-C", str(root), "-c", "user.name=t", "-c", "user.email=t@t"]
+    # The repository moves on: a module changes and one is added, both committed.
+    (root / "travdata" / "code.py").write_text("X = 2\n")
+    (root / "travdata" / "new.py").write_text("Y = 1\n")
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-qm", "later code"], check=True)
+
+    with pytest.raises(SystemExit, match=r"paper_records\.py pin"):
+        module.restore(tmp_path / "fresh")
+    assert not (tmp_path / "fresh" / "runs").exists()
+
+    (root / "travdata" / "scratch.py").write_text("")  # an untracked file would survive the checkout: refused
+    with pytest.raises(SystemExit, match="untracked"):
+        module.pin()
+    (root / "travdata" / "scratch.py").unlink()
+    module.pin()
+    assert (root / "travdata" / "code.py").read_text() == "X = 1\n"
+    assert not (root / "travdata" / "new.py").exists()
+    module.restore(tmp_path / "fresh")
+    assert json.loads((tmp_path / "fresh" / "runs" / "run-a" / "result.json").read_text()) == {"a": 1}
