@@ -86,10 +86,12 @@ def inspect_logs(
     logs: list[Path] = typer.Argument(..., help="Log files or folders (.bag, .mcap, .db3, rosbag2 folder, folder of split bags)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object per log (a JSON list) instead of tables."),
 ) -> None:
-    """Print each topic's message type, count, rate, size, serialisation, image encoding, first and last time.
+    """Print each topic's message type, count, rate, size, serialisation, image encoding and size, first and last
+    time, and each CameraInfo topic's calibration (size, distortion model, fx fy cx cy, frame).
 
     Topics travdata cannot decode (protobuf or json channels, a missing or empty message definition) are marked;
-    `convert logs` skips them unless the mapping names them.
+    `convert logs` skips them unless the mapping names them. A camera's CameraInfo topic is what a mapping's
+    `info` names: its intrinsics are then stored in the dataset beside the camera's feature.
     """
     # lazy: the log readers (rosbags, ~0.1 s) load only when this command runs, so `travdata --help` stays fast
     from travdata.io.logs.log_inventory import inventory
@@ -115,15 +117,28 @@ def inspect_logs(
             table.add_row(
                 t.topic, t.msgtype, str(t.count), f"{t.rate_hz:.1f}" if t.rate_hz else "-",
                 "-" if t.total_bytes is None else f"{t.total_bytes / 1e6:.2f}", t.serialization or "-",
-                t.image_encoding or "-", _since(t.first_ns, start_ns), _since(t.last_ns, start_ns),
+                _image_column(t.image_encoding, t.image_size), _since(t.first_ns, start_ns),
+                _since(t.last_ns, start_ns),
             )
         console.print(table)
         if start_ns is not None:
             console.print(f"  starts {format_time_ns(start_ns)} (first/last count from here; wire: how the log "
                           "serialises the topic; image: pixel encoding or compression of the first message)")
         for t in inv.topics:
+            if t.calibration is not None:
+                c = t.calibration
+                console.print(f"  camera calibration {t.topic}: {c.width}x{c.height} {c.distortion_model}, fx {c.fx:.2f} "
+                              f"fy {c.fy:.2f} cx {c.cx:.2f} cy {c.cy:.2f}, frame {c.frame_id or '-'}")
+        for t in inv.topics:
             if t.unreadable:
                 console.print(f"  not decodable, skipped unless mapped: {t.topic} ({t.unreadable})")
+
+
+def _image_column(encoding: str | None, size: tuple[int, int] | None) -> str:
+    """The image column: encoding or compression, and the size when the log's raw images carry it."""
+    if encoding is None:
+        return "-"
+    return encoding if size is None else f"{encoding} {size[0]}x{size[1]}"
 
 
 @app.command("logs")

@@ -293,3 +293,45 @@ def test_a_camera_may_take_a_role_feature_name_when_that_role_is_disabled(tmp_pa
     sources = load_mapping(path=path).image_sources()
     assert {s.feature for s in sources.values()} == {F.RGB, F.DEPTH}
     assert sources["cameras.rgb"].kind == "rgb"
+
+
+# --- convert inspect lists the cameras' calibrations ----------------------------------------------------------
+
+
+def test_inspect_gives_each_camera_info_topics_intrinsics_and_each_raw_image_topics_size(tmp_path: Path) -> None:
+    from travdata.cli.app import app
+    from typer.testing import CliRunner
+
+    from travdata.io.logs.log_inventory import inventory
+    from travdata.io.logs.open_log import group_logs
+
+    path = _write_extra(tmp_path / "extra.mcap", kind="rgb")
+    (inv,) = [inventory(g) for g in group_logs([path])]
+    topics = {t.topic: t for t in inv.topics}
+    calibration = topics[FRONT_INFO].calibration
+    assert calibration is not None and (calibration.width, calibration.height) == (SPEC.width, SPEC.height)
+    assert (calibration.fx, calibration.fy, calibration.cx, calibration.cy) == (K[0], K[4], K[2], K[5])
+    assert calibration.distortion_model == "plumb_bob" and calibration.frame_id == "front_optical"
+    assert topics[FRONT].image_size == (SPEC.width, SPEC.height) and topics[FRONT].calibration is None
+    assert topics[FRONT_INFO].image_size is None and topics[FRONT_INFO].image_encoding is None
+
+    runner = CliRunner()
+    shown = runner.invoke(app, ["convert", "inspect", str(path)], env={"COLUMNS": "200"})
+    assert shown.exit_code == 0, shown.output
+    assert f"camera calibration {FRONT_INFO}: 32x16 plumb_bob, fx 20.00 fy 21.00 cx 15.50 cy 7.50" in shown.output
+    assert "rgb8 32x16" in shown.output
+    as_json = runner.invoke(app, ["convert", "inspect", "--json", str(path)])
+    (record,) = json.loads(as_json.output)
+    by_topic = {t["topic"]: t for t in record["topics"]}
+    assert by_topic[FRONT]["image_size"] == [SPEC.width, SPEC.height]
+    assert by_topic[FRONT_INFO]["calibration"]["fx"] == K[0]
+
+
+def test_inventory_reads_ros1_spelled_calibrations_and_passes_over_a_broken_k() -> None:
+    from travdata.io.logs.log_inventory import _calibration
+
+    k = [500.0, 0.0, 320.0, 0.0, 501.0, 240.0, 0.0, 0.0, 1.0]
+    ros1 = _calibration(_info_message(True, k))
+    assert ros1 is not None and (ros1.fx, ros1.fy, ros1.cx, ros1.cy) == (500.0, 501.0, 320.0, 240.0)
+    assert _calibration(_info_message(False, k)) == ros1
+    assert _calibration(_info_message(True, k[:6])) is None

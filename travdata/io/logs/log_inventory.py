@@ -1,7 +1,9 @@
-"""What a log holds, for `travdata convert inspect`: topics with counts, rates, sizes, encodings, image formats.
+"""What a log holds, for `travdata convert inspect`: topics with counts, rates, sizes, encodings, image formats
+and the cameras' calibrations.
 
 Reading the inventory costs one pass over the log's index (times and sizes) plus the first message of each image
-topic (to report its pixel encoding or compression); nothing else is decoded.
+topic (its pixel encoding or compression and, for raw images, its size) and of each CameraInfo topic (the
+intrinsics a mapping's `info` would store); nothing else is decoded.
 """
 
 from __future__ import annotations
@@ -14,6 +16,23 @@ from travdata.io.logs.open_log import LogFiles, open_log
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 """Message types whose first message is read for its pixel encoding (Image) or format (CompressedImage)."""
+CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
+"""The calibration topic type whose first message is read for the camera's intrinsics."""
+
+
+@dataclass(frozen=True)
+class CameraCalibration:
+    """A CameraInfo topic's first message, as far as choosing and checking a mapping's camera needs it."""
+
+    frame_id: str
+    width: int
+    height: int
+    distortion_model: str
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    """Focal lengths and principal point in pixels (K's diagonal and last column)."""
 
 
 @dataclass(frozen=True)
@@ -34,6 +53,11 @@ class TopicInventory:
     image_encoding: str | None
     """Image topics: the first message's `encoding` (rgb8, 16UC1, ...) or `format` (jpeg, '16UC1; compressedDepth
     png', ...); None for other topics."""
+    image_size: tuple[int, int] | None
+    """Raw Image topics: the first message's (width, height) in pixels; None otherwise (a compressed image's size
+    is known only after decoding it)."""
+    calibration: CameraCalibration | None
+    """CameraInfo topics: the first message's calibration; None for other topics or when it does not parse."""
     unreadable: str | None
     """Why travdata cannot decode this topic (it is then skipped unless mapped), None when it can."""
 
@@ -51,17 +75,46 @@ class LogInventory:
         """A JSON-ready dict (what `convert inspect --json` prints, one per log)."""
         record = asdict(self)
         record["files"] = list(self.files)
-        record["topics"] = [asdict(t) for t in self.topics]
+        record["topics"] = [{**asdict(t), "image_size": None if t.image_size is None else list(t.image_size)}
+                            for t in self.topics]
         return record
 
 
-def _image_encoding(reader: LogReader, topic: str) -> str | None:
-    """The first message's pixel encoding or compression format; None if the topic has no message."""
+def _first_message(reader: LogReader, topic: str) -> Any | None:
+    """The topic's first message, decoded; None if the topic has none."""
     for message in reader.messages([topic]):
-        decoded = message.decode()
-        value = getattr(decoded, "encoding", None) or getattr(decoded, "format", None)
-        return str(value) if value is not None else None
+        return message.decode()
     return None
+
+
+def _image_encoding(msg: Any) -> str | None:
+    """An image message's pixel encoding (Image) or compression format (CompressedImage)."""
+    value = getattr(msg, "encoding", None) or getattr(msg, "format", None)
+    return str(value) if value is not None else None
+
+
+def _image_size(msg: Any) -> tuple[int, int] | None:
+    """A raw Image's (width, height); None for a CompressedImage, which carries no size."""
+    width, height = getattr(msg, "width", None), getattr(msg, "height", None)
+    return None if width is None or height is None else (int(width), int(height))
+
+
+def _calibration(msg: Any) -> CameraCalibration | None:
+    """The calibration of a CameraInfo message (ROS1 `K` or ROS2 `k`); None when K is not 9 numbers, since an
+    inventory reports a broken calibration by its absence and `convert logs` names what is wrong with it."""
+    k = getattr(msg, "K", None)
+    if k is None:
+        k = getattr(msg, "k", None)
+    try:
+        values = [float(v) for v in k]
+    except (TypeError, ValueError):
+        return None
+    if len(values) != 9:
+        return None
+    return CameraCalibration(
+        frame_id=str(msg.header.frame_id), width=int(msg.width), height=int(msg.height),
+        distortion_model=str(msg.distortion_model), fx=values[0], fy=values[4], cx=values[2], cy=values[5],
+    )
 
 
 def inventory(log: LogFiles) -> LogInventory:
@@ -71,16 +124,23 @@ def inventory(log: LogFiles) -> LogInventory:
         unreadable = reader.unreadable_topics()
         rows = []
         for info in topics.values():
-            encoding = None
-            if info.msgtype in IMAGE_TYPES and info.name not in unreadable and info.count:
-                encoding = _image_encoding(reader, info.name)
+            encoding = size = calibration = None
+            readable = info.name not in unreadable and info.count
+            if readable and info.msgtype in IMAGE_TYPES:
+                first = _first_message(reader, info.name)
+                if first is not None:
+                    encoding, size = _image_encoding(first), _image_size(first)
+            elif readable and info.msgtype == CAMERA_INFO_TYPE:
+                first = _first_message(reader, info.name)
+                calibration = None if first is None else _calibration(first)
             rows.append(TopicInventory(
                 topic=info.name, msgtype=info.msgtype, count=info.count, rate_hz=info.rate_hz,
                 first_ns=info.first_ns, last_ns=info.last_ns, total_bytes=info.total_bytes,
-                serialization=info.encoding, image_encoding=encoding, unreadable=unreadable.get(info.name),
+                serialization=info.encoding, image_encoding=encoding, image_size=size, calibration=calibration,
+                unreadable=unreadable.get(info.name),
             ))
         return LogInventory(log=log.name, files=tuple(str(f) for f in log.files), format_name=reader.format_name,
                             topics=tuple(rows))
 
 
-__all__ = ["IMAGE_TYPES", "LogInventory", "TopicInventory", "inventory"]
+__all__ = ["CAMERA_INFO_TYPE", "IMAGE_TYPES", "CameraCalibration", "LogInventory", "TopicInventory", "inventory"]
