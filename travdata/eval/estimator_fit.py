@@ -438,7 +438,8 @@ def _calibrate_v_flat(v_flat, v_terrain, bound: CriticInputSpec, config: Estimat
     positive everywhere, about 0.9 on firm ground where the paper's estimator reads near zero. One constant,
     measured on flat-ground rollouts with the same changing commands as the terrain ones, puts flat ground at
     zero; T still rises by the same amount from flat ground to a pool. The R^2 in the report are of the fits
-    before this shift (V_flat's against the returns)."""
+    before this shift (V_flat's against the returns). Returned for the fit report: the offset (which is T_value's
+    flat-ground mean before the shift), T_value's flat-ground mean after it (about 0), the steps and the seed."""
     flat = _rollouts(rollout_cfg, (config.flat_friction,), seed=config.seed + 9)
     settled = flat.time_s >= config.settle_s
     obs = critic_obs(bound, flat)[settled]
@@ -449,7 +450,6 @@ def _calibrate_v_flat(v_flat, v_terrain, bound: CriticInputSpec, config: Estimat
     after = plain_forward(v_flat, flat.command[settled]) - plain_forward(v_terrain, obs)
     return {
         "offset": offset,
-        "t_value_flat_before": offset,
         "t_value_flat_after": float(after.mean()),
         "steps": int(settled.sum()),
         "seed": config.seed + 9,
