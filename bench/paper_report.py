@@ -65,7 +65,8 @@ def header(studies: dict[str, dict], seconds: dict[str, float]) -> str:
         "OUT`. The figures those reports link are written into OUT and not kept in the repository.",
         "",
         f"- travdata's code: commit {manifest['code_commit'][:10]} (the runs' records and the stage checksums are in",
-        "  `bench/paper_runs/`; later commits that leave `travdata/` unchanged give the same runs).",
+        "  `bench/paper_runs/`). The commit each report names is the rerun clone's HEAD, whose `travdata/` and",
+        "  `pyproject.toml` were those of this commit (`bench/paper_records.py` refuses to restore or save otherwise).",
         f"- Machine: {manifest.get('cpu', 'unknown')}, {machine['cpus']} CPUs, "
         f"{machine['memory_bytes'] / 2**30:.0f} GiB, no GPU; {machine['platform']}.",
         f"- Versions: {', '.join(f'{k} {v}' for k, v in first['versions'].items())}.",
