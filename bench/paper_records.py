@@ -27,6 +27,7 @@ from __future__ import annotations
 import gzip
 import hashlib
 import json
+import os
 import pickle
 import subprocess
 import sys
@@ -112,14 +113,17 @@ def save(out: Path) -> None:
         target = RECORDS / "records" / f"{result.parent.name}.json.gz"
         if not target.exists():
             # Re-serialised compactly and gzipped (600 kB -> about 200 kB); the document is unchanged.
-            tmp = target.with_name(target.name + ".tmp")
+            tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
             text = json.dumps(json.loads(result.read_text()), separators=(",", ":"))
             tmp.write_bytes(gzip.compress(text.encode(), mtime=0))
             tmp.replace(target)
             saved.append(result.parent.name)
     manifest.update(code_commit=commit, stages={**sums, **known}, cpu=manifest.get("cpu") or cpu_model())
     manifest["runs"] = sorted(p.name.removesuffix(".json.gz") for p in (RECORDS / "records").glob("*.json.gz"))
-    MANIFEST.write_text(json.dumps(manifest, indent=1) + "\n")
+    # Written aside, then renamed: the reruns' periodic save and a save by hand may overlap.
+    tmp = MANIFEST.with_name(f"{MANIFEST.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(manifest, indent=1) + "\n")
+    tmp.replace(MANIFEST)
     print(f"paper_records: {len(saved)} new, {len(manifest['runs'])} in all (code {commit[:10]})")
     for name in saved:
         print(f"  + {name}")

@@ -4,9 +4,10 @@
 # stages and chunks are reused. After each study its results.json / report.md / PNGs are copied to
 # OUT/<study>/ (each call of `benchmark methods` rewrites OUT/results.json for the study it ran).
 # Across sessions: the finished runs' records in bench/paper_runs/ are restored into OUT first and the new ones
-# saved there after each study (bench/paper_records.py; run its `save` by hand before stopping mid-study, then
-# commit bench/paper_runs/). Where travdata/ has changed since the records' commit, pin the clone first:
-# `python bench/paper_records.py pin` (restore refuses until then).
+# saved there every 5 minutes and after each study (bench/paper_records.py; before stopping mid-study run its
+# `save` once more by hand, then copy bench/paper_runs/ into the repository and commit it). Where travdata/ has
+# changed since the records' commit, pin the clone first: `python bench/paper_records.py pin` (restore refuses
+# until then).
 #
 # Usage: bash bench/paper_reruns.sh OUT [STUDY ...]      (default studies: methods estimator inputs data)
 # Seeds: methods and estimator 5, inputs and data 3 (issue 14 item 8). The seed-level test is the t-test:
@@ -20,6 +21,11 @@ studies=("$@")
 declare -A seeds=([methods]=5 [estimator]=5 [inputs]=3 [data]=3)
 mkdir -p "$out"
 .venv/bin/python bench/paper_records.py restore "$out"
+# Save finished runs every 5 minutes too, not only after each study: a session that ends mid-study then loses at
+# most the runs in flight, and its last step is only to copy bench/paper_runs/ into the repository and commit.
+( while sleep 300; do .venv/bin/python bench/paper_records.py save "$out" > /dev/null || true; done ) &
+saver=$!
+trap 'kill $saver 2> /dev/null' EXIT
 for study in "${studies[@]}"; do
     echo "== $(date -u +%FT%TZ) study $study, ${seeds[$study]} seeds, commit $(git rev-parse --short HEAD), load $(cut -d' ' -f1-3 /proc/loadavg)"
     start=$(date +%s)
