@@ -7,21 +7,17 @@ import itertools
 import numpy as np
 import pytest
 
-from travdata.sim.scene import (
+from travdata.sim.routes import (
     DETOUR_MAX_RATIO,
     DETOUR_MIN_LENGTH_M,
     DETOUR_MIN_POOL_M,
     DETOUR_SHARE,
-    GOAL_SEEDS,
-    PRESETS,
     ROUTE_CLEARANCE_M,
-    Obstacle,
-    Pool,
-    SceneSpec,
     check_route,
-    generate_scene,
     scene_routes,
 )
+from travdata.sim.scene import GOAL_SEEDS, PRESETS, generate_scene
+from travdata.sim.scene_spec import Obstacle, Pool, SceneSpec
 
 TEST_SCENES = ("sparse", "dense", "unseen")
 

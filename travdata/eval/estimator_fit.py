@@ -46,7 +46,7 @@ from travdata.sim import robot as R
 from travdata.sim.critic import CriticFitConfig, builtin_critic_path, critic_recipe, fit_critic
 from travdata.sim.critic_input import RobotState, default_spec
 from travdata.sim.rollout import RolloutConfig, collect_locomotion_rollouts
-from travdata.sim.scene import POOL_FRICTION_RANGE
+from travdata.sim.scene_spec import POOL_FRICTION_RANGE
 
 CONTROL_HZ = 50.0
 """Rate of the rollouts' steps (the controller's)."""

@@ -28,7 +28,7 @@ import numpy as np
 
 from travdata.errors import ConfigError
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW
-from travdata.sim.scene import SceneSpec
+from travdata.sim.scene_spec import SceneSpec
 from travdata.sim.world import World
 
 

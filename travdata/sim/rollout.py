@@ -22,7 +22,7 @@ from travdata.sim import robot as R
 from travdata.sim.controller import COMMAND_HIGH, COMMAND_LOW, TrotConfig, TrotController
 from travdata.sim.critic_input import RobotState, default_spec, stack_features
 from travdata.sim.locomotion_reward import TERMS, LocomotionRewardConfig, reward_terms, total_reward
-from travdata.sim.scene import POOL_FRICTION_RANGE
+from travdata.sim.scene_spec import POOL_FRICTION_RANGE
 
 FALL_HEIGHT_M = 0.16
 """An episode terminates when the trunk drops below this height..."""

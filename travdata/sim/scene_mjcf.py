@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from travdata.sim.scene import (
+from travdata.sim.scene_spec import (
     GRASS_RGBA,
     OBSTACLE_RGBA,
     POOL_PRIORITY,

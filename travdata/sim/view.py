@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from travdata.errors import ConfigError, CorruptLogError, MissingTopicError
-from travdata.sim.scene import GOAL_RADIUS_M, GRASS_RGBA, OBSTACLE_RGBA, POOL_RGBA, SceneSpec
+from travdata.sim.scene_spec import GOAL_RADIUS_M, GRASS_RGBA, OBSTACLE_RGBA, POOL_RGBA, SceneSpec
 
 
 def trajectory_from_log(path: Path, topic: str = "/odom") -> np.ndarray:

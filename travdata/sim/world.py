@@ -18,8 +18,8 @@ import numpy as np
 
 from travdata.errors import ConfigError
 from travdata.sim.camera import DEFAULT_CAMERA, CameraConfig, RGBDCamera, RGBDFrame
-from travdata.sim.scene import SceneSpec
 from travdata.sim.scene_mjcf import scene_mjcf_parts
+from travdata.sim.scene_spec import SceneSpec
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
