@@ -57,12 +57,16 @@ SOURCE, ESTIMATOR = "mixed", "ours"
 """The data cell built (the paper's choice; the other arms are the same code on other inputs)."""
 RUN_METHODS = ("rlpd", "bc")
 """Stage-4 runs built: one of the online loop (RLPD), one of the offline loop (BC)."""
+BASELINE_ESTIMATORS = ("tracking", "sysid")
+"""The estimator study's baselines: their estimator stage (SysID is fitted there) and the relabelling with them
+are fingerprinted too, so a change to either is caught like one to ours."""
 STAGES = (
     "depth_planner",
     "logs",
     "dataset",
     "estimator",
     "relabel",
+    *(f"{stage}/{name}" for name in BASELINE_ESTIMATORS for stage in ("estimator", "relabel")),
     "rgb_encoder",
     "embeddings",
     *(f"run/{m}" for m in RUN_METHODS),
@@ -295,6 +299,14 @@ def _keys(data: OfflineData, profile: BenchmarkProfile, seed: int) -> dict[str, 
         "dataset": (data.dataset_key(SOURCE), where(OfflineData.dataset_key)),
         "estimator": (data.estimator_key(ESTIMATOR), where(OfflineData.estimator_key)),
         "relabel": (data.relabelled_key(SOURCE, ESTIMATOR), where(OfflineData.relabelled_key)),
+        **{
+            f"{stage}/{name}": key
+            for name in BASELINE_ESTIMATORS
+            for stage, key in (
+                ("estimator", (data.estimator_key(name), where(OfflineData.estimator_key))),
+                ("relabel", (data.relabelled_key(SOURCE, name), where(OfflineData.relabelled_key))),
+            )
+        },
         "rgb_encoder": (data.colour_key(), where(OfflineData.colour_key)),
         "embeddings": (data.embeddings_key(SOURCE, ESTIMATOR), where(OfflineData.embeddings_key)),
     }
@@ -348,6 +360,14 @@ def build_fingerprints(
             **dataset_fingerprint(relabelled / DATASET, with_frames=False),
             "summary": _numbers_only(relabel_marker["extra"]["summary"]),
         }
+        for name in BASELINE_ESTIMATORS:
+            fp[f"estimator/{name}"] = weight_stats(data.estimator(name))
+            baseline = data.relabelled(SOURCE, name)
+            marker = store.info("relabel", data.relabelled_key(SOURCE, name))
+            fp[f"relabel/{name}"] = {
+                **dataset_fingerprint(baseline / DATASET, with_frames=False),
+                "summary": _numbers_only(marker["extra"]["summary"]),
+            }
         rgb = data.colour_encoder()
         rgb_marker = store.info("rgb_encoder", data.colour_key())
         fp["rgb_encoder"] = {
