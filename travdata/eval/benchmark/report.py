@@ -359,7 +359,8 @@ def plot_trajectories(doc: dict[str, Any], study: str, scene: str, out: Path) ->
     import matplotlib.pyplot as plt
     from matplotlib import patches
 
-    from travdata.sim.scene import GOAL_RADIUS_M, GRASS_RGBA, OBSTACLE_RGBA, POOL_RGBA, generate_scene
+    from travdata.sim.scene import generate_scene
+    from travdata.sim.scene_spec import GOAL_RADIUS_M, GRASS_RGBA, OBSTACLE_RGBA, POOL_RGBA
 
     spec = generate_scene(scene)
     half = spec.arena_half_m
