@@ -3,23 +3,19 @@ exact and refuses records of other code or other stages."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-SCRIPT = Path(__file__).resolve().parent.parent / "bench" / "paper_records.py"
+from helpers.bench_script import load_bench_script
 
 
 @pytest.fixture
 def records(tmp_path, monkeypatch):
     """The module with its repository root at a fresh git repo holding a travdata/ file and one commit."""
-    spec = importlib.util.spec_from_file_location("paper_records", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_bench_script("paper_records")
     root = tmp_path / "repo"
     (root / "travdata").mkdir(parents=True)
     (root / "travdata" / "code.py").write_text("X = 1\n")

@@ -4,20 +4,16 @@ links, and says which code and machine produced it; the summary lists every clai
 from __future__ import annotations
 
 import gzip
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
-
-SCRIPT = Path(__file__).resolve().parent.parent / "bench" / "paper_report.py"
+from helpers.bench_script import load_bench_script
 
 
 @pytest.fixture
 def report(tmp_path, monkeypatch):
-    spec = importlib.util.spec_from_file_location("paper_report", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_bench_script("paper_report")
     records = tmp_path / "paper_runs"
     (records / "records").mkdir(parents=True)
     (records / "manifest.json").write_text(json.dumps({"code_commit": "0123456789abcdef", "cpu": "Test CPU"}))
