@@ -1,13 +1,14 @@
 """Assemble bench/benchmark_paper.md from the paper-profile reruns and print the README's claim summary.
 
-`bash bench/paper_reruns.sh OUT` leaves each finished study's report in OUT/<study>/ (report.md, results.json).
-This script writes one markdown file: a header that says what produced the numbers (the records' code commit,
-the machine, seeds per study, the runs' own training-and-scoring time from their records, since a study's
-`wall_s` covers only its last, resumed call), then each finished study's report as the benchmark wrote it
-(figures are not kept in the repository; their links are replaced by a note). With `--summary` it prints a
-markdown table of every claim's verdict for the README instead.
+`bash bench/paper_reruns.sh OUT` saves each finished study's report (report.md, and results.json less the runs'
+episodes) into the record set of the environment it ran in (bench/paper_runs/<set>/studies/<study>/, see
+bench/paper_records.py). This script writes one markdown file: a header that says what produced the numbers (the
+records' code commit, each study's set with its CPU and package versions, seeds, the runs' own training-and-scoring
+time from their records, since a study's `wall_s` covers only its last, resumed call), then each study's report as
+the benchmark wrote it (figures are not kept in the repository; their links are replaced by a note). With
+`--summary` it prints a markdown table of every claim's verdict for the README instead.
 
-Usage: python bench/paper_report.py OUT [--out bench/benchmark_paper.md] [--summary]
+Usage: python bench/paper_report.py [--out bench/benchmark_paper.md] [--summary]
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import argparse
 import gzip
 import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,20 +26,37 @@ STUDIES = ("methods", "estimator", "inputs", "data")
 IMAGE = re.compile(r"^!\[[^\]]*\]\([^)]*\.png\)\s*$")
 
 
-def finished_studies(out: Path) -> dict[str, dict]:
-    """Study name -> its results.json, for the studies whose report OUT/<study>/ holds."""
-    found = {}
-    for study in STUDIES:
-        results = out / study / "results.json"
-        if results.exists() and (out / study / "report.md").exists():
-            found[study] = json.loads(results.read_text())
-    return found
+@dataclass(frozen=True)
+class SavedStudy:
+    """One study's saved report, with the record set (environment) its runs come from."""
+
+    name: str
+    set_folder: Path
+    manifest: dict
+    results: dict
+    report: str
 
 
-def run_seconds() -> dict[str, float]:
-    """Run id -> the seconds its record says it took (training, its budget-fraction scoring, checkpoints)."""
+def saved_studies() -> dict[str, SavedStudy]:
+    """Study name -> its saved report; where sets hold the same study, the one with the most runs."""
+    found: dict[str, SavedStudy] = {}
+    for manifest_path in sorted(RECORDS.glob("*/manifest.json")):
+        folder = manifest_path.parent
+        for study in STUDIES:
+            results, report = folder / "studies" / study / "results.json.gz", folder / "studies" / study / "report.md"
+            if not (results.exists() and report.exists()):
+                continue
+            saved = SavedStudy(study, folder, json.loads(manifest_path.read_text()),
+                               json.loads(gzip.decompress(results.read_bytes())), report.read_text())
+            if study not in found or len(saved.results["runs"]) > len(found[study].results["runs"]):
+                found[study] = saved
+    return {s: found[s] for s in STUDIES if s in found}
+
+
+def run_seconds(set_folder: Path) -> dict[str, float]:
+    """Run id -> the seconds its record in this set says it took (training, budget-fraction scoring, checkpoints)."""
     seconds = {}
-    for record in sorted((RECORDS / "records").glob("*.json.gz")):
+    for record in sorted((set_folder / "records").glob("*.json.gz")):
         doc = json.loads(gzip.decompress(record.read_bytes()))
         seconds[doc["run_id"]] = float(doc["seconds"])
     return seconds
@@ -52,43 +71,56 @@ def _minutes_by_method(results: dict, seconds: dict[str, float]) -> str:
     return ", ".join(f"{m} {min(v):.0f}-{max(v):.0f} min ({len(v)} runs)" for m, v in by_method.items())
 
 
-def header(studies: dict[str, dict], seconds: dict[str, float]) -> str:
-    manifest = json.loads((RECORDS / "manifest.json").read_text())
-    first = next(iter(studies.values()))
-    machine = first["machine"]
+def _environment_line(study: SavedStudy) -> str:
+    env = study.manifest.get("environment", {})
+    machine = study.results.get("machine") or {}
+    size = "" if not machine else f", {machine['cpus']} CPUs, {machine['memory_bytes'] / 2**30:.0f} GiB"
+    versions = ", ".join(f"{k} {v}" for k, v in env.get("versions", {}).items())
+    return f"- `{study.set_folder.name}`: {env.get('cpu', 'unknown')}{size}, no GPU; {versions}."
+
+
+def header(studies: dict[str, SavedStudy]) -> str:
+    commits = sorted({s.manifest["code_commit"][:10] for s in studies.values()})
     lines = [
         "# Measured: `travdata benchmark methods`, paper profile (issue 14's reruns)",
         "",
         "Numbers from real training and evaluation; nothing below each study's heading is hand-written: each is the",
         "`report.md` that `bash bench/paper_reruns.sh OUT` left in OUT/<study>/ (`travdata benchmark methods --study",
-        "STUDY --seeds N --profile paper --test t --workers 2 --out OUT`), assembled by `python bench/paper_report.py",
-        "OUT`. The figures those reports link are written into OUT and not kept in the repository.",
+        "STUDY --seeds N --profile paper --test t --workers 2 --out OUT`) and `bench/paper_records.py save` kept in",
+        "the study's record set, assembled by `python bench/paper_report.py`. The figures those reports link are",
+        "written into OUT and not kept in the repository.",
         "",
-        f"- travdata's code: commit {manifest['code_commit'][:10]} (the runs' records and the stage checksums are in",
-        "  `bench/paper_runs/`). The commit each report names is the rerun clone's HEAD, whose `travdata/` and",
-        "  `pyproject.toml` were those of this commit (`bench/paper_records.py` refuses to restore or save otherwise).",
-        f"- Machine: {manifest.get('cpu', 'unknown')}, {machine['cpus']} CPUs, "
-        f"{machine['memory_bytes'] / 2**30:.0f} GiB, no GPU; {machine['platform']}.",
-        f"- Versions: {', '.join(f'{k} {v}' for k, v in first['versions'].items())}.",
+        f"- travdata's code: commit {', '.join(commits)} (the runs' records, stage checksums and each set's `pip",
+        "  freeze` are in `bench/paper_runs/<set>/`). The commit each report names is the rerun clone's HEAD, whose",
+        "  `travdata/` and `pyproject.toml` were those of this commit (`bench/paper_records.py` refuses otherwise).",
+        "- Environments (record sets): stages rebuilt on another CPU or under another MuJoCo are other data, so every",
+        "  study comes from one set, all its arms trained on the same rebuilt stages:",
+    ]
+    for folder in sorted({s.set_folder for s in studies.values()}):
+        lines.append("  " + _environment_line(next(s for s in studies.values() if s.set_folder == folder)))
+    lines += [
         "- The reruns ran over several working sessions (a session's machine keeps only the repository), two runs",
-        "  at a time on the 2 cores; Stages 2-3 were rebuilt in each session and checked against the recorded",
+        "  at a time on the 2 cores; Stages 2-3 were rebuilt in each session and checked against the set's",
         "  checksums before any new record was saved.",
         "",
-        "| study | seeds | runs | wall time per run (its record's seconds: training and scoring, with a second run "
-        "beside it and any pause of the reruns included) |",
-        "|---|---|---|---|",
+        "| study | record set | seeds | runs | wall time per run (its record's seconds: training and scoring, with a "
+        "second run beside it and any pause of the reruns included) |",
+        "|---|---|---|---|---|",
     ]
-    for study, results in studies.items():
-        lines.append(f"| {study} | {results['seeds']} | {len(results['runs'])} | "
-                     f"{_minutes_by_method(results, seconds)} |")
+    for study in studies.values():
+        lines.append(f"| {study.name} | `{study.set_folder.name}` | {study.results['seeds']} | "
+                     f"{len(study.results['runs'])} | "
+                     f"{_minutes_by_method(study.results, run_seconds(study.set_folder))} |")
+    notes = [f"- {s.name}: {s.results['note']}" for s in studies.values() if s.results.get("note")]
+    if notes:
+        lines += ["", *notes]
     return "\n".join(lines) + "\n"
 
 
-def study_section(out: Path, study: str) -> str:
+def study_section(study: SavedStudy) -> str:
     """The study's report.md, its title dropped and its headings one level down, figure links replaced."""
-    text = (out / study / "report.md").read_text().splitlines()
     body, noted = [], False
-    for line in text:
+    for line in study.report.splitlines():
         if line.startswith("# "):
             continue
         if IMAGE.match(line):
@@ -97,16 +129,16 @@ def study_section(out: Path, study: str) -> str:
                 noted = True
             continue
         body.append("#" + line if line.startswith("#") else line)
-    return f"\n## Study `{study}` (report of OUT/{study}/)\n\n" + "\n".join(body).strip() + "\n"
+    return f"\n## Study `{study.name}` (record set `{study.set_folder.name}`)\n\n" + "\n".join(body).strip() + "\n"
 
 
-def summary(studies: dict[str, dict]) -> str:
+def summary(studies: dict[str, SavedStudy]) -> str:
     """One row per claim: effect in % [CI] beside the paper's, Holm p, power line, verdict."""
     rows = ["| study | claim | paper | effect % [95 % CI] | p (Holm) | MDE vs paper-sized | verdict |",
             "|---|---|---|---|---|---|---|"]
-    for study, results in studies.items():
-        for c in results["statistics"]["claims"]:
-            if c["study"] != study:
+    for name, study in studies.items():
+        for c in study.results["statistics"]["claims"]:
+            if c["study"] != name:
                 continue
             e = c["effect_pct"]
             paper = "direction only" if c.get("paper_effect_pct") is None else (
@@ -116,23 +148,22 @@ def summary(studies: dict[str, dict]) -> str:
             p = "-" if c.get("p_holm") is None else f"{c['p_holm']:.2g}"
             power = "-" if c.get("mde") is None or c.get("paper_sized_effect") is None else (
                 f"{c['mde']:.3g} vs {c['paper_sized_effect']:.3g}")
-            rows.append(f"| {study} | {c['claim']} | {paper} | {effect} | {p} | {power} | {c['verdict']} |")
+            rows.append(f"| {name} | {c['claim']} | {paper} | {effect} | {p} | {power} | {c['verdict']} |")
     return "\n".join(rows) + "\n"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("out", type=Path, help="the reruns' output folder (bench/paper_reruns.sh OUT)")
     parser.add_argument("--out", dest="target", type=Path, default=ROOT / "bench" / "benchmark_paper.md")
     parser.add_argument("--summary", action="store_true", help="print the README's claim table instead")
     args = parser.parse_args()
-    studies = finished_studies(args.out)
+    studies = saved_studies()
     if not studies:
-        raise SystemExit(f"paper_report: no finished study in {args.out} (OUT/<study>/report.md and results.json)")
+        raise SystemExit(f"paper_report: no saved study in {RECORDS}/<set>/studies/ (bench/paper_records.py save)")
     if args.summary:
         print(summary(studies), end="")
         return
-    text = header(studies, run_seconds()) + "".join(study_section(args.out, s) for s in studies)
+    text = header(studies) + "".join(study_section(s) for s in studies.values())
     tmp = args.target.with_name(args.target.name + ".tmp")
     tmp.write_text(text)
     tmp.replace(args.target)

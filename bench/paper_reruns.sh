@@ -3,11 +3,12 @@
 # shared stages and runs are built once. Resumable: run it again after an interruption and finished runs,
 # stages and chunks are reused. After each study its results.json / report.md / PNGs are copied to
 # OUT/<study>/ (each call of `benchmark methods` rewrites OUT/results.json for the study it ran).
-# Across sessions: the finished runs' records in bench/paper_runs/ are restored into OUT first and the new ones
-# saved there every 5 minutes and after each study (bench/paper_records.py; before stopping mid-study run its
-# `save` once more by hand, then copy bench/paper_runs/ into the repository and commit it). Where travdata/ has
-# changed since the records' commit, pin the clone first: `python bench/paper_records.py pin` (restore refuses
-# until then).
+# Across sessions: the finished runs' records of this environment's record set in bench/paper_runs/ (one set per
+# CPU model and package versions: stages rebuilt elsewhere are other data) are restored into OUT first, and the new
+# ones saved there every 5 minutes and after each study, with the study's report (bench/paper_records.py; before
+# stopping mid-study run its `save` once more by hand, then copy bench/paper_runs/ into the repository and commit
+# it). Where travdata/ has changed since the records' commit, pin the clone first: `python bench/paper_records.py
+# pin` (restore refuses until then; pin also installs the package versions of this CPU's set).
 #
 # Usage: bash bench/paper_reruns.sh OUT [STUDY ...]      (default studies: methods estimator inputs data)
 # Seeds: methods and estimator 5, inputs and data 3 (issue 14 item 8). The seed-level test is the t-test:
