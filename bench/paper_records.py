@@ -182,16 +182,24 @@ def _study_summary(results: dict) -> dict:
     return {**results, "runs": [{"run_id": r["run_id"], "spec": r["spec"]} for r in results["runs"]]}
 
 
-def _save_studies(out: Path, folder: Path) -> list[str]:
-    """Copy each finished study's report.md and summarised results.json (OUT/<study>/) into the set."""
+def _save_studies(out: Path, folder: Path, runs: set[str]) -> list[str]:
+    """Copy each finished study's report.md and summarised results.json (OUT/<study>/) into the set, if the set's
+    records (`runs`) hold every run of it: a report over runs of another set (an OUT reused across machines) is
+    not this set's."""
     saved = []
     for study in STUDIES:
         report, results = out / study / "report.md", out / study / "results.json"
         if not (report.exists() and results.exists()):
             continue
+        summary_doc = _study_summary(json.loads(results.read_text()))
+        foreign = [r["run_id"] for r in summary_doc["runs"] if r["run_id"] not in runs]
+        if foreign:
+            print(f"paper_records: {out}/{study} not kept: {len(foreign)} of its runs are not in set {folder.name} "
+                  f"(e.g. {foreign[0]})")
+            continue
         target = folder / "studies" / study
         target.mkdir(parents=True, exist_ok=True)
-        summary = json.dumps(_study_summary(json.loads(results.read_text())), separators=(",", ":"))
+        summary = json.dumps(summary_doc, separators=(",", ":"))
         _write_atomically(target / "results.json.gz", gzip.compress(summary.encode(), mtime=0))
         _write_atomically(target / "report.md", report.read_bytes())
         saved.append(study)
@@ -223,11 +231,11 @@ def save(out: Path) -> None:
             text = json.dumps(json.loads(result.read_text()), separators=(",", ":"))
             _write_atomically(target, gzip.compress(text.encode(), mtime=0))
             saved.append(result.parent.name)
-    studies = _save_studies(out, folder)
+    manifest["runs"] = sorted(p.name.removesuffix(".json.gz") for p in (folder / "records").glob("*.json.gz"))
+    studies = _save_studies(out, folder, set(manifest["runs"]))
     if not (folder / "requirements.txt").exists():
         _write_atomically(folder / "requirements.txt", pip_freeze().encode())
     manifest.update(code_commit=commit, environment=environment, stages={**sums, **known})
-    manifest["runs"] = sorted(p.name.removesuffix(".json.gz") for p in (folder / "records").glob("*.json.gz"))
     _write_atomically(folder / "manifest.json", (json.dumps(manifest, indent=1) + "\n").encode())
     print(f"paper_records: {len(saved)} new, {len(manifest['runs'])} in set {folder.name} (code {commit[:10]})"
           + (f"; studies {', '.join(studies)}" if studies else ""))

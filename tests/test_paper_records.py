@@ -82,6 +82,13 @@ def test_a_finished_studys_report_is_kept_without_the_runs_episodes(records, tmp
     assert kept == {"seeds": 5, "statistics": {}, "runs": [{"run_id": "rlpd-s0-abc", "spec": {"method": "rlpd"}}]}
     assert not (study / "inputs").exists()
 
+    # A report over a run this set does not hold (say, restored from another machine's set) is not kept.
+    foreign = {"run_id": "sac-s0-def", "spec": {"method": "sac"}}
+    (out / "methods" / "results.json").write_text(json.dumps({"seeds": 5, "statistics": {}, "runs": [run, foreign]}))
+    (out / "methods" / "report.md").write_text("# other report\n")
+    module.save(out)
+    assert (study / "methods" / "report.md").read_text() == "# report\n"
+
 
 def test_each_environment_restores_only_its_own_records(records, tmp_path):
     module, _ = records
