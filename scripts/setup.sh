@@ -36,10 +36,14 @@ if [ ! -x .venv/bin/python ]; then
     .venv/bin/python -m pip install -q --upgrade pip
 fi
 
+# Dependencies at the versions in scripts/constraints.txt (what the tests and the README's numbers ran with);
+# TRAVDATA_UNPINNED=1 lets pip pick the newest versions pyproject.toml allows instead.
+constraints=(-c scripts/constraints.txt)
+[ "${TRAVDATA_UNPINNED:-0}" = 1 ] && constraints=()
 stamp=.venv/.travdata-installed
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ scripts/constraints.txt -nt "$stamp" ]; then
     echo "setup: installing travdata and its dependencies into .venv (first time: several minutes, torch is large)"
-    .venv/bin/python -m pip install -q -e ".[dev,ray]"
+    .venv/bin/python -m pip install -q "${constraints[@]}" -e ".[dev,ray]"
     touch "$stamp"
 fi
 echo "setup: ready (.venv/bin/travdata --help)"
