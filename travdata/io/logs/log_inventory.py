@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from travdata.io.decode.camera_info import decode_camera_info
+from travdata.io.decode.errors import DecodeError
 from travdata.io.logs.log_types import LogReader
 from travdata.io.logs.open_log import LogFiles, open_log
 
@@ -100,20 +102,16 @@ def _image_size(msg: Any) -> tuple[int, int] | None:
 
 
 def _calibration(msg: Any) -> CameraCalibration | None:
-    """The calibration of a CameraInfo message (ROS1 `K` or ROS2 `k`); None when K is not 9 numbers, since an
-    inventory reports a broken calibration by its absence and `convert logs` names what is wrong with it."""
-    k = getattr(msg, "K", None)
-    if k is None:
-        k = getattr(msg, "k", None)
+    """The calibration of a CameraInfo message, read by the decoder `convert logs` uses (ROS1 `K` or ROS2 `k`);
+    None where that decoder refuses it (K or P malformed, size not positive), since an inventory reports a broken
+    calibration by its absence and `convert logs` names what is wrong with it."""
     try:
-        values = [float(v) for v in k]
-    except (TypeError, ValueError):
-        return None
-    if len(values) != 9:
+        info = decode_camera_info(msg)
+    except DecodeError:
         return None
     return CameraCalibration(
-        frame_id=str(msg.header.frame_id), width=int(msg.width), height=int(msg.height),
-        distortion_model=str(msg.distortion_model), fx=values[0], fy=values[4], cx=values[2], cy=values[5],
+        frame_id=info.frame_id, width=info.width, height=info.height, distortion_model=info.distortion_model,
+        fx=info.K[0], fy=info.K[4], cx=info.K[2], cy=info.K[5],
     )
 
 
