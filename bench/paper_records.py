@@ -27,7 +27,7 @@ records' commit with `pin`; it also installs the package versions of the largest
 session whose fresh setup resolved newer packages can still add to that set. `restore` refuses, with that hint,
 while the code differs, so a rerun never silently starts again under other code.
 
-Usage: python bench/paper_records.py save OUT | restore OUT | pin | sets
+Usage: python bench/paper_records.py save OUT | restore OUT | pin | sets | done STUDY
 """
 
 from __future__ import annotations
@@ -308,7 +308,17 @@ def pin() -> None:
 
 def list_sets() -> None:
     for record_set in record_sets():
-        print(record_set.describe())
+        saved = [study for study in STUDIES if (record_set.folder / "studies" / study / "report.md").exists()]
+        print(record_set.describe() + (f"; studies {', '.join(saved)}" if saved else ""))
+
+
+def study_done(study: str) -> None:
+    """Exit 0 (printing the set) when some set holds `study`'s finished report, else 1: the reruns skip a study
+    that one environment has finished rather than run all of it again in another."""
+    holders = [s.name for s in record_sets() if (s.folder / "studies" / study / "report.md").exists()]
+    if holders:
+        print(f"paper_records: study {study} is finished in set {', '.join(holders)}")
+    sys.exit(0 if holders else 1)
 
 
 if __name__ == "__main__":
@@ -316,5 +326,7 @@ if __name__ == "__main__":
         {"pin": pin, "sets": list_sets}[sys.argv[1]]()
     elif len(sys.argv) == 3 and sys.argv[1] in ("save", "restore"):
         {"save": save, "restore": restore}[sys.argv[1]](Path(sys.argv[2]))
+    elif len(sys.argv) == 3 and sys.argv[1] == "done":
+        study_done(sys.argv[2])
     else:
         sys.exit(__doc__.strip().splitlines()[-1])

@@ -28,6 +28,8 @@ mkdir -p "$out"
 saver=$!
 trap 'kill $saver 2> /dev/null' EXIT
 for study in "${studies[@]}"; do
+    # A study finished in another environment's set is not run again here (its runs could not be reused).
+    if .venv/bin/python bench/paper_records.py done "$study"; then continue; fi
     echo "== $(date -u +%FT%TZ) study $study, ${seeds[$study]} seeds, commit $(git rev-parse --short HEAD), load $(cut -d' ' -f1-3 /proc/loadavg)"
     start=$(date +%s)
     .venv/bin/travdata benchmark methods --study "$study" --seeds "${seeds[$study]}" --profile paper \

@@ -81,6 +81,11 @@ def test_a_finished_studys_report_is_kept_without_the_runs_episodes(records, tmp
     kept = json.loads(gzip.decompress((study / "methods" / "results.json.gz").read_bytes()))
     assert kept == {"seeds": 5, "statistics": {}, "runs": [{"run_id": "rlpd-s0-abc", "spec": {"method": "rlpd"}}]}
     assert not (study / "inputs").exists()
+    with pytest.raises(SystemExit) as finished:  # the reruns skip a study some set has finished
+        module.study_done("methods")
+    with pytest.raises(SystemExit) as unfinished:
+        module.study_done("inputs")
+    assert (finished.value.code, unfinished.value.code) == (0, 1)
 
     # A report over a run this set does not hold (say, restored from another machine's set) is not kept.
     foreign = {"run_id": "sac-s0-def", "spec": {"method": "sac"}}
