@@ -204,3 +204,15 @@ def test_reset_with_a_seed_repeats_the_first_observation_and_the_rollout() -> No
     for key in runs[0][0]:
         np.testing.assert_array_equal(runs[0][0][key], runs[1][0][key])
     assert runs[0][1] == runs[1][1]
+
+
+def test_a_seeded_reset_repeats_the_depth_noise_too() -> None:
+    noisy = CameraConfig(width=16, height=12, depth_noise=0.05, depth_dropout=0.2, noise_seed=1)
+    env = gym.make("travdata/Planner-v0", scene=SPEC, camera=noisy)
+    first, _ = env.reset(seed=3)
+    env.step(np.zeros(3, dtype=np.float32))  # draws noise for another frame
+    again, _ = env.reset(seed=3)
+    other, _ = env.reset(seed=4)
+    depth = next(key for key in first if "depth" in key)
+    np.testing.assert_array_equal(first[depth], again[depth])
+    assert not np.array_equal(first[depth], other[depth])

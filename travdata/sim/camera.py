@@ -194,6 +194,11 @@ class RGBDCamera:
             glob.offwidth, glob.offheight = max(glob.offwidth, w), max(glob.offheight, h)  # room for the image
             self._renderer = mujoco.Renderer(model, h, w)
 
+    def reseed(self, seed: int) -> None:
+        """Restart the depth noise and dropout from `seed` (combined with the config's noise_seed): the planner
+        env calls it from `reset(seed=...)`, so a seeded episode sees the same noisy frames every time."""
+        self._rng = np.random.default_rng([self.config.noise_seed, seed])
+
     def render(self, data: object) -> RGBDFrame:
         """The current view as an RGBDFrame (with the configured depth noise and dropout, if any)."""
         frame = self._render_gl(data) if self._renderer is not None else self._render_ray(data)

@@ -273,6 +273,8 @@ class PlannerEnv(gym.Env):
         [[x, y], ...]}`` sets the goals (world frame, metres, visited in order) for this and later episodes.
         """
         super().reset(seed=seed)
+        if seed is not None and self.world.camera is not None:
+            self.world.camera.reseed(seed)  # Gymnasium's contract: a seeded reset repeats the episode, noise included
         options = options or {}
         if "goal_index" in options and "goals" in options:
             raise ConfigError("reset options: give either 'goal_index' or 'goals', not both")
