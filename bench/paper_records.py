@@ -138,6 +138,11 @@ class RecordSet:
     def runs(self) -> list[str]:
         return self.manifest.get("runs", [])
 
+    @property
+    def finished_studies(self) -> list[str]:
+        """The studies whose report `save` kept in this set (studies/<study>/report.md)."""
+        return [study for study in STUDIES if (self.folder / "studies" / study / "report.md").exists()]
+
     def describe(self) -> str:
         env = self.environment
         versions = env.get("versions", {})
@@ -308,14 +313,14 @@ def pin() -> None:
 
 def list_sets() -> None:
     for record_set in record_sets():
-        saved = [study for study in STUDIES if (record_set.folder / "studies" / study / "report.md").exists()]
+        saved = record_set.finished_studies
         print(record_set.describe() + (f"; studies {', '.join(saved)}" if saved else ""))
 
 
 def study_done(study: str) -> None:
     """Exit 0 (printing the set) when some set holds `study`'s finished report, else 1: the reruns skip a study
     that one environment has finished rather than run all of it again in another."""
-    holders = [s.name for s in record_sets() if (s.folder / "studies" / study / "report.md").exists()]
+    holders = [s.name for s in record_sets() if study in s.finished_studies]
     if holders:
         print(f"paper_records: study {study} is finished in set {', '.join(holders)}")
     sys.exit(0 if holders else 1)
