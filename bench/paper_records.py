@@ -14,9 +14,9 @@ or under another MuJoCo are other data (measured: Stage 2's first evaluation ret
 under MuJoCo 4.0.1, -228.5 on an AMD EPYC under 4.0.1 and -25.5 there under 4.2.0), and an arm trained on them
 must not be paired with arms trained on the first. So `restore` restores only the set of this environment, `save`
 adds to it (or starts a new set), and each study is reported from the one set that holds all its runs.
-`save` also records the checksums of what the runs read from the stages (Stage 2's weights, the embeddings, the
-relabelled columns) and the environment's `pip freeze`; a save beside rebuilt stages that differ from the set's is
-refused.
+`save` also records the checksums of what the runs read from the stages (Stage 2's depth encoder, the embeddings,
+the relabelled columns; see `stage_checksums`) and the environment's `pip freeze`; a save beside rebuilt stages
+that differ from the set's is refused.
 
 Records are restored only while travdata's code (travdata/ and pyproject.toml) is what it was at the records'
 commit: a record is the output of that code, and mixing it with runs of changed code would compare two programs.
@@ -45,11 +45,14 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+from safetensors.numpy import load_file as load_safetensors
 
 ROOT = Path(__file__).resolve().parent.parent
 RECORDS = ROOT / "bench" / "paper_runs"
 CODE_PATHS = ("travdata", "pyproject.toml")
 STUDIES = ("methods", "estimator", "inputs", "data")
+DEPTH_ENCODER_FILE = "depth_encoder.safetensors"
+"""Stage 2's depth encoder, which the runs read (travdata.eval.benchmark.depth_planner.DEPTH_ENCODER_FILE)."""
 UNPINNED = ("travdata", "python")
 """Entries of an environment's versions that `pin` cannot install (travdata is the pinned code itself)."""
 
@@ -64,23 +67,29 @@ def code_unchanged_since(commit: str) -> bool:
 
 
 def stage_checksums(out: Path) -> dict[str, str]:
-    """sha256 of what the runs read from each finished stage folder, by folder name: Stage 2's weights
-    (safetensors), the embeddings' arrays and the relabelled datasets' columns (array bytes, not file bytes, so
-    zip and parquet metadata do not count)."""
+    """sha256 of what the runs read from each finished stage folder, keyed by what was hashed: the tensors of
+    Stage 2's depth encoder (`depth_planner-<key>/depth_encoder.safetensors`), the embeddings' arrays
+    (`embeddings-<key>`) and the relabelled datasets' columns (`relabel-<key>`); values, not file bytes, so
+    safetensors headers, zip and parquet metadata do not count. Folders still being built (`.partial`, `.resume`)
+    are skipped. The depth planner's own weights are not hashed: the runs read it only through the logs it
+    recorded, which the relabelled columns cover (a rebuilt Stage 2 once had other planner-file bytes beside a
+    bit-identical learning curve, encoder and offline data)."""
     sums = {}
     stages = out / "stages"
-    for folder in sorted(stages.glob("depth_planner-*")):
-        h = hashlib.sha256()
-        for f in sorted(folder.rglob("*.safetensors")):
-            h.update(f.relative_to(folder).as_posix().encode() + f.read_bytes())
-        sums[folder.name] = h.hexdigest()
-    for folder in sorted(stages.glob("embeddings-*")):
+    for folder in _finished(stages, "depth_planner-*"):
+        encoder = folder / DEPTH_ENCODER_FILE
+        if encoder.exists():
+            h = hashlib.sha256()
+            for name, array in sorted(load_safetensors(str(encoder)).items()):
+                h.update(f"{name} {array.dtype} {array.shape}".encode() + np.ascontiguousarray(array).tobytes())
+            sums[f"{folder.name}/{DEPTH_ENCODER_FILE}"] = h.hexdigest()
+    for folder in _finished(stages, "embeddings-*"):
         h = hashlib.sha256()
         with np.load(folder / "embeddings.npz") as arrays:
             for key in sorted(arrays.files):
                 h.update(key.encode() + np.ascontiguousarray(arrays[key]).tobytes())
         sums[folder.name] = h.hexdigest()
-    for folder in sorted(stages.glob("relabel-*")):
+    for folder in _finished(stages, "relabel-*"):
         h = hashlib.sha256()
         for f in sorted((folder / "dataset" / "data").rglob("*.parquet")):
             table = pq.read_table(f)
@@ -88,6 +97,18 @@ def stage_checksums(out: Path) -> dict[str, str]:
                 h.update(name.encode() + pickle.dumps(table.column(name).to_pylist()))
         sums[folder.name] = h.hexdigest()
     return sums
+
+
+def _finished(stages: Path, pattern: str) -> list[Path]:
+    """Stage folders matching `pattern` that their stage has renamed into place (not `<name>.partial` or
+    `<name>.resume`, which a periodic save can meet while a stage is being built)."""
+    return [f for f in sorted(stages.glob(pattern)) if f.is_dir() and "." not in f.name]
+
+
+def comparable(name: str) -> bool:
+    """Whether a manifest's stage entry is compared with a rebuilt stage: not the whole-folder hashes of Stage 2
+    (`depth_planner-<key>`, no file part) that manifests written before the encoder-only hash still hold."""
+    return not (name.startswith("depth_planner-") and "/" not in name)
 
 
 def cpu_model() -> str:
@@ -221,7 +242,7 @@ def save(out: Path) -> None:
         sys.exit(f"paper_records: travdata's code changed since the records' commit {commit[:10]}; not saving")
     sums = stage_checksums(out)
     known = manifest.get("stages", {})
-    differ = sorted(name for name in sums.keys() & known.keys() if sums[name] != known[name])
+    differ = sorted(name for name in sums.keys() & known.keys() if comparable(name) and sums[name] != known[name])
     if differ:
         sys.exit(
             f"paper_records: {out}/stages holds {', '.join(differ)} unlike the records of set {folder.name} "

@@ -149,6 +149,61 @@ def test_a_save_beside_differently_rebuilt_stages_is_refused(records, tmp_path):
     assert _manifest(module, XEON)["runs"] == ["run-a"]
 
 
+def _stage2(out: Path, encoder: np.ndarray, planner: np.ndarray) -> Path:
+    from safetensors.numpy import save_file
+
+    folder = out / "stages" / "depth_planner-0123"
+    (folder / "planner").mkdir(parents=True, exist_ok=True)
+    save_file({"conv.0.weight": encoder}, str(folder / "depth_encoder.safetensors"))
+    save_file({"actor_opt.0.step": planner}, str(folder / "planner" / "model.safetensors"))
+    return folder
+
+
+def test_stage_2_is_checked_by_the_encoder_the_runs_read_not_by_the_planner_file(records, tmp_path):
+    module, _ = records
+    out = tmp_path / "out"
+    _out_with_run(out, "run-a", {"a": 1})
+    encoder = np.arange(6, dtype=np.float32)
+    _stage2(out, encoder, np.zeros(1, np.float32))
+    module.save(out)
+    key = "depth_planner-0123/depth_encoder.safetensors"
+    assert list(_manifest(module, XEON)["stages"]) == [key]
+
+    _stage2(out, encoder, np.ones(1, np.float32))  # other planner-file bytes, the same encoder
+    _out_with_run(out, "run-b", {"b": 1})
+    module.save(out)
+    assert _manifest(module, XEON)["runs"] == ["run-a", "run-b"]
+
+    _stage2(out, encoder + 1e-6, np.ones(1, np.float32))  # another encoder: the runs would read other weights
+    _out_with_run(out, "run-c", {"c": 1})
+    with pytest.raises(SystemExit, match=key):
+        module.save(out)
+    assert _manifest(module, XEON)["runs"] == ["run-a", "run-b"]
+
+
+def test_stages_still_being_built_and_whole_folder_stage_2_hashes_are_not_compared(records, tmp_path):
+    module, _ = records
+    out = tmp_path / "out"
+    _out_with_run(out, "run-a", {"a": 1})
+    building = out / "stages" / "embeddings-0123.partial"
+    building.mkdir(parents=True)
+    np.savez(building / "embeddings.npz", depth=np.zeros(3, np.float32))
+    folder = _stage2(out, np.zeros(2, np.float32), np.zeros(1, np.float32))
+    (folder.parent / "depth_planner-0123.resume").mkdir()
+    module.save(out)
+    manifest = _manifest(module, XEON)
+    assert list(manifest["stages"]) == ["depth_planner-0123/depth_encoder.safetensors"]
+
+    # a manifest from before the encoder-only hash: its whole-folder Stage-2 entry stays, and is not compared
+    manifest["stages"]["depth_planner-0123"] = "0" * 64
+    path = module.RECORDS / module.set_name(XEON) / "manifest.json"
+    path.write_text(json.dumps(manifest))
+    _out_with_run(out, "run-b", {"b": 1})
+    module.save(out)
+    manifest = _manifest(module, XEON)
+    assert manifest["runs"] == ["run-a", "run-b"] and manifest["stages"]["depth_planner-0123"] == "0" * 64
+
+
 def test_restore_refuses_other_code_and_pin_brings_back_the_records_code_and_versions(records, tmp_path):
     module, root = records
     _out_with_run(tmp_path / "out", "run-a", {"a": 1})
