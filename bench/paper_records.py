@@ -14,8 +14,8 @@ or under another MuJoCo are other data (measured: Stage 2's first evaluation ret
 under MuJoCo 4.0.1, -228.5 on an AMD EPYC under 4.0.1 and -25.5 there under 4.2.0), and an arm trained on them
 must not be paired with arms trained on the first. So `restore` restores only the set of this environment, `save`
 adds to it (or starts a new set), and each study is reported from the one set that holds all its runs.
-`save` also records the checksums of what the runs read from the stages (Stage 2's depth encoder, the embeddings,
-the relabelled columns; see `stage_checksums`) and the environment's `pip freeze`; a save beside rebuilt stages
+`save` also records the checksums of what the runs read from the stages (Stage 2's weights, the embeddings, the
+relabelled columns; see `stage_checksums`) and the environment's `pip freeze`; a save beside rebuilt stages
 that differ from the set's is refused.
 
 Records are restored only while travdata's code (travdata/ and pyproject.toml) is what it was at the records'
@@ -51,8 +51,6 @@ ROOT = Path(__file__).resolve().parent.parent
 RECORDS = ROOT / "bench" / "paper_runs"
 CODE_PATHS = ("travdata", "pyproject.toml")
 STUDIES = ("methods", "estimator", "inputs", "data")
-DEPTH_ENCODER_FILE = "depth_encoder.safetensors"
-"""Stage 2's depth encoder, which the runs read (travdata.eval.benchmark.depth_planner.DEPTH_ENCODER_FILE)."""
 UNPINNED = ("travdata", "python")
 """Entries of an environment's versions that `pin` cannot install (travdata is the pinned code itself)."""
 
@@ -67,22 +65,21 @@ def code_unchanged_since(commit: str) -> bool:
 
 
 def stage_checksums(out: Path) -> dict[str, str]:
-    """sha256 of what the runs read from each finished stage folder, keyed by what was hashed: the tensors of
-    Stage 2's depth encoder (`depth_planner-<key>/depth_encoder.safetensors`), the embeddings' arrays
-    (`embeddings-<key>`) and the relabelled datasets' columns (`relabel-<key>`); values, not file bytes, so
-    safetensors headers, zip and parquet metadata do not count. Folders still being built (`.partial`, `.resume`)
-    are skipped. The depth planner's own weights are not hashed: the runs read it only through the logs it
-    recorded, which the relabelled columns cover (a rebuilt Stage 2 once had other planner-file bytes beside a
-    bit-identical learning curve, encoder and offline data)."""
+    """sha256 of what the runs read from each finished stage folder, keyed by what was hashed: the tensors of each
+    of Stage 2's safetensors files (`depth_planner-<key>/depth_encoder.safetensors`, `.../planner/model.safetensors`),
+    the embeddings' arrays (`embeddings-<key>`) and the relabelled datasets' columns (`relabel-<key>`). Values, not
+    file bytes: safetensors writes a file's metadata in an order that changes from process to process (measured
+    with safetensors 0.8.0: the encoder's two metadata keys came out in either order, so a rebuilt Stage 2 with
+    bit-identical weights had other file bytes), and zip and parquet metadata do not count either. Folders still
+    being built (`.partial`, `.resume`) are skipped."""
     sums = {}
     stages = out / "stages"
     for folder in _finished(stages, "depth_planner-*"):
-        encoder = folder / DEPTH_ENCODER_FILE
-        if encoder.exists():
+        for f in sorted(folder.rglob("*.safetensors")):
             h = hashlib.sha256()
-            for name, array in sorted(load_safetensors(str(encoder)).items()):
+            for name, array in sorted(load_safetensors(str(f)).items()):
                 h.update(f"{name} {array.dtype} {array.shape}".encode() + np.ascontiguousarray(array).tobytes())
-            sums[f"{folder.name}/{DEPTH_ENCODER_FILE}"] = h.hexdigest()
+            sums[f"{folder.name}/{f.relative_to(folder).as_posix()}"] = h.hexdigest()
     for folder in _finished(stages, "embeddings-*"):
         h = hashlib.sha256()
         with np.load(folder / "embeddings.npz") as arrays:
@@ -106,8 +103,8 @@ def _finished(stages: Path, pattern: str) -> list[Path]:
 
 
 def comparable(name: str) -> bool:
-    """Whether a manifest's stage entry is compared with a rebuilt stage: not the whole-folder hashes of Stage 2
-    (`depth_planner-<key>`, no file part) that manifests written before the encoder-only hash still hold."""
+    """Whether a manifest's stage entry is compared with a rebuilt stage: not the whole-folder byte hashes of
+    Stage 2 (`depth_planner-<key>`, no file part) that manifests written before the per-file tensor hashes hold."""
     return not (name.startswith("depth_planner-") and "/" not in name)
 
 

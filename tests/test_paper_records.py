@@ -149,36 +149,52 @@ def test_a_save_beside_differently_rebuilt_stages_is_refused(records, tmp_path):
     assert _manifest(module, XEON)["runs"] == ["run-a"]
 
 
-def _stage2(out: Path, encoder: np.ndarray, planner: np.ndarray) -> Path:
+def _stage2(out: Path, encoder: np.ndarray, planner: np.ndarray, metadata: dict | None = None) -> Path:
     from safetensors.numpy import save_file
 
     folder = out / "stages" / "depth_planner-0123"
     (folder / "planner").mkdir(parents=True, exist_ok=True)
-    save_file({"conv.0.weight": encoder}, str(folder / "depth_encoder.safetensors"))
+    save_file({"conv.0.weight": encoder}, str(folder / "depth_encoder.safetensors"), metadata=metadata)
     save_file({"actor_opt.0.step": planner}, str(folder / "planner" / "model.safetensors"))
     return folder
 
 
-def test_stage_2_is_checked_by_the_encoder_the_runs_read_not_by_the_planner_file(records, tmp_path):
+def _reverse_metadata(path: Path) -> None:
+    """Rewrite a safetensors file with its header's metadata keys in reverse order (same tensors)."""
+    raw = path.read_bytes()
+    size = int.from_bytes(raw[:8], "little")
+    header = json.loads(raw[8 : 8 + size])
+    header["__metadata__"] = dict(reversed(header["__metadata__"].items()))
+    text = json.dumps(header, separators=(",", ":")).encode()
+    path.write_bytes(len(text).to_bytes(8, "little") + text + raw[8 + size :])
+
+
+def test_stage_2_is_checked_by_its_tensors_not_its_file_bytes(records, tmp_path):
     module, _ = records
     out = tmp_path / "out"
     _out_with_run(out, "run-a", {"a": 1})
-    encoder = np.arange(6, dtype=np.float32)
-    _stage2(out, encoder, np.zeros(1, np.float32))
+    encoder, planner = np.arange(6, dtype=np.float32), np.zeros(1, np.float32)
+    _stage2(out, encoder, planner, {"kind": "k", "spec": "s"})
     module.save(out)
-    key = "depth_planner-0123/depth_encoder.safetensors"
-    assert list(_manifest(module, XEON)["stages"]) == [key]
+    keys = ["depth_planner-0123/depth_encoder.safetensors", "depth_planner-0123/planner/model.safetensors"]
+    assert list(_manifest(module, XEON)["stages"]) == keys
 
-    _stage2(out, encoder, np.ones(1, np.float32))  # other planner-file bytes, the same encoder
+    # the same tensors, the metadata in the other order (which safetensors' writer varies between processes)
+    path = out / "stages" / "depth_planner-0123" / "depth_encoder.safetensors"
+    before = path.read_bytes()
+    _reverse_metadata(path)
+    assert path.read_bytes() != before
     _out_with_run(out, "run-b", {"b": 1})
     module.save(out)
     assert _manifest(module, XEON)["runs"] == ["run-a", "run-b"]
 
-    _stage2(out, encoder + 1e-6, np.ones(1, np.float32))  # another encoder: the runs would read other weights
-    _out_with_run(out, "run-c", {"c": 1})
-    with pytest.raises(SystemExit, match=key):
-        module.save(out)
-    assert _manifest(module, XEON)["runs"] == ["run-a", "run-b"]
+    for i, (changed, enc, plan) in enumerate([(keys[0], encoder + 1e-6, planner), (keys[1], encoder, planner + 1)]):
+        _stage2(out, enc, plan)  # other weights: the runs (or the logs) would come from another Stage 2
+        _out_with_run(out, f"run-c{i}", {"c": i})
+        with pytest.raises(SystemExit, match=changed):
+            module.save(out)
+        assert _manifest(module, XEON)["runs"] == ["run-a", "run-b"]
+        _stage2(out, encoder, planner)
 
 
 def test_stages_still_being_built_and_whole_folder_stage_2_hashes_are_not_compared(records, tmp_path):
@@ -192,7 +208,9 @@ def test_stages_still_being_built_and_whole_folder_stage_2_hashes_are_not_compar
     (folder.parent / "depth_planner-0123.resume").mkdir()
     module.save(out)
     manifest = _manifest(module, XEON)
-    assert list(manifest["stages"]) == ["depth_planner-0123/depth_encoder.safetensors"]
+    assert list(manifest["stages"]) == [
+        "depth_planner-0123/depth_encoder.safetensors", "depth_planner-0123/planner/model.safetensors"
+    ]
 
     # a manifest from before the encoder-only hash: its whole-folder Stage-2 entry stays, and is not compared
     manifest["stages"]["depth_planner-0123"] = "0" * 64
