@@ -69,9 +69,9 @@ def stage_checksums(out: Path) -> dict[str, str]:
     of Stage 2's safetensors files (`depth_planner-<key>/depth_encoder.safetensors`, `.../planner/model.safetensors`),
     the embeddings' arrays (`embeddings-<key>`) and the relabelled datasets' columns (`relabel-<key>`). Values, not
     file bytes: safetensors writes a file's metadata in an order that changes from process to process (measured
-    with safetensors 0.8.0: the encoder's two metadata keys came out in either order, so a rebuilt Stage 2 with
-    bit-identical weights had other file bytes), and zip and parquet metadata do not count either. Folders still
-    being built (`.partial`, `.resume`) are skipped."""
+    with safetensors 0.8.0: the encoder's two metadata keys came out in either order, and a tiny-profile Stage 2
+    built twice had equal tensors but other encoder-file bytes), and zip and parquet metadata do not count either.
+    Folders still being built (`.partial`, `.resume`) are skipped."""
     sums = {}
     stages = out / "stages"
     for folder in _finished(stages, "depth_planner-*"):
