@@ -174,13 +174,13 @@ def test_stage_2_is_checked_by_its_tensors_not_its_file_bytes(records, tmp_path)
     out = tmp_path / "out"
     _out_with_run(out, "run-a", {"a": 1})
     encoder, planner = np.arange(6, dtype=np.float32), np.zeros(1, np.float32)
-    _stage2(out, encoder, planner, {"kind": "k", "spec": "s"})
+    folder = _stage2(out, encoder, planner, {"kind": "k", "spec": "s"})
     module.save(out)
     keys = ["depth_planner-0123/depth_encoder.safetensors", "depth_planner-0123/planner/model.safetensors"]
     assert list(_manifest(module, XEON)["stages"]) == keys
 
     # the same tensors, the metadata in the other order (which safetensors' writer varies between processes)
-    path = out / "stages" / "depth_planner-0123" / "depth_encoder.safetensors"
+    path = folder / "depth_encoder.safetensors"
     before = path.read_bytes()
     _reverse_metadata(path)
     assert path.read_bytes() != before
@@ -212,7 +212,7 @@ def test_stages_still_being_built_and_whole_folder_stage_2_hashes_are_not_compar
         "depth_planner-0123/depth_encoder.safetensors", "depth_planner-0123/planner/model.safetensors"
     ]
 
-    # a manifest from before the encoder-only hash: its whole-folder Stage-2 entry stays, and is not compared
+    # a manifest from before the per-file tensor hashes: its whole-folder Stage-2 entry stays, and is not compared
     manifest["stages"]["depth_planner-0123"] = "0" * 64
     path = module.RECORDS / module.set_name(XEON) / "manifest.json"
     path.write_text(json.dumps(manifest))
