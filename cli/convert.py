@@ -187,7 +187,7 @@ def convert_to_dataset(
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 
     from travdata.io.convert.convert_log import ConvertOptions
-    from travdata.io.convert.convert_many import convert_logs, quiet_encoders
+    from travdata.io.convert.convert_many import LogProgress, convert_logs, quiet_encoders
     from travdata.io.convert.dataset_features import DepthStorage
     from travdata.io.convert.mapping import load_mapping
     from travdata.io.logs.open_log import group_logs
@@ -214,11 +214,12 @@ def convert_to_dataset(
         tasks = [bar.add_task(f"  {g.name}", total=None) for g in groups]
         finished: set[int] = set()
 
-        def on_progress(index: int, kind: str, n: int) -> None:
+        def on_progress(update: LogProgress) -> None:
+            index, kind = update.log_index, update.kind
             if kind == "total":
-                bar.update(tasks[index], total=n, completed=0)
+                bar.update(tasks[index], total=update.count, completed=0)
             elif kind == "advance":
-                bar.advance(tasks[index], n)
+                bar.advance(tasks[index], update.count)
                 task = bar.tasks[tasks[index]]
                 if task.total and task.completed >= task.total and index not in finished:
                     finished.add(index)

@@ -245,9 +245,10 @@ def _count_to(run_id: str, total: int, queue: Any) -> int:
     return total
 
 
-def test_a_runs_progress_reaches_the_driver_as_progress_events() -> None:
+@pytest.mark.parametrize("executor", ["inline", "process"])
+def test_a_runs_progress_reaches_the_driver_as_progress_events(executor: str) -> None:
     events: list[ProgressEvent] = []
-    failures = run_jobs(_count_to, [("a", 23), ("b", 5)], "inline", 1, events.append, lambda index, result: None)
+    failures = run_jobs(_count_to, [("a", 23), ("b", 5)], executor, 2, events.append, lambda index, result: None)
     assert not failures
     a = [e.completed for e in events if e.run_id == "a"]
     assert a == [*range(REPORT_EVERY, 23, REPORT_EVERY), 23, 23]  # every REPORT_EVERY units, the end, the finish

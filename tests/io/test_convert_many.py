@@ -42,11 +42,16 @@ def test_logs_convert_in_parallel_and_merge(tmp_path: Path, executor: str) -> No
     logs = [sample_log(tmp_path, "mcap", SPEC, name="a"),
             sample_log(tmp_path, "ros1", replace(SPEC, duration_s=2.0), name="b")]
     out = tmp_path / "merged"
-    result = convert(logs, out, executor=executor, workers=2)
+    updates: list[convert_many.LogProgress] = []
+    result = convert(logs, out, executor=executor, workers=2, progress=updates.append)
     dataset = load(out)
     assert dataset.meta.total_episodes == 2
     assert len(dataset) == sum(s.frames for s in result.summaries)
     np.testing.assert_allclose(column(dataset, F.VELOCITY), odom_twist(frame_times_s(out, dataset)), atol=1e-5)
+    for index in range(len(logs)):  # each log's reports crossed the process boundary whole, in order
+        own = [u for u in updates if u.log_index == index]
+        assert own[0].kind == "total" and own[-1].kind == "done"
+        assert 0 < sum(u.count for u in own if u.kind == "advance") <= own[0].count  # counts what it read
 
 
 def test_logs_with_different_optional_topics_are_refused(tmp_path: Path) -> None:

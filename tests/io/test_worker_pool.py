@@ -20,7 +20,7 @@ def square_reporting(value: int, queue) -> int:
 def test_every_job_runs_reports_progress_and_returns_its_result(executor: str) -> None:
     progress, results = [], {}
     failures = run_jobs(square_reporting, [(v,) for v in range(5)], executor, 2,
-                        lambda *item: progress.append(item), lambda i, r: results.__setitem__(i, r))
+                        progress.append, lambda i, r: results.__setitem__(i, r))
     assert failures == {}
     assert results == {i: i * i for i in range(5)}
     assert sorted(progress) == [(v, "seen") for v in range(5)]
@@ -29,7 +29,7 @@ def test_every_job_runs_reports_progress_and_returns_its_result(executor: str) -
 def test_the_pool_runs_every_job_and_returns_each_failure_by_index() -> None:
     results = {}
     failures = run_jobs(square_reporting, [(2,), (-1,), (3,), (-4,)], "process", 2,
-                        lambda *item: None, lambda i, r: results.__setitem__(i, r))
+                        lambda item: None, lambda i, r: results.__setitem__(i, r))
     assert sorted(failures) == [1, 3] and all(isinstance(e, ValueError) for e in failures.values())
     assert "negative -4" in str(failures[3])
     assert results == {0: 4, 2: 9}  # the good jobs still finished
@@ -37,12 +37,12 @@ def test_the_pool_runs_every_job_and_returns_each_failure_by_index() -> None:
 
 def test_inline_lets_the_first_failure_propagate() -> None:
     with pytest.raises(ValueError, match="negative -1"):
-        run_jobs(square_reporting, [(1,), (-1,), (2,)], "inline", 1, lambda *item: None, lambda i, r: None)
+        run_jobs(square_reporting, [(1,), (-1,), (2,)], "inline", 1, lambda item: None, lambda i, r: None)
 
 
 @pytest.mark.parametrize(("executor", "workers"), [("threads", 2), ("process", 0)])
 def test_a_bad_executor_or_worker_count_is_refused_before_anything_runs(executor: str, workers: int) -> None:
     ran = []
     with pytest.raises(ConfigError):
-        run_jobs(square_reporting, [(1,)], executor, workers, lambda *item: ran.append(item), lambda i, r: None)
+        run_jobs(square_reporting, [(1,)], executor, workers, ran.append, lambda i, r: None)
     assert ran == []

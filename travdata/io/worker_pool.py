@@ -1,7 +1,7 @@
 """The one executor of travdata's parallel commands: inline, a pool of workers that die with their parent, or Ray.
 
 `convert logs` and `benchmark` hand `run_jobs` a top-level function and its jobs; each job runs as
-`fn(*job, queue)`, reports progress with `queue.put(item)` (the parent calls `on_progress(*item)`) and its result
+`fn(*job, queue)`, reports progress with `queue.put(item)` (the parent calls `on_progress(item)`) and its result
 goes to `on_done(index, result)` as it finishes. By default the jobs run in a process pool. If the parent is killed
 (SIGKILL, the kernel's OOM killer) it cannot shut the pool down, and an idle worker waits forever on a queue
 whose other end it holds itself. So every worker of a `ParentBoundPool`, right after it starts, asks the
@@ -141,11 +141,11 @@ class ParentBoundPool:
 class _Forward:
     """The progress queue of inline jobs: each item goes to `on_progress` at once."""
 
-    def __init__(self, on_progress: Callable[..., None]) -> None:
+    def __init__(self, on_progress: Callable[[Any], None]) -> None:
         self.on_progress = on_progress
 
-    def put(self, item: tuple) -> None:
-        self.on_progress(*item)
+    def put(self, item: Any) -> None:
+        self.on_progress(item)
 
 
 def _call_with_queue(fn: Callable[..., Any], job: tuple) -> Any:
@@ -158,15 +158,15 @@ def run_jobs(
     jobs: Sequence[tuple],
     executor: str,
     workers: int,
-    on_progress: Callable[..., None],
+    on_progress: Callable[[Any], None],
     on_done: Callable[[int, Any], None],
     ray_address: str | None = None,
 ) -> dict[int, Exception]:
     """Run `fn(*job, queue)` for every job with `executor`; return the failures, {job index: exception}.
 
-    `fn` must be a top-level function (pool and Ray workers import it by name); inside it `queue.put(item)`
-    sends a small picklable progress item, on which the parent calls `on_progress(*item)` (keep them few: on
-    Ray each put is a call to a queue actor). `on_done(index, result)` is called in the parent as each job
+    `fn` must be a top-level function (pool and Ray workers import it by name); inside it `queue.put(item)` sends a
+    small picklable progress item (a frozen dataclass), which the parent hands to `on_progress(item)` (keep them
+    few: on Ray each put is a call to a queue actor). `on_done(index, result)` is called in the parent as each job
     finishes, in the order they finish. process and ray run every job to its end and return each failure (an
     exception `fn` or `on_done` raised) by job index, in order; inline runs the jobs one after another in this
     process and lets the first failure propagate as it is (for debugging). Refuses (ConfigError) an unknown
@@ -192,7 +192,7 @@ def _run_pool(fn, jobs, workers: int, on_progress, on_done) -> dict[int, Excepti
         while pending:
             done, _ = wait(list(pending), timeout=POLL_S, return_when=FIRST_COMPLETED)
             for item in pool.drain():
-                on_progress(*item)
+                on_progress(item)
             for future in done:
                 index = pending.pop(future)
                 try:
@@ -200,7 +200,7 @@ def _run_pool(fn, jobs, workers: int, on_progress, on_done) -> dict[int, Excepti
                 except Exception as exc:  # returned by job index; the caller words the error
                     failures[index] = exc
         for item in pool.drain():
-            on_progress(*item)
+            on_progress(item)
     return dict(sorted(failures.items()))
 
 
@@ -224,7 +224,7 @@ def _run_ray(fn, jobs, workers: int, on_progress, on_done, ray_address: str | No
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
             while not queue.empty():
-                on_progress(*queue.get())
+                on_progress(queue.get())
             for ref in done:
                 index = pending.pop(ref)
                 try:
@@ -232,7 +232,7 @@ def _run_ray(fn, jobs, workers: int, on_progress, on_done, ray_address: str | No
                 except Exception as exc:  # Ray re-raises the worker's error (as a subclass of its type)
                     failures[index] = exc
         while not queue.empty():
-            on_progress(*queue.get())
+            on_progress(queue.get())
         return dict(sorted(failures.items()))
     finally:
         if started:

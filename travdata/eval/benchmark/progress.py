@@ -44,10 +44,9 @@ class RunProgress:
         self.send(ProgressEvent(self.run_id, self.total, self.total))
 
     def send(self, event: ProgressEvent) -> None:
-        """Put `event` on the queue. travdata.io.worker_pool.run_jobs calls the driver's on_progress(*item)
-        with each queued item, so the event travels as a one-element argument tuple."""
+        """Put `event` on the queue; travdata.io.worker_pool.run_jobs hands it to the driver's on_progress."""
         if self.queue is not None:
-            self.queue.put((event,))
+            self.queue.put(event)
 
 
 __all__ = ["REPORT_EVERY", "ProgressEvent", "RunProgress"]

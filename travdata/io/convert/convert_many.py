@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from travdata.errors import ConfigError, TravdataError
 from travdata.io.convert.convert_log import ConvertOptions, LogSummary, convert_log
@@ -40,6 +41,17 @@ PROGRESS_PERIOD_S = 0.1
 """Longest a worker holds back the count of messages it has read before reporting it."""
 META_FILE = "meta/travdata.json"
 """Where the provenance of a converted dataset is recorded (source files, mapping, travdata.io.provenance)."""
+
+
+@dataclass(frozen=True)
+class LogProgress:
+    """One progress report of one log's conversion, sent from its worker to the caller's `progress` callback."""
+
+    log_index: int
+    """Which log: its index in the `logs` given to `convert_logs`."""
+    kind: Literal["total", "advance", "done"]
+    """total: the log holds `count` messages to read; advance: `count` more were read; done: converted."""
+    count: int
 
 
 @dataclass
@@ -85,7 +97,7 @@ class _Progress:
         self.unsent, self.sent_s = 0, time.monotonic()
 
     def total(self, n: int) -> None:
-        self.queue.put((self.index, "total", n))
+        self.queue.put(LogProgress(self.index, "total", n))
 
     def advance(self, n: int) -> None:
         self.unsent += n
@@ -94,7 +106,7 @@ class _Progress:
 
     def flush(self) -> None:
         if self.unsent:
-            self.queue.put((self.index, "advance", self.unsent))
+            self.queue.put(LogProgress(self.index, "advance", self.unsent))
         self.unsent, self.sent_s = 0, time.monotonic()
 
 
@@ -124,12 +136,12 @@ def log_key(log: LogFiles) -> str:
 
 def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping, options: ConvertOptions,
                  workers: int = 1, executor: str = "process", skip_bad: bool = False,
-                 progress: Callable[[int, str, int], None] | None = None, overwrite: bool = False,
+                 progress: Callable[[LogProgress], None] | None = None, overwrite: bool = False,
                  ray_address: str | None = None) -> ConversionResult:
     """Convert `logs` into one LeRobot dataset at `out_dir`.
 
-    `progress(log_index, kind, n)` receives ('total', n), ('advance', n) and, once the log is converted,
-    ('done', 0) events per log. Raises the first log's error unless `skip_bad`, in which case bad logs are
+    `progress` receives each log's LogProgress reports: its total, its advances and, once it is converted,
+    'done'. Raises the first log's error unless `skip_bad`, in which case bad logs are
     listed in the result (keyed by `log_key`) and the good ones merged. Before any work, refuses (ConfigError)
     an unknown executor, `workers` < 1, and an `out_dir` that `check_output_dir` refuses: one that is, holds
     or lies inside a log, or that exists and is not a dataset (or exists at all without `overwrite`). An
@@ -197,13 +209,13 @@ def _run_all(logs, mapping, options, staging: Path, workers: int, executor: str,
         executor = "inline"  # one worker process would only add its start-up time
     results = []
 
-    def on_progress(*item) -> None:
+    def on_progress(update: LogProgress) -> None:
         if progress is not None:
-            progress(*item)
+            progress(update)
 
     def on_done(_index: int, result: tuple[int, LogSummary | None, TravdataError | None]) -> None:
         results.append(result)
-        on_progress(result[0], "done", 0)
+        on_progress(LogProgress(result[0], "done", 0))
 
     failures = run_jobs(_convert_one, jobs, executor, workers, on_progress, on_done, ray_address)
     if failures:  # a worker that crashed, not a bad log (those come back as results)
