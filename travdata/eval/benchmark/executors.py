@@ -38,7 +38,7 @@ def execute(
     Refuses an unknown executor or `workers` < 1 (ConfigError) before running anything; callers with work of
     their own before this (the benchmark's stages 2-3) should call `check_executor` first, too.
     """
-    # Each queued item is the argument tuple (ProgressEvent,) (progress.RunProgress.send).
+    # Each queued item is one ProgressEvent (progress.RunProgress.send).
     failures = run_jobs(
         run_job, jobs, executor, workers, on_progress, lambda _index, result: on_done(result), ray_address
     )
