@@ -141,8 +141,8 @@ def convert_logs(logs: Sequence[LogFiles], out_dir: Path, mapping: TopicMapping,
     """Convert `logs` into one LeRobot dataset at `out_dir`.
 
     `progress` receives each log's LogProgress reports: its total, its advances and, once it is converted,
-    'done'. Raises the first log's error unless `skip_bad`, in which case bad logs are
-    listed in the result (keyed by `log_key`) and the good ones merged. Before any work, refuses (ConfigError)
+    'done'. Raises the first log's error unless `skip_bad`, in which case bad logs are listed in the result
+    (keyed by `log_key`) and the good ones merged. Before any work, refuses (ConfigError)
     an unknown executor, `workers` < 1, and an `out_dir` that `check_output_dir` refuses: one that is, holds
     or lies inside a log, or that exists and is not a dataset (or exists at all without `overwrite`). An
     existing dataset is replaced only once the new one is complete. On failure nothing is left behind: no
