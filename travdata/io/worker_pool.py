@@ -165,12 +165,12 @@ def run_jobs(
     """Run `fn(*job, queue)` for every job with `executor`; return the failures, {job index: exception}.
 
     `fn` must be a top-level function (pool and Ray workers import it by name); inside it `queue.put(item)` sends a
-    small picklable progress item (a frozen dataclass), which the parent hands to `on_progress(item)` (keep them
-    few: on Ray each put is a call to a queue actor). `on_done(index, result)` is called in the parent as each job
-    finishes, in the order they finish. process and ray run every job to its end and return each failure (an
-    exception `fn` or `on_done` raised) by job index, in order; inline runs the jobs one after another in this
-    process and lets the first failure propagate as it is (for debugging). Refuses (ConfigError) an unknown
-    executor, `workers` < 1 and, for ray, a missing Ray, before running anything.
+    small picklable progress item (any picklable value; travdata's callers send frozen dataclasses), which the
+    parent hands to `on_progress(item)` (keep them few: on Ray each put is a call to a queue actor). `on_done(index,
+    result)` is called in the parent as each job finishes, in the order they finish. process and ray run every job
+    to its end and return each failure (an exception `fn` or `on_done` raised) by job index, in order; inline runs
+    the jobs one after another in this process and lets the first failure propagate as it is (for debugging).
+    Refuses (ConfigError) an unknown executor, `workers` < 1 and, for ray, a missing Ray, before running anything.
     """
     check_executor(executor, workers)
     if executor == "inline":
