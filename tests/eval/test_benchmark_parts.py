@@ -15,7 +15,7 @@ from travdata.eval.benchmark.adapters import OnlineTerrainCost
 from travdata.eval.benchmark.paper import PAPER_CLAIMS, Claim
 from travdata.eval.benchmark.profile import get_profile
 from travdata.eval.benchmark.progress import REPORT_EVERY, ProgressEvent, RunProgress
-from travdata.eval.benchmark.report import fmt_interval
+from travdata.eval.benchmark.report import _curve_lines, fmt_interval
 from travdata.eval.benchmark.run_spec import ARTIFACTS, RunSpec
 from travdata.eval.benchmark.runs import write_tensorboard
 from travdata.eval.benchmark.store import MARKER, StageStore
@@ -87,6 +87,17 @@ def test_online_tracking_cost_is_the_command_velocity_gap() -> None:
 )
 def test_report_never_shows_a_zero_spread_for_one_value(interval: dict, expected: str) -> None:
     assert fmt_interval(interval) == expected
+
+
+@pytest.mark.parametrize(("study", "warned"), [("estimator", True), ("methods", False)])
+def test_learning_curve_areas_warn_where_arms_are_scored_by_different_rewards(study: str, warned: bool) -> None:
+    # The estimator study's arms train on r_terrain from their own estimators, so their returns do not compare.
+    auc = {"estimate": 90.0, "ci_low": 80.0, "ci_high": 100.0, "n_seeds": 5, "n_goals": 1}
+    rows = [{"study": study, "arm": "a", "auc": auc},
+            {"study": study, "arm": "b", "auc": auc, "versus": "a", "advantage_of_reference": auc, "p_value": 0.04}]
+    text = "\n".join(_curve_lines({"learning_curves": rows}, study))
+    assert "| b | 90.00 [80.00, 100.00] | 90.00 [80.00, 100.00] | 0.04 |" in text
+    assert ("do not compare the arms" in text) is warned
 
 
 def test_paper_claims_carry_the_stated_magnitudes() -> None:

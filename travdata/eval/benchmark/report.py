@@ -241,6 +241,10 @@ def _curve_lines(stats: dict[str, Any], study: str) -> list[str]:
     for r in rows:
         adv = fmt_interval(r["advantage_of_reference"]) if "versus" in r else "-"
         lines.append(f"| {r['arm']} | {fmt_interval(r['auc'])} | {adv} | {_p(r.get('p_value'))} |")
+    if study == "estimator":
+        lines += ["", "Each arm's return counts r_terrain = -T of its own estimator, whose T has its own scale (see "
+                  "the relabelled datasets' mean T above), so these areas do not compare the arms; the test-scene "
+                  "scores below do."]
     return lines
 
 
