@@ -112,6 +112,10 @@ def header(studies: dict[str, SavedStudy]) -> str:
                      f"{len(study.results['runs'])} | "
                      f"{_minutes_by_method(study.results, run_seconds(study.set_folder))} |")
     notes = [f"- {s.name}: {s.results['note']}" for s in studies.values() if s.results.get("note")]
+    if "estimator" in studies:
+        notes.append("- estimator: each arm's training-scene return counts r_terrain = -T of its own estimator (mean T "
+                     "of its relabelled data in Stage 3's lines), so the learning-curve areas do not compare the "
+                     "arms; the test-scene scores (budget curves, claims) do. Reports written from afbe830 on say so.")
     if notes:
         lines += ["", *notes]
     return "\n".join(lines) + "\n"
@@ -142,7 +146,7 @@ def summary(studies: dict[str, SavedStudy]) -> str:
                 continue
             e = c["effect_pct"]
             paper = "direction only" if c.get("paper_effect_pct") is None else (
-                f"{'≥ ' if c.get('paper_at_least') else ''}{c['paper_effect_pct']:g} %")
+                f"{'≥ ' if c.get('paper_at_least') else ''}{c['paper_effect_pct']:.0f} %")
             effect = "-" if e is None or e.get("estimate") is None else (
                 f"{e['estimate']:.0f} [{e['ci_low']:.0f}, {e['ci_high']:.0f}]")
             p = "-" if c.get("p_holm") is None else f"{c['p_holm']:.2g}"
