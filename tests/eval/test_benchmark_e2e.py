@@ -243,9 +243,13 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(
     monkeypatch.setattr(training, "save_state", crash_after_first)
     with pytest.raises(KeyboardInterrupt):
         runs.run_job(spec, str(tmp_path / "resumed"))
-    assert json.loads((tmp_path / "resumed" / "checkpoint" / "state.json").read_text())["chunk"] == 1
+    saved = json.loads((tmp_path / "resumed" / "checkpoint" / "state.json").read_text())
+    assert saved["chunk"] == 1 and saved["extra"]["resumes"] == 0
     monkeypatch.setattr(training, "save_state", real)
     resumed = runs.run_job(spec, str(tmp_path / "resumed"))
+    # Its time counts the first call up to the checkpoint as well as the second one.
+    assert (whole["resumes"], resumed["resumes"]) == (0, 1)
+    assert resumed["seconds"] > saved["extra"]["seconds"] > 0
     assert len(resumed["curve"]) == 2
     assert resumed["curve"] == whole["curve"]
     assert resumed["scenes"] == whole["scenes"]

@@ -65,6 +65,10 @@ CHECKPOINT_DIR = "checkpoint"
 """Inside a run folder: the state after the last finished learning-curve chunk (removed when the run ends)."""
 TENSORBOARD_RUN_DIR = "tensorboard"
 """Inside a run folder: the learning curve and the test-scene metrics as TensorBoard event files."""
+SECONDS_KEY = "seconds"
+"""In a result and its checkpoint: the run's training and scoring time, summed over its resumed calls."""
+RESUMES_KEY = "resumes"
+"""In a result and its checkpoint: how often the run was resumed from a checkpoint (0: it ran in one call)."""
 
 
 def learner_config(method: str, profile: BenchmarkProfile, seed: int) -> SACConfig | BCConfig:
@@ -156,6 +160,8 @@ def run_job(spec: RunSpec, run_dir: str, queue: Any = None) -> dict[str, Any]:
     def policy(obs: np.ndarray) -> np.ndarray:
         return learner.act(obs.astype(np.float32), deterministic=True)
 
+    earlier_seconds, resumes = 0.0, 0
+
     def score_at_budget(finished: int) -> dict[str, Any]:
         """After `finished` chunks: at a budget fraction, score the learner on the test scenes as at the end."""
         if finished in at_budget:
@@ -163,12 +169,16 @@ def run_job(spec: RunSpec, run_dir: str, queue: Any = None) -> dict[str, Any]:
                 policy, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
             )
             budget_scenes.append({"fraction": at_budget[finished], "steps": ends[finished - 1], "scenes": scenes})
-        return {BUDGET_KEY: budget_scenes}
+        elapsed = earlier_seconds + time.perf_counter() - t0
+        return {BUDGET_KEY: budget_scenes, SECONDS_KEY: elapsed, RESUMES_KEY: resumes}
 
     state = load_state(ckpt, spec.device)
     if state is not None:
         learner = state.learner
         budget_scenes[:] = state.extra.get(BUDGET_KEY, [])
+        # The run's time so far, up to its last checkpoint (what ran after it is lost and redone).
+        earlier_seconds = float(state.extra.get(SECONDS_KEY, 0.0))
+        resumes = int(state.extra.get(RESUMES_KEY, 0)) + 1
     env: FlatPlannerEnv | None = None
     steps: GradientSteps | OnlineSteps
     if method == "bc":
@@ -221,7 +231,8 @@ def run_job(spec: RunSpec, run_dir: str, queue: Any = None) -> dict[str, Any]:
         "curve": [{k: float(v) for k, v in point.items()} for point in curve],
         "scenes": scenes,
         BUDGET_KEY: budget_scenes,
-        "seconds": time.perf_counter() - t0,
+        SECONDS_KEY: earlier_seconds + time.perf_counter() - t0,
+        RESUMES_KEY: resumes,
     }
     tmp = run_dir_p / (RESULT_FILE + ".tmp")
     tmp.write_text(json.dumps(result))
@@ -266,6 +277,8 @@ __all__ = [
     "INPUTS",
     "METHODS",
     "RESULT_FILE",
+    "RESUMES_KEY",
+    "SECONDS_KEY",
     "TENSORBOARD_RUN_DIR",
     "learner_config",
     "offline_arrays",
