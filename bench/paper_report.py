@@ -62,13 +62,28 @@ def run_seconds(set_folder: Path) -> dict[str, float]:
     return seconds
 
 
+LAST_CALL_ONLY = frozenset({"rlpd-rgbd-mixed-sysid-s3-3049646f8d", "rlpd-rgbd-mixed-sysid-s4-bf790a0515"})
+"""Runs resumed from a checkpoint before records summed a run's calls (f20bd15): their seconds cover
+only the last call (these two resumed in session 9 from chunks 11 and 10 of 12), so they are not a run's time."""
+
+
 def _minutes_by_method(results: dict, seconds: dict[str, float]) -> str:
     """'rlpd 24-61 min (5 runs), ...' for the runs of one study (the records' seconds, else results.json's)."""
     by_method: dict[str, list[float]] = {}
+    partial: dict[str, int] = {}
     for run in results["runs"]:
+        method = run["spec"]["method"]
+        if run["run_id"] in LAST_CALL_ONLY:
+            partial[method] = partial.get(method, 0) + 1
+            continue
         s = seconds.get(run["run_id"], float(run.get("seconds", 0.0)))
-        by_method.setdefault(run["spec"]["method"], []).append(s / 60.0)
-    return ", ".join(f"{m} {min(v):.0f}-{max(v):.0f} min ({len(v)} runs)" for m, v in by_method.items())
+        by_method.setdefault(method, []).append(s / 60.0)
+    return ", ".join(
+        f"{m} {min(v):.0f}-{max(v):.0f} min ({len(v)} runs"
+        + (f"; {partial[m]} resumed runs left out: their records time only the last call" if m in partial else "")
+        + ")"
+        for m, v in by_method.items()
+    )
 
 
 def _environment_line(study: SavedStudy) -> str:
