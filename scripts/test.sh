@@ -5,7 +5,9 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 .venv/bin/ruff check --quiet . || { echo "ruff check found problems (above); fix them or run: .venv/bin/ruff check --fix ."; exit 1; }
 status=0
-.venv/bin/python -m pytest -q "$@" || status=$?
+# Two pytest workers (pytest-xdist; CI has 2 cores), a test file per worker so module fixtures are built once;
+# TRAVDATA_TEST_WORKERS=0 runs in this process, and pytest arguments after it win (e.g. `-n 4`).
+.venv/bin/python -m pytest -q -n "${TRAVDATA_TEST_WORKERS:-2}" --dist loadfile "$@" || status=$?
 if [ "$status" -eq 5 ]; then
     echo "0 passed, 0 failed (pytest collected no tests)"
     exit 0
