@@ -1,4 +1,4 @@
-"""Every Python package of the source tree is listed in pyproject.toml, so a (non-editable) install ships it."""
+"""Every package and data file of the source tree is named in pyproject.toml, so a (non-editable) install ships it."""
 
 from __future__ import annotations
 
@@ -6,16 +6,45 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+CONFIG = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+
+
+def package_folder(name: str) -> Path:
+    """The source folder of package `name` under pyproject's package-dir mapping."""
+    parts = name.split(".")
+    for i in range(len(parts), 0, -1):
+        root = CONFIG["package-dir"].get(".".join(parts[:i]))
+        if root is not None:
+            return ROOT / root / Path(*parts[i:])
+    raise AssertionError(f"{name} is under no package-dir entry")
 
 
 def test_every_package_folder_is_listed_in_pyproject() -> None:
-    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    listed = set(config["packages"])
+    listed = set(CONFIG["packages"])
     found = set()
-    for name, folder in config["package-dir"].items():
+    for name, folder in CONFIG["package-dir"].items():
         for init in (ROOT / folder).rglob("__init__.py"):
             rel = init.parent.relative_to(ROOT / folder)
             found.add(".".join([name, *rel.parts]))
     missing = sorted(found - listed)
     assert not missing, f"packages missing from pyproject.toml's [tool.setuptools] packages: {missing}"
-    assert not sorted(listed - found), "pyproject.toml lists packages that do not exist"
+    # The rest are data-only packages (asset folders): each must exist and have package-data patterns.
+    data_only = listed - found
+    absent = sorted(n for n in data_only if not package_folder(n).is_dir())
+    assert not absent, f"pyproject.toml lists packages that do not exist: {absent}"
+    unlisted = sorted(n for n in data_only if n not in CONFIG["package-data"])
+    assert not unlisted, f"data-only packages without package-data patterns: {unlisted}"
+
+
+def test_every_asset_file_is_matched_by_package_data() -> None:
+    # A new kind of asset (another file extension) would otherwise be left out of the wheel without a word.
+    data_packages = set(CONFIG["packages"]) - {"travdata", "travdata.cli"}
+    unmatched = []
+    for name in sorted(data_packages):
+        folder, patterns = package_folder(name), CONFIG["package-data"].get(name, [])
+        if "assets" not in folder.parts and name != "travdata.schemas":
+            continue
+        shipped = {p for pattern in patterns for p in folder.glob(pattern)}
+        files = [p for p in sorted(folder.iterdir()) if p.is_file() and p.suffix != ".py"]  # modules ship as code
+        unmatched += [str(p.relative_to(ROOT)) for p in files if p not in shipped]
+    assert not unmatched, f"files no package-data pattern ships: {unmatched}"
