@@ -162,6 +162,10 @@ def run_job(spec: RunSpec, run_dir: str, queue: Any = None) -> dict[str, Any]:
 
     earlier_seconds, resumes = 0.0, 0
 
+    def elapsed() -> float:
+        """The run's seconds so far: the earlier calls' (up to their last checkpoint) and this one's."""
+        return earlier_seconds + time.perf_counter() - t0
+
     def score_at_budget(finished: int) -> dict[str, Any]:
         """After `finished` chunks: at a budget fraction, score the learner on the test scenes as at the end."""
         if finished in at_budget:
@@ -169,8 +173,7 @@ def run_job(spec: RunSpec, run_dir: str, queue: Any = None) -> dict[str, Any]:
                 policy, profile, use_depth=use_depth, use_rgb=use_rgb, encoders=encoders, on_step=progress.step
             )
             budget_scenes.append({"fraction": at_budget[finished], "steps": ends[finished - 1], "scenes": scenes})
-        elapsed = earlier_seconds + time.perf_counter() - t0
-        return {BUDGET_KEY: budget_scenes, SECONDS_KEY: elapsed, RESUMES_KEY: resumes}
+        return {BUDGET_KEY: budget_scenes, SECONDS_KEY: elapsed(), RESUMES_KEY: resumes}
 
     state = load_state(ckpt, spec.device)
     if state is not None:
@@ -231,7 +234,7 @@ def run_job(spec: RunSpec, run_dir: str, queue: Any = None) -> dict[str, Any]:
         "curve": [{k: float(v) for k, v in point.items()} for point in curve],
         "scenes": scenes,
         BUDGET_KEY: budget_scenes,
-        SECONDS_KEY: earlier_seconds + time.perf_counter() - t0,
+        SECONDS_KEY: elapsed(),
         RESUMES_KEY: resumes,
     }
     tmp = run_dir_p / (RESULT_FILE + ".tmp")
