@@ -17,6 +17,7 @@ from travdata.eval.benchmark.report_format import fmt_interval
 from travdata.eval.benchmark.report_format import fmt_p as _p
 from travdata.eval.benchmark.stats.curves import curve_xy
 from travdata.eval.benchmark.stats.resampling import seed_means
+from travdata.eval.benchmark.studies import study_cells
 
 ROBUST_METRICS = tuple(m for m in METRICS if m not in PAPER_METRICS)
 TEST_TEXT = {
@@ -241,7 +242,7 @@ def _curve_lines(stats: dict[str, Any], study: str) -> list[str]:
     for r in rows:
         adv = fmt_interval(r["advantage_of_reference"]) if "versus" in r else "-"
         lines.append(f"| {r['arm']} | {fmt_interval(r['auc'])} | {adv} | {_p(r.get('p_value'))} |")
-    if study == "estimator":
+    if len({cell.estimator for cell in study_cells(study)}) > 1:
         lines += ["", "Each arm's return counts r_terrain = -T of its own estimator, whose T has its own scale (see "
                   "the relabelled datasets' mean T above), so these areas do not compare the arms; the test-scene "
                   "scores below do."]
