@@ -36,14 +36,11 @@ def test_every_package_folder_is_listed_in_pyproject() -> None:
     assert not unlisted, f"data-only packages without package-data patterns: {unlisted}"
 
 
-def test_every_asset_file_is_matched_by_package_data() -> None:
+def test_every_data_file_is_matched_by_package_data() -> None:
     # A new kind of asset (another file extension) would otherwise be left out of the wheel without a word.
-    data_packages = set(CONFIG["packages"]) - {"travdata", "travdata.cli"}
     unmatched = []
-    for name in sorted(data_packages):
+    for name in sorted(CONFIG["packages"]):
         folder, patterns = package_folder(name), CONFIG["package-data"].get(name, [])
-        if "assets" not in folder.parts and name != "travdata.schemas":
-            continue
         shipped = {p for pattern in patterns for p in folder.glob(pattern)}
         files = [p for p in sorted(folder.iterdir()) if p.is_file() and p.suffix != ".py"]  # modules ship as code
         unmatched += [str(p.relative_to(ROOT)) for p in files if p not in shipped]
