@@ -45,3 +45,13 @@ def test_every_data_file_is_matched_by_package_data() -> None:
         files = [p for p in sorted(folder.iterdir()) if p.is_file() and p.suffix != ".py"]  # modules ship as code
         unmatched += [str(p.relative_to(ROOT)) for p in files if p not in shipped]
     assert not unmatched, f"files no package-data pattern ships: {unmatched}"
+
+
+def test_declared_license_ships_its_text() -> None:
+    # The SPDX id alone tells a user which licence; the wheel and sdist must carry the text itself.
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    files = project.get("license-files", [])
+    assert files, "pyproject.toml names no license-files"
+    for name in files:
+        text = (ROOT / name).read_text()
+        assert project["license"] == "Apache-2.0" and "Apache License" in text and "Version 2.0" in text, name
