@@ -165,7 +165,7 @@ def fit_critic_cmd(
     out: Annotated[
         Path, typer.Option("--out", "-o", help="Where to write the critic (.safetensors; its recipe goes beside, .json).")
     ] = Path("critic.safetensors"),
-    episodes: int = typer.Option(100, "--episodes", help="Rollout episodes (random commands and frictions)."),
+    episodes: int = typer.Option(400, "--episodes", help="Rollout episodes (random commands and frictions)."),
     episode_s: float = typer.Option(10.0, "--episode-seconds", help="Simulated seconds per episode."),
     epochs: int = typer.Option(30, "--epochs", help="Regression epochs per TD(lambda) round."),
     seed: int = typer.Option(0, "--seed", help="Seeds rollouts, initialisation and the validation split."),

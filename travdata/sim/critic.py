@@ -65,7 +65,7 @@ class CriticFitConfig:
     """How `fit_critic` collects data and regresses V^c (defaults produce the shipped critic)."""
 
     rollout: RolloutConfig = field(
-        default_factory=lambda: RolloutConfig(n_episodes=100, episode_s=10.0, push_prob_per_s=0.1, seed=0)
+        default_factory=lambda: RolloutConfig(n_episodes=400, episode_s=10.0, push_prob_per_s=0.1, seed=0)
     )
     """Rollouts to evaluate the controller on (random commands, frictions, pushes)."""
     gamma: float = 0.99
