@@ -2,9 +2,10 @@
 
 Run: ``.venv/bin/python bench/pool_contrast.py DATASET [DATASET ...]`` on datasets written by
 ``travdata relabel rewards`` from simulated logs (they carry the simulator's ``ground_truth.on_pool``). Prints,
-per dataset and column (T and its parts), the mean on pool frames, the mean on grass, their difference and the
-AUROC of the column as a pool detector (the chance that a random pool frame scores above a random grass frame;
-ties count half; scipy's Mann-Whitney U / (n_pool n_grass)). Nothing is asserted.
+per dataset and column (T, the per-frame T before the estimator's window, and T's parts), the mean on pool
+frames, the mean on grass, their difference and the AUROC of the column as a pool detector (the chance that a
+random pool frame scores above a random grass frame; ties count half; scipy's Mann-Whitney U / (n_pool n_grass)).
+Nothing is asserted.
 
 Two labels of "pool frame": `trunk` (``ground_truth.on_pool``: the trunk's ground projection is over a pool, the
 paper's traversability-cost definition and issue 13's target) and `feet` (``ground_truth.friction``, the mean
@@ -22,6 +23,8 @@ import numpy as np
 from scipy.stats import mannwhitneyu
 
 COLUMNS = ("traversability.cost", "traversability.value", "traversability.track", "traversability.sigma")
+PER_FRAME = "T per frame"
+"""w1 T_value + (1 - w1) T_track of each frame: T before the estimator file's window (`cost_window_s`)."""
 
 
 def auroc(scores: np.ndarray, positive: np.ndarray) -> float:
@@ -50,12 +53,14 @@ def contrast(dataset: Path) -> dict[tuple[str, str], dict[str, float]]:
     import pandas as pd
 
     frames = pd.concat([pd.read_parquet(p) for p in sorted(Path(dataset).glob("data/*/*.parquet"))])
+    scalar = {c: np.asarray([float(np.ravel(v)[0]) for v in frames[c]]) for c in COLUMNS if c in frames}
+    if {"traversability.value", "traversability.track", "traversability.weight"} <= set(frames):
+        # T before the estimator's window (traversability.cost is its mean over the file's cost_window_s)
+        w1 = np.asarray([float(np.ravel(v)[0]) for v in frames["traversability.weight"]])
+        scalar[PER_FRAME] = w1 * scalar["traversability.value"] + (1.0 - w1) * scalar["traversability.track"]
     out = {}
     for label, on_pool in labels(frames).items():
-        for column in COLUMNS:
-            if column not in frames:
-                continue
-            values = np.asarray([float(np.ravel(v)[0]) for v in frames[column]])
+        for column, values in scalar.items():
             out[(label, column)] = {
                 "pool": float(values[on_pool].mean()),
                 "grass": float(values[~on_pool].mean()),

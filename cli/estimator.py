@@ -8,6 +8,7 @@ does. Everything is printed with typer.echo (plain text, no rich markup), so `x[
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from enum import StrEnum
 from pathlib import Path
@@ -92,6 +93,13 @@ def import_cmd(
     activation: Activation | None = typer.Option(
         None, help="Hidden activation of the critic (default: the file's own, else elu)."
     ),
+    cost_window_s: float | None = typer.Option(
+        None,
+        "--cost-window-s",
+        help="Average T over this many seconds of past frames; set it to your robot's gait period so a one-frame "
+        "critic's gait-phase error averages out (default: --flat-from's window; builtin's is the simulated "
+        "trot's 0.4 s; 0: per frame).",
+    ),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
     """Wrap a critic trained elsewhere as V_terrain (no fine-tuning) next to a V_flat on its value scale.
@@ -120,6 +128,8 @@ def import_cmd(
         gain_b=gain_b,
     )
     made, net = imported.estimator, imported.estimator.v_terrain
+    if cost_window_s is not None:
+        made = dataclasses.replace(made, cost_window_s=cost_window_s)  # EstimatorFile checks the range
     sha = made.save(out)
     if as_json:
         print_json({"out": out, "sha256": sha, "critic": critic, "critic_sha256": imported.notes["critic_sha256"],
@@ -160,6 +170,13 @@ def fit_cmd(
         help="Shift V_flat by one constant so that T_value averages zero on fresh flat-ground walks (V_terrain "
         "reads firm ground below its return); --no-calibrate-flat keeps Algorithm 1's V_flat as fitted.",
     ),
+    cost_window_s: float | None = typer.Option(
+        None,
+        "--cost-window-s",
+        help="T is the mean of the per-frame T over this many seconds of past frames, so a one-frame critic's "
+        "gait-phase error averages out (default: one period of the simulated trot, 0.4 s; 0: per frame, as the "
+        "paper writes T).",
+    ),
     report: Path | None = typer.Option(None, help="Also write the fit report (R^2, sigma growth) as JSON here."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
 ) -> None:
@@ -191,6 +208,7 @@ def fit_cmd(
         passes=passes,
         seed=seed,
         calibrate_flat=calibrate_flat,
+        **({} if cost_window_s is None else {"cost_window_s": cost_window_s}),
     )
     # fit_estimator reports no progress of its own: a spinner with the elapsed time and what it simulates
     rollouts = "" if method == "tracking" else f": {episodes} episodes x {episode_s:g} s per rollout set"

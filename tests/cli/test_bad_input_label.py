@@ -322,3 +322,28 @@ def test_fit_refuses_an_input_spec_for_the_builtin_critic(tmp_path, capsys, monk
     outcome = run_cli(args, capsys, monkeypatch)
     assert_one_line_error(outcome, fragment)
     assert tree_state(tmp_path) == before
+
+
+def test_import_takes_the_cost_window_from_flat_from_unless_given(tmp_path, capsys, monkeypatch):
+    critic = _critic(tmp_path / "model.pt")
+    inherited, given = tmp_path / "inherited.safetensors", tmp_path / "given.safetensors"
+    assert run_cli(_import(critic, inherited), capsys, monkeypatch).exit_code == 0
+    assert run_cli(_import(critic, given, "--cost-window-s", "0.5"), capsys, monkeypatch).exit_code == 0
+    builtin = load_estimator("builtin").estimator.cost_window_s
+    assert load_estimator(inherited).estimator.cost_window_s == builtin
+    assert load_estimator(given).estimator.cost_window_s == 0.5 != builtin
+
+
+def test_import_refuses_a_negative_cost_window_in_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    critic = _critic(tmp_path / "model.pt")
+    before = tree_state(tmp_path)
+    outcome = run_cli(_import(critic, tmp_path / "x.safetensors", "--cost-window-s", "-1"), capsys, monkeypatch)
+    assert_one_line_error(outcome, "cost_window_s", "-1")
+    assert tree_state(tmp_path) == before
+
+
+def test_fit_refuses_a_negative_cost_window_before_simulating(tmp_path, capsys, monkeypatch):
+    before = tree_state(tmp_path)
+    args = ["estimator", "fit", "--method", "tracking", "--out", str(tmp_path / "e.safetensors"), "--cost-window-s", "-1"]
+    assert_one_line_error(run_cli(args, capsys, monkeypatch), "--cost-window-s", "-1")
+    assert tree_state(tmp_path) == before

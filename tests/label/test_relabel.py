@@ -150,6 +150,7 @@ def test_stats_and_record_are_updated(relabelled):
         "inference": "trunk_once",
         "passes": 20,
         "seed": 0,
+        "cost_window_s": 0.0,
     }
     assert record["reward_weights"]["terrain"] == w.terrain
 

@@ -20,6 +20,7 @@ from travdata.io.convert.convert_many import convert_logs
 from travdata.io.convert.mapping import load_mapping
 from travdata.io.dataset import LocalDataset
 from travdata.io.logs.open_log import group_logs
+from travdata.label.cost_window import causal_window_mean, window_frames
 from travdata.label.estimator_file import load_estimator
 from travdata.label.relabel import RelabelSettings, relabel_dataset
 from travdata.label.rewards import dataset_arrivals
@@ -146,6 +147,11 @@ def test_sampled_mc_dropout_differs_online_and_offline_by_its_sampling_error_onl
     labels = _labels(dataset, base / "relabelled-builtin-sampled", "builtin", None)
     diff = np.abs(-labels["reward.terrain"][:n] - np.asarray(hook.logged["builtin"]))
     sd = exact[F.TRAV_WEIGHT][:n] * exact[F.TRAV_SIGMA][:n] * np.sqrt(2.0 / passes)
+    # T is the mean over the file's window: k independent per-frame errors, so the variance of their mean is
+    # the window's mean variance over k (k = the frames the window holds so far)
+    frames = window_frames(load_estimator("builtin").estimator.cost_window_s, 5.0)
+    held = np.minimum(np.arange(1, n + 1), frames)
+    sd = np.sqrt(causal_window_mean(sd**2, np.zeros(n, int), frames) / held)
     expected = float(np.sqrt(2.0 / np.pi) * sd.mean())
     print(f"builtin sampled: |T_online - T_offline| mean {diff.mean():.3f} (expected {expected:.3f}) over {n} steps")
     assert 0.5 * expected <= diff.mean() <= 1.5 * expected

@@ -37,12 +37,13 @@ from travdata.io.critic_obs import CriticInputSpec, previous_frame
 from travdata.label.compose import Gains, TrackSpec
 from travdata.label.critic_import import critic_from_state_dict, load_critic
 from travdata.label.critic_spec import CriticSpecFile, bind_to_features, load_critic_spec
-from travdata.label.estimator_file import EstimatorFile, file_sha256
+from travdata.label.estimator_file import MAX_COST_WINDOW_S, EstimatorFile, file_sha256
 from travdata.label.estimators import sysid_signal
 from travdata.label.fit import TrainConfig, fine_tune_v_terrain, fit_v_flat, r2_score, split_episodes
 from travdata.label.mc_dropout import mc_dropout, plain_forward
 from travdata.label.sysid import fit_sysid
 from travdata.sim import robot as R
+from travdata.sim.controller import TrotConfig
 from travdata.sim.critic import CriticFitConfig, builtin_critic_path, critic_recipe, fit_critic
 from travdata.sim.critic_input import RobotState, default_spec
 from travdata.sim.rollout import RolloutConfig, collect_locomotion_rollouts
@@ -102,9 +103,14 @@ class EstimatorFitConfig:
     calibrate_flat: bool = True
     """Shift V_flat so that T_value averages zero on fresh flat-ground walks (`_calibrate_v_flat`); False keeps
     Algorithm 1's V_flat as fitted to the returns."""
+    cost_window_s: float = TrotConfig().period_s
+    """The file's T window (`travdata.label.cost_window`): one period of the simulated trot, so every frame's T
+    weighs every gait phase alike; 0 keeps the per-frame T."""
     seed: int = 0
 
     def __post_init__(self) -> None:
+        if not (0.0 <= self.cost_window_s <= MAX_COST_WINDOW_S):
+            raise ConfigError(f"--cost-window-s must be in [0, {MAX_COST_WINDOW_S:g}] s, got {self.cost_window_s}")
         if self.method not in ("value", "sysid", "tracking"):
             raise ConfigError(f"method must be value, sysid or tracking, got {self.method!r}")
         if self.episodes < 3:
@@ -137,7 +143,9 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
     report: dict = {"config": _jsonable(asdict(config)), "command": reproduce_command(config)}
     base = RolloutConfig(n_episodes=config.episodes, episode_s=config.episode_s, seed=config.seed)
     if config.method == "tracking":
-        est = EstimatorFile(method="tracking", track=track, passes=config.passes, provenance=report)
+        est = EstimatorFile(
+            method="tracking", track=track, passes=config.passes, cost_window_s=config.cost_window_s, provenance=report
+        )
         return EstimatorFitResult(est.save(out), est, est.provenance)
 
     if config.method == "sysid":
@@ -221,6 +229,7 @@ def fit_estimator(config: EstimatorFitConfig, out: str | Path) -> EstimatorFitRe
         passes=config.passes,
         inference="trunk_once",
         seed=config.seed,
+        cost_window_s=config.cost_window_s,
         provenance=report,
     )
     return EstimatorFitResult(est.save(out), est, est.provenance)
@@ -231,7 +240,7 @@ def reproduce_command(config: EstimatorFitConfig) -> str:
     return (
         f"travdata estimator fit --method {config.method} --critic {config.critic} --episodes {config.episodes} "
         f"--episode-s {config.episode_s} --dropout {config.dropout} --epochs {config.epochs} "
-        f"--passes {config.passes} --seed {config.seed} --out FILE"
+        f"--passes {config.passes} --cost-window-s {config.cost_window_s:g} --seed {config.seed} --out FILE"
         + (f" --input-spec {config.input_spec}" if config.input_spec is not None else "")
         + ("" if config.calibrate_flat else " --no-calibrate-flat")
     )
@@ -390,6 +399,7 @@ def _fit_sysid(spec, track, terrain, config: EstimatorFitConfig, report: dict) -
         critic_input=spec,
         sysid=model,
         passes=config.passes,
+        cost_window_s=config.cost_window_s,
         provenance=_jsonable(report),
     )
 

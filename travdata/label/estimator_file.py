@@ -53,6 +53,8 @@ MAX_PASSES = 100_000
 """Range of the MC-dropout passes n (the paper uses 20): at least 2 for a standard deviation; at 10^5 the
 sampling error of sigma (about sigma / sqrt(2n)) is 0.2 % of sigma, and the run time grows linearly with n (the
 inference mode closed_form gives the n -> infinity limit at the cost of one pass)."""
+MAX_COST_WINDOW_S = 10.0
+"""Longest T window a file may ask for (a window of seconds would blur pools into their surroundings)."""
 MAX_SEED = 2**63 - 1
 """Largest seed of the dropout masks (torch.manual_seed takes 64-bit seeds; JSON readers agree up to 2^63)."""
 
@@ -76,6 +78,9 @@ class EstimatorFile:
     sysid: SysIdModel | None = None
     provenance: dict = field(default_factory=dict)
     """Free-form record of how the file was made (fit metrics, source checkpoint, ...)."""
+    cost_window_s: float = 0.0
+    """T is the causal mean of the per-frame T over this many seconds of frames (one gait period removes the
+    gait-phase error of a one-frame critic, `travdata.label.cost_window`); 0: per frame, as the paper writes it."""
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -83,6 +88,12 @@ class EstimatorFile:
         if self.inference not in INFERENCE_MODES:
             raise EstimatorError(f"unknown inference mode {self.inference!r}; expected one of {INFERENCE_MODES}")
         check_passes(self.passes, "passes")
+        if not (isinstance(self.cost_window_s, int | float) and math.isfinite(self.cost_window_s)) or not (
+            0 <= self.cost_window_s <= MAX_COST_WINDOW_S
+        ):
+            raise EstimatorError(
+                f"cost_window_s must be seconds in [0, {MAX_COST_WINDOW_S:g}], got {self.cost_window_s!r}"
+            )
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed <= MAX_SEED:
             raise EstimatorError(f"seed must be an integer in [0, 2^63 - 1], got {self.seed!r}")
         if not (math.isfinite(self.gains.a) and math.isfinite(self.gains.b)):
@@ -123,6 +134,7 @@ class EstimatorFile:
             "inference": self.inference,
             "uncertainty": "std",
             "seed": self.seed,
+            "cost_window_s": float(self.cost_window_s),
             "command": {"feature": self.command_feature, "size": 3},
             "provenance": self.provenance,
         }
@@ -292,6 +304,7 @@ def _estimator_file(head: Mapping, spec, v_flat, v_terrain, sysid) -> EstimatorF
         passes=int(head["passes"]),
         inference=head["inference"],
         seed=int(head.get("seed", 0)),
+        cost_window_s=float(head.get("cost_window_s", 0.0)),
         sysid=sysid,
         provenance=dict(head.get("provenance", {})),
     )

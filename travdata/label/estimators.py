@@ -8,13 +8,14 @@
 Every estimator first checks the dataset's features against what it needs and reports every problem at once,
 with expected and found shapes. Critic input specs that select joints by name are bound to the dataset's feature
 names (`make_estimator(..., features=dataset.meta.features)`), so a critic trained with another joint order reads
-the dataset's joints in its own order.
+the dataset's joints in its own order. A file whose `cost_window_s` is above zero gets its T averaged over that
+many seconds of past frames (`WindowedCost`; the shipped files: one gait period of the simulated trot).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -22,6 +23,7 @@ import numpy as np
 from travdata.errors import FeatureSpecError
 from travdata.io.critic_obs import CriticInputSpec, component_names
 from travdata.label.compose import TrackSpec, Traversability, compose
+from travdata.label.cost_window import causal_window_mean, window_frames
 from travdata.label.estimator_file import EstimatorFile
 
 
@@ -209,6 +211,34 @@ def sysid_signal(
     return np.hstack([obs, cmd - meas])
 
 
+@dataclass(frozen=True)
+class WindowedCost:
+    """An estimator whose T is the causal mean of `inner`'s per-frame T over the last `window_s` seconds
+    (`travdata.label.cost_window`); everything else `inner` returns stays per frame."""
+
+    inner: Estimator
+    window_s: float
+
+    @property
+    def method(self) -> str:
+        """The inner estimator's method (value, tracking or sysid)."""
+        return self.inner.method
+
+    def requirements(self) -> dict[str, Width]:
+        """The inner estimator's features."""
+        return self.inner.requirements()
+
+    def estimate(self, columns: Mapping[str, np.ndarray], episode: np.ndarray, fps: float) -> Traversability:
+        """The inner estimate with `cost` replaced by its window mean (the per-frame T kept in `extra`)."""
+        trav = self.inner.estimate(columns, episode, fps)
+        frames = window_frames(self.window_s, fps)
+        if frames == 1:
+            return trav
+        per_frame = np.asarray(trav.cost, np.float64)
+        cost = causal_window_mean(per_frame, np.asarray(episode), frames)
+        return replace(trav, cost=cost, extra={**trav.extra, "cost_per_frame": per_frame})
+
+
 def make_estimator(
     file: EstimatorFile,
     inference: str | None = None,
@@ -223,17 +253,20 @@ def make_estimator(
     such a spec refuses to build.
     """
     names = feature_names(features)
+    estimator: Estimator
     if file.method == "tracking":
-        return TrackingEstimator(file.track)
-    if file.method == "sysid":
-        return SysIdEstimator(file, names=names)
-    return ValueEstimator(
-        file,
-        inference or file.inference,
-        passes if passes is not None else file.passes,
-        seed if seed is not None else file.seed,
-        names=names,
-    )
+        estimator = TrackingEstimator(file.track)
+    elif file.method == "sysid":
+        estimator = SysIdEstimator(file, names=names)
+    else:
+        estimator = ValueEstimator(
+            file,
+            inference or file.inference,
+            passes if passes is not None else file.passes,
+            seed if seed is not None else file.seed,
+            names=names,
+        )
+    return WindowedCost(estimator, file.cost_window_s) if file.cost_window_s > 0 else estimator
 
 
 __all__ = [
@@ -243,6 +276,7 @@ __all__ = [
     "TrackingEstimator",
     "ValueEstimator",
     "Width",
+    "WindowedCost",
     "check_features",
     "feature_names",
     "make_estimator",

@@ -37,7 +37,7 @@ from travdata.io.output_dir import check_output_dir, make_parents, remove_empty,
 from travdata.io.provenance import PROVENANCE_KEY, current_provenance
 from travdata.label.compose import Traversability
 from travdata.label.estimator_file import INFERENCE_MODES, MAX_SEED, LoadedEstimator, check_passes
-from travdata.label.estimators import check_features, make_estimator
+from travdata.label.estimators import WindowedCost, check_features, make_estimator
 from travdata.label.rewards import REWARD_WIDTHS, RewardWeights, check_offline_weights, planner_rewards
 
 TRAV_FEATURES = {
@@ -204,9 +204,10 @@ def _replace(tmp: Path, out: Path, old: Path) -> None:
 
 
 def _record(src: Path, loaded: LoadedEstimator, est, settings: RelabelSettings, trav, values) -> dict:
-    est_settings = {"method": est.method}
-    if est.method == "value":
-        est_settings.update(inference=est.inference, passes=est.passes, seed=est.seed)
+    est_settings: dict = {"method": est.method, "cost_window_s": loaded.estimator.cost_window_s}
+    inner = est.inner if isinstance(est, WindowedCost) else est
+    if inner.method == "value":
+        est_settings.update(inference=inner.inference, passes=inner.passes, seed=inner.seed)
     provenance = current_provenance().to_dict()
     return {
         "travdata_version": provenance["travdata_version"],
