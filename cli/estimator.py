@@ -158,7 +158,12 @@ def fit_cmd(
         "name (legged_gym-go1), built from the simulator's columns; recorded in the estimator file.",
     ),
     method: Method = typer.Option(Method.VALUE, help="value (the paper), sysid or tracking (the baselines)."),
-    episodes: int = typer.Option(72, help="Rollout episodes per data set (flat, terrain); 72 reached held-out R^2 0.84 (V_flat) and 0.58 (V_terrain) in 3-4 min on one core, 24 gave 0.37 and 0.50."),
+    episodes: int = typer.Option(
+        200,
+        help="Rollout episodes per data set (flat, terrain). The shipped fit: 200 reached held-out R^2 0.86 (V_flat) "
+        "and 0.60 (V_terrain) in 14 min on one core; 72 (6 min) gave 0.84 and 0.61 and a noisier T, 24 gave 0.37 "
+        "and 0.50 (with the critic before a2fbec5).",
+    ),
     episode_s: float = typer.Option(8.0, help="Simulated seconds per episode."),
     dropout: float = typer.Option(0.1, help="Dropout rate before V_terrain's output layer."),
     epochs: int = typer.Option(30, help="Training epochs for V_flat and V_terrain."),

@@ -99,3 +99,10 @@ def test_a_header_without_a_window_reads_as_per_frame(tmp_path):
 def test_out_of_range_windows_are_refused_when_built(window_s):
     with pytest.raises(EstimatorError, match="cost_window_s"):
         EstimatorFile(method="tracking", cost_window_s=window_s)
+
+
+@pytest.mark.parametrize("name", ["builtin", "builtin:tracking", "builtin:sysid"])
+def test_the_shipped_estimators_average_over_one_trot_period(name):
+    from travdata.sim.controller import TrotConfig
+
+    assert load_estimator(name).estimator.cost_window_s == pytest.approx(TrotConfig().period_s)
