@@ -344,6 +344,7 @@ def test_import_refuses_a_negative_cost_window_in_one_line_and_writes_nothing(tm
 
 def test_fit_refuses_a_negative_cost_window_before_simulating(tmp_path, capsys, monkeypatch):
     before = tree_state(tmp_path)
-    args = ["estimator", "fit", "--method", "tracking", "--out", str(tmp_path / "e.safetensors"), "--cost-window-s", "-1"]
+    out = tmp_path / "e.safetensors"
+    args = ["estimator", "fit", "--method", "tracking", "--out", str(out), "--cost-window-s", "-1"]
     assert_one_line_error(run_cli(args, capsys, monkeypatch), "--cost-window-s", "-1")
     assert tree_state(tmp_path) == before
