@@ -8,6 +8,7 @@ proprioception as float32; measured differences are about 1e-6), exact on done f
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,11 @@ def _labels(dataset: Path, out: Path, estimator: str, inference: str | None) -> 
 def full_run(tmp_path_factory):
     base = tmp_path_factory.mktemp("agree")
     hook = _SideCosts()
+    # a window longer than the hook's default history (3 s = 15 frames at 5 Hz, the run has 60)
+    long_window = base / "tracking-3s.safetensors"
+    dataclasses.replace(load_estimator("builtin:tracking").estimator, cost_window_s=3.0).save(long_window)
+    hook.others[str(long_window)] = OnlineTerrainCost(load_estimator(long_window).estimator)
+    hook.logged[str(long_window)] = []
     steps, dataset = _run(base, 12.0, hook)
     labels = _labels(dataset, base / "relabelled", "builtin", "closed_form")
     return steps, labels, hook, dataset, base
@@ -133,6 +139,16 @@ def test_terrain_cost_online_and_offline(full_run, estimator, tol):
     diff = np.abs(-labels["reward.terrain"][:n] - np.asarray(hook.logged[estimator]))
     print(f"{estimator}: |T_online - T_offline| mean {diff.mean():.2e}, max {diff.max():.2e} over {n} steps")
     assert diff.max() <= tol
+
+
+def test_a_window_longer_than_the_default_history_agrees_online_and_offline(full_run):
+    steps, _, hook, dataset, base = full_run
+    n = len(steps.reward)
+    name = str(base / "tracking-3s.safetensors")
+    labels = _labels(dataset, base / "relabelled-tracking-3s", name, None)
+    online = np.asarray(hook.logged[name])
+    diff = np.abs(-labels["reward.terrain"][:n] - online)
+    assert n > 15 and diff.max() <= 1e-5, diff.max()
 
 
 def test_sampled_mc_dropout_differs_online_and_offline_by_its_sampling_error_only(full_run):

@@ -2,9 +2,10 @@
 
 A one-frame critic's value depends on where in its gait the robot is when a frame is taken. The simulated trot's
 period (0.4 s) is exactly two 5 Hz frames, so recorded frames always sample the same two instants of the gait
-(the stance switches), and the per-frame T carries a phase error of about the size of the pool contrast itself
-(README, "Traversability contrast"). The mean over the frames of the last `window_s` seconds (one gait period:
-every phase of the cycle weighted alike) removes that error at the price of half a window of extra lag.
+(the stance switches), and the per-frame T carries a phase error (consecutive grass frames differ by ~0.3 in T
+on average, a third of the pool contrast; README, "Traversability and rewards"). The mean over the frames of the
+last `window_s` seconds (one gait period: every phase of the cycle weighted alike) removes that error at the price
+of half a window of extra lag.
 
 The window is causal (frame t and the frames before it in the same episode; an episode's first frames average
 what they have), so the online reward computes it from the frames it has seen, exactly as the relabel does.

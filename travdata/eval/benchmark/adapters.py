@@ -15,6 +15,7 @@ import numpy as np
 
 from travdata.eval.planner.observation import FarAsMax
 from travdata.io import features as F
+from travdata.label.cost_window import window_frames
 from travdata.label.estimator_file import EstimatorFile
 from travdata.label.estimators import make_estimator
 from travdata.sim.critic_input import RobotState
@@ -32,7 +33,8 @@ class OnlineTerrainCost:
     mode. With a sampled mode (naive, trunk_once, trunk_shared) the dropout masks a frame gets depend on its
     place in the batch, which differs online (a window of `history` rows) and offline (the whole dataset),
     so the two agree only up to the sampling error of n passes; closed_form, tracking and SysID (within
-    `history` frames) agree to float rounding (tests/label/test_reward_agreement.py measures both).
+    `history` frames) agree to float rounding (tests/label/test_reward_agreement.py measures both). The rows kept
+    grow by the file's T window (`cost_window_s`), so the window's oldest frame sees the same history as offline.
     """
 
     def __init__(
@@ -40,7 +42,8 @@ class OnlineTerrainCost:
     ) -> None:
         self.estimator = make_estimator(estimator, inference)
         self.fps = fps
-        self.history = history
+        # the oldest frame of T's window still needs `history` rows behind it (SysID's own window)
+        self.history = history + window_frames(estimator.cost_window_s, fps) - 1
         self._worlds: dict[int, tuple[Any, deque[dict[str, np.ndarray]], list[float]]] = {}
         """Per world (the training and the learning-curve env share one hook): its RobotState, the recent rows
         of its current episode and the time of its last call."""

@@ -213,8 +213,9 @@ class OfflineData:
 
     def estimator_key(self, name: str) -> dict:
         # 2: the shipped critic refitted on the slip-sensitive locomotion reward and pool friction 0.05-0.1;
-        # 3: ours is identified by the shipped file's checksum, so refitting it is a new stage by itself.
-        key: dict[str, Any] = {"stage": "estimator", "version": 3, "name": name, "paper": self.profile.name == "paper"}
+        # 3: ours is identified by the shipped file's checksum, so refitting it is a new stage by itself;
+        # 4: the fitted baselines average T over the fit's cost window (one trot period, as the shipped files).
+        key: dict[str, Any] = {"stage": "estimator", "version": 4, "name": name, "paper": self.profile.name == "paper"}
         if name == "ours":
             key["sha256"] = file_sha256(resolve_estimator_path("builtin"))
         if name == "sysid":  # only SysID is fitted here; its rollout budget is part of its identity
