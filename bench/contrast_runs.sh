@@ -4,7 +4,7 @@
 # bench/pool_contrast.py (mean T on pool vs grass, AUROC of T as a pool detector; per-frame T beside T).
 #
 # Run: bash bench/contrast_runs.sh OUT [ESTIMATOR ...]   (default estimators: builtin builtin:tracking builtin:sysid)
-# About 3 min on 2 cores. Nothing is asserted; OUT must not exist (nothing of yours is overwritten).
+# About 2 min on 2 cores. Nothing is asserted; OUT must not exist (nothing of yours is overwritten).
 set -euo pipefail
 out=${1:?usage: bash bench/contrast_runs.sh OUT [ESTIMATOR ...]}
 shift
