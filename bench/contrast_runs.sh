@@ -15,14 +15,15 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 bin="$here/.venv/bin"
 export OMP_NUM_THREADS=1
 mkdir -p "$out"
+relabelled() { echo "$out/run$1-$(echo "$2" | tr ':/' '__')"; }  # S ESTIMATOR: that dataset's folder
 one_run() {  # S: record, convert, relabel with every estimator
   local s=$1
   "$bin/travdata" sim record --scene sparse --demonstrator human-careless --seconds 120 --seed "$s" \
     --goal-index "$s" --out "$out/run$s.mcap" > "$out/run$s.log" 2>&1
   "$bin/travdata" convert logs "$out/run$s.mcap" --out "$out/run$s-dataset" >> "$out/run$s.log" 2>&1
   for e in "${estimators[@]}"; do
-    "$bin/travdata" relabel rewards "$out/run$s-dataset" --estimator "$e" \
-      --out "$out/run$s-$(echo "$e" | tr ':/' '__')" >> "$out/run$s.log" 2>&1
+    "$bin/travdata" relabel rewards "$out/run$s-dataset" --estimator "$e" --out "$(relabelled "$s" "$e")" \
+      >> "$out/run$s.log" 2>&1
   done
 }
 for pair in "0 1" "2 3"; do  # two at a time: one per core
@@ -32,6 +33,6 @@ for pair in "0 1" "2 3"; do  # two at a time: one per core
 done
 datasets=()
 for e in "${estimators[@]}"; do
-  for s in 0 1 2 3; do datasets+=("$out/run$s-$(echo "$e" | tr ':/' '__')"); done
+  for s in 0 1 2 3; do datasets+=("$(relabelled "$s" "$e")"); done
 done
 "$bin/python" "$here/bench/pool_contrast.py" "${datasets[@]}" | tee "$out/contrast.txt"

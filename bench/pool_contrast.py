@@ -37,12 +37,17 @@ def auroc(scores: np.ndarray, positive: np.ndarray) -> float:
     return float(mannwhitneyu(scores[positive], scores[~positive]).statistic / (n_pos * n_neg))
 
 
+def scalar_column(frames, name: str) -> np.ndarray:
+    """A one-value-per-frame feature of `frames` (a parquet table) as float64 (N,)."""
+    return np.asarray([float(np.ravel(v)[0]) for v in frames[name]])
+
+
 def labels(frames) -> dict[str, np.ndarray]:
     """Label name -> boolean pool-frame mask (see the module docstring)."""
-    on_pool = np.asarray([bool(np.ravel(v)[0]) for v in frames["ground_truth.on_pool"]])
+    on_pool = scalar_column(frames, "ground_truth.on_pool") > 0.5
     out = {"trunk": on_pool}
     if "ground_truth.friction" in frames:
-        friction = np.asarray([float(np.ravel(v)[0]) for v in frames["ground_truth.friction"]])
+        friction = scalar_column(frames, "ground_truth.friction")
         grass, pool = float(np.max(friction)), float(np.min(friction))
         out["feet"] = friction < 0.5 * (grass + pool)
     return out
@@ -53,10 +58,10 @@ def contrast(dataset: Path) -> dict[tuple[str, str], dict[str, float]]:
     import pandas as pd
 
     frames = pd.concat([pd.read_parquet(p) for p in sorted(Path(dataset).glob("data/*/*.parquet"))])
-    scalar = {c: np.asarray([float(np.ravel(v)[0]) for v in frames[c]]) for c in COLUMNS if c in frames}
+    scalar = {c: scalar_column(frames, c) for c in COLUMNS if c in frames}
     if {"traversability.value", "traversability.track", "traversability.weight"} <= set(frames):
         # T before the estimator's window (traversability.cost is its mean over the file's cost_window_s)
-        w1 = np.asarray([float(np.ravel(v)[0]) for v in frames["traversability.weight"]])
+        w1 = scalar_column(frames, "traversability.weight")
         scalar[PER_FRAME] = w1 * scalar["traversability.value"] + (1.0 - w1) * scalar["traversability.track"]
     out = {}
     for label, on_pool in labels(frames).items():

@@ -37,7 +37,7 @@ from travdata.io.critic_obs import CriticInputSpec, previous_frame
 from travdata.label.compose import Gains, TrackSpec
 from travdata.label.critic_import import critic_from_state_dict, load_critic
 from travdata.label.critic_spec import CriticSpecFile, bind_to_features, load_critic_spec
-from travdata.label.estimator_file import MAX_COST_WINDOW_S, EstimatorFile, file_sha256
+from travdata.label.estimator_file import EstimatorFile, check_cost_window, file_sha256
 from travdata.label.estimators import sysid_signal
 from travdata.label.fit import TrainConfig, fine_tune_v_terrain, fit_v_flat, r2_score, split_episodes
 from travdata.label.mc_dropout import mc_dropout, plain_forward
@@ -109,8 +109,7 @@ class EstimatorFitConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not (0.0 <= self.cost_window_s <= MAX_COST_WINDOW_S):
-            raise ConfigError(f"--cost-window-s must be in [0, {MAX_COST_WINDOW_S:g}] s, got {self.cost_window_s}")
+        check_cost_window(self.cost_window_s, "--cost-window-s")  # before any simulation
         if self.method not in ("value", "sysid", "tracking"):
             raise ConfigError(f"method must be value, sysid or tracking, got {self.method!r}")
         if self.episodes < 3:

@@ -88,12 +88,7 @@ class EstimatorFile:
         if self.inference not in INFERENCE_MODES:
             raise EstimatorError(f"unknown inference mode {self.inference!r}; expected one of {INFERENCE_MODES}")
         check_passes(self.passes, "passes")
-        if not (isinstance(self.cost_window_s, int | float) and math.isfinite(self.cost_window_s)) or not (
-            0 <= self.cost_window_s <= MAX_COST_WINDOW_S
-        ):
-            raise EstimatorError(
-                f"cost_window_s must be seconds in [0, {MAX_COST_WINDOW_S:g}], got {self.cost_window_s!r}"
-            )
+        check_cost_window(self.cost_window_s, "cost_window_s")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed <= MAX_SEED:
             raise EstimatorError(f"seed must be an integer in [0, 2^63 - 1], got {self.seed!r}")
         if not (math.isfinite(self.gains.a) and math.isfinite(self.gains.b)):
@@ -239,6 +234,13 @@ def check_passes(passes: object, what: str = "passes") -> int:
             "the paper uses 20 (inference closed_form gives the n -> infinity limit)"
         )
     return passes
+
+
+def check_cost_window(seconds: object, what: str = "cost_window_s") -> float:
+    """`seconds` as a float in [0, MAX_COST_WINDOW_S] (the T window); EstimatorError saying the range otherwise."""
+    if not (isinstance(seconds, int | float) and math.isfinite(seconds)) or not 0 <= seconds <= MAX_COST_WINDOW_S:
+        raise EstimatorError(f"{what} must be seconds in [0, {MAX_COST_WINDOW_S:g}], got {seconds!r}")
+    return float(seconds)
 
 
 def net_problem(net: ValueNet, name: str) -> str | None:
